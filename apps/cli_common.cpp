@@ -1,0 +1,55 @@
+#include "cli_common.hpp"
+
+#include <fmt/format.h>
+
+#include <iostream>
+
+namespace combmap::cli {
+
+namespace fs = std::filesystem;
+
+void PipelineArgs::AddTo(CLI::App* cmd, bool with_variant) {
+  cmd->add_option("pipeline", file, "pipeline YAML file")->required();
+  cmd->add_option("--set", overrides, "override a parameter: node.param=value (repeatable)");
+  if (with_variant) cmd->add_option("--variant", variant, "use the named variant of the pipeline's nodes");
+  cmd->add_option("--plugin-path", plugin_path, "also search this directory for plugins (repeatable)");
+}
+
+std::vector<fs::path> SearchPath(const std::vector<std::string>& extra_front, const std::vector<fs::path>& extra_back) {
+  auto path = PluginRegistry::DefaultSearchPath();
+  for (const auto& d : extra_front) path.emplace_back(d);
+  for (const auto& d : extra_back) path.push_back(d);
+  return path;
+}
+
+LoadedPipeline LoadPipeline(const PipelineArgs& args, const std::string& variant_override) {
+  Diagnostics d;
+  LoadedPipeline out;
+  out.spec = ParsePipelineFile(args.file, &d);
+  d.ThrowIfAny("pipeline " + args.file + " is not valid");
+  const auto variant = variant_override.empty() ? args.variant : variant_override;
+  if (!variant.empty() && variant != "base") ApplyVariant(&out.spec, variant, &d);
+  for (const auto& o : args.overrides) ApplyOverride(&out.spec, o, &d);
+  out.registry = std::make_unique<PluginRegistry>(SearchPath(args.plugin_path, out.spec.plugin_path));
+  ValidatePipeline(out.spec, *out.registry, &d);
+  d.ThrowIfAny("pipeline " + args.file + " is not valid");
+  return out;
+}
+
+int Guarded(const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const ValidationError& e) {
+    std::cerr << e.what();
+    std::cerr << fmt::format("{} error{}\n", e.diagnostics().size(), e.diagnostics().size() == 1 ? "" : "s");
+    return kExitInvalid;
+  } catch (const PluginError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitPlugin;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitRunFailed;
+  }
+}
+
+}  // namespace combmap::cli

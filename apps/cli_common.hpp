@@ -1,0 +1,52 @@
+#pragma once
+// Pieces every `combmap` subcommand shares: loading a pipeline with its overrides and variant,
+// the plugin registry for it, and turning errors into exit codes.
+
+#include <CLI/CLI.hpp>
+
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "combmap/pipeline.hpp"
+#include "combmap/registry.hpp"
+
+namespace combmap::cli {
+
+// Exit codes of every subcommand.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitRunFailed = 1;
+inline constexpr int kExitInvalid = 2;    // the pipeline, a parameter or an argument is wrong
+inline constexpr int kExitPlugin = 3;     // a plugin could not be loaded
+inline constexpr int kExitInterrupted = 130;
+
+struct PipelineArgs {
+  std::string file;
+  std::vector<std::string> overrides;  // --set node.param=value
+  std::string variant;                 // --variant NAME
+  std::vector<std::string> plugin_path;  // --plugin-path DIR (before the pipeline's own)
+  void AddTo(CLI::App* cmd, bool with_variant = true);
+};
+
+struct LoadedPipeline {
+  PipelineSpec spec;
+  std::unique_ptr<PluginRegistry> registry;
+};
+
+// Parses, applies overrides and the variant, loads plugins and validates. Throws
+// ValidationError or PluginError.
+LoadedPipeline LoadPipeline(const PipelineArgs& args, const std::string& variant_override = "");
+std::vector<std::filesystem::path> SearchPath(const std::vector<std::string>& extra_front,
+                                              const std::vector<std::filesystem::path>& extra_back = {});
+
+// Runs `body`, mapping combmap's exceptions to messages on stderr and exit codes.
+int Guarded(const std::function<int()>& body);
+
+// A subcommand registers itself on the app; `run` is set to what executes it.
+using Command = std::function<int()>;
+void AddRunCommands(CLI::App& app, Command* run);
+void AddInspectCommand(CLI::App& app, Command* run);
+
+}  // namespace combmap::cli

@@ -1,0 +1,171 @@
+// `combmap run`, `combmap validate`, `combmap compare`.
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <csignal>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <set>
+
+#include "cli_common.hpp"
+#include "combmap/runtime.hpp"
+
+namespace combmap::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+void OnInterrupt(int) {
+  // First Ctrl-C: finish what is in flight and flush. A second one ends the process.
+  RequestStop();
+  std::signal(SIGINT, SIG_DFL);
+}
+
+fs::path DefaultOutputDir(const std::string& pipeline_file) {
+  return fs::path("out") / fs::path(pipeline_file).stem();
+}
+
+int ExitCodeOf(const RunSummary& s) {
+  if (s.status == "failed") return kExitRunFailed;
+  if (s.status == "interrupted") return kExitInterrupted;
+  return kExitOk;
+}
+
+void PrintOutcome(const RunSummary& s) {
+  if (s.error) {
+    std::cerr << "error: " << s.error->ToString() << "\n";
+    std::cerr << "everything written before the error is in " << s.output_dir.string() << "\n";
+    return;
+  }
+  if (s.status == "interrupted") {
+    std::cerr << fmt::format("interrupted after {} tiles; outputs flushed to {}\n", s.messages_done, s.output_dir.string());
+    return;
+  }
+  std::cout << fmt::format("done: {} tiles in {:.1f} s; outputs in {}\n", s.messages_done, s.wall_seconds,
+                           s.output_dir.string());
+  for (const auto& entry : fs::directory_iterator(s.output_dir)) {
+    if (entry.is_regular_file()) std::cout << "  " << entry.path().filename().string() << "\n";
+  }
+}
+
+struct RunArgs {
+  PipelineArgs pipeline;
+  std::string out;
+  bool quiet = false;
+};
+
+struct CompareArgs {
+  PipelineArgs pipeline;
+  std::vector<std::string> variants;
+  std::string out;
+  bool quiet = false;
+};
+
+int Compare(const CompareArgs& args) {
+  const fs::path out_root = args.out.empty() ? DefaultOutputDir(args.pipeline.file) / "compare" : fs::path(args.out);
+  std::vector<std::pair<std::string, RunSummary>> runs;
+  // Validate every variant before running any: a typo in the last one should not cost a run.
+  std::vector<LoadedPipeline> loaded;
+  for (const auto& v : args.variants) loaded.push_back(LoadPipeline(args.pipeline, v));
+  std::signal(SIGINT, OnInterrupt);
+  for (std::size_t i = 0; i < args.variants.size(); ++i) {
+    RunOptions options;
+    options.output_dir = out_root / args.variants[i];
+    options.quiet = args.quiet;
+    if (!args.quiet) std::cerr << "variant " << args.variants[i] << ":\n";
+    runs.emplace_back(args.variants[i], RunPipeline(loaded[i].spec, *loaded[i].registry, options));
+    if (runs.back().second.status != "ok") {
+      PrintOutcome(runs.back().second);
+      return ExitCodeOf(runs.back().second);
+    }
+  }
+  // Rows: every metric any variant reported, plus each node's time; columns: the variants.
+  std::map<std::string, std::map<std::string, std::string>> table;
+  std::vector<std::string> rows;
+  auto add = [&](const std::string& row, const std::string& variant, const std::string& value) {
+    if (!table.count(row)) rows.push_back(row);
+    table[row][variant] = value;
+  };
+  nlohmann::json json;
+  for (const auto& [variant, s] : runs) {
+    for (const auto& n : s.nodes) {
+      for (const auto& [name, m] : n.metrics) {
+        add(n.id + "." + name + (m.unit.empty() || m.unit == "count" ? "" : " [" + m.unit + "]"), variant,
+            fmt::format("{:.4g}", m.value));
+        json[variant][n.id][name] = m.value;
+      }
+    }
+    for (const auto& n : s.nodes) {
+      add(n.id + " busy [s]", variant, fmt::format("{:.3f}", n.busy_seconds));
+      json[variant][n.id]["busy_seconds"] = n.busy_seconds;
+    }
+    add("wall [s]", variant, fmt::format("{:.2f}", s.wall_seconds));
+  }
+  std::size_t width = 6;
+  for (const auto& r : rows) width = std::max(width, r.size());
+  std::cout << fmt::format("{:<{}}", "metric", width);
+  for (const auto& v : args.variants) std::cout << fmt::format("  {:>14}", v);
+  std::cout << "\n";
+  for (const auto& r : rows) {
+    std::cout << fmt::format("{:<{}}", r, width);
+    for (const auto& v : args.variants) {
+      auto it = table[r].find(v);
+      std::cout << fmt::format("  {:>14}", it == table[r].end() ? "-" : it->second);
+    }
+    std::cout << "\n";
+  }
+  fs::create_directories(out_root);
+  std::ofstream(out_root / "compare.json") << json.dump(2) << "\n";
+  std::cout << "side-by-side figures: " << (out_root / "compare.json").string() << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddRunCommands(CLI::App& app, Command* run) {
+  auto run_args = std::make_shared<RunArgs>();
+  auto* run_cmd = app.add_subcommand("run", "run a pipeline");
+  run_args->pipeline.AddTo(run_cmd);
+  run_cmd->add_option("--out", run_args->out, "output directory (default out/<pipeline name>)");
+  run_cmd->add_flag("--quiet,-q", run_args->quiet, "no progress lines");
+  run_cmd->callback([run, run_args] {
+    *run = [run_args] {
+      auto loaded = LoadPipeline(run_args->pipeline);
+      RunOptions options;
+      options.output_dir = run_args->out.empty() ? DefaultOutputDir(run_args->pipeline.file) : fs::path(run_args->out);
+      options.quiet = run_args->quiet;
+      std::signal(SIGINT, OnInterrupt);
+      const auto summary = RunPipeline(loaded.spec, *loaded.registry, options);
+      PrintOutcome(summary);
+      return ExitCodeOf(summary);
+    };
+  });
+
+  auto validate_args = std::make_shared<PipelineArgs>();
+  auto* validate_cmd = app.add_subcommand("validate", "check a pipeline without running it (every error at once)");
+  validate_args->AddTo(validate_cmd);
+  validate_cmd->callback([run, validate_args] {
+    *run = [validate_args] {
+      auto loaded = LoadPipeline(*validate_args);
+      for (const auto& v : VariantNames(loaded.spec)) LoadPipeline(*validate_args, v);
+      std::cout << fmt::format("{}: valid ({} nodes, {} variants)\n", validate_args->file, loaded.spec.nodes.size(),
+                               VariantNames(loaded.spec).size());
+      return kExitOk;
+    };
+  });
+
+  auto compare_args = std::make_shared<CompareArgs>();
+  auto* compare_cmd = app.add_subcommand("compare", "run variants of a pipeline on the same input; metrics side by side");
+  compare_args->pipeline.AddTo(compare_cmd, /*with_variant=*/false);
+  compare_cmd->add_option("--variants", compare_args->variants, "variant names, comma-separated ('base' = as written)")
+      ->delimiter(',')
+      ->required();
+  compare_cmd->add_option("--out", compare_args->out, "output directory (default out/<pipeline name>/compare)");
+  compare_cmd->add_flag("--quiet,-q", compare_args->quiet, "no progress lines");
+  compare_cmd->callback([run, compare_args] { *run = [compare_args] { return Compare(*compare_args); }; });
+}
+
+}  // namespace combmap::cli

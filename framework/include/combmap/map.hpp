@@ -1,0 +1,39 @@
+#pragma once
+// The comb map of one side (METHOD §3): cells as vertices, Delaunay neighbours as edges.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+#include "combmap/belief.hpp"
+#include "combmap/cell_observation.hpp"
+
+namespace combmap {
+
+struct Cell {
+  std::int64_t id = 0;  // stable across updates
+  Eigen::Vector2d position_mm{0, 0};
+  Eigen::Matrix2d position_covariance_mm2 = Eigen::Matrix2d::Zero();
+  double radius_mm = 0;
+  Descriptor descriptor{};
+  Belief belief;
+  double last_observed_days = 0;
+  ObservationClass last_observed_class = ObservationClass::kOther;
+  int observations = 0;
+  // Running mean and variance (Welford) of the cosine distances of this cell's matches.
+  int matched_distances = 0;
+  double matched_distance_mean = 0;
+  double matched_distance_m2 = 0;
+};
+
+struct CombMap {
+  int side = 0;
+  double time_days = 0;      // time of the last scan merged into it
+  std::int64_t scans = 0;    // number of scans merged
+  std::int64_t next_cell_id = 0;
+  std::vector<Cell> cells;
+  std::vector<std::pair<std::int64_t, std::int64_t>> edges;  // cell ids, a < b
+};
+
+}  // namespace combmap

@@ -1,0 +1,95 @@
+#pragma once
+// A pipeline as written in YAML, and its validation.
+//
+//   version: 1
+//   plugin_path: [../build/plugins]   # optional, relative to this file
+//   max_in_flight: 8                  # tiles in the graph at once
+//   nodes:
+//     - id: gantry
+//       stage: gantry.sim
+//       params: {days: 2}
+//     - id: detect
+//       stage: detect.cht
+//       inputs: {tile: gantry/tile}
+//       concurrency: 2
+//   variants:                          # alternatives for a node, for `combmap compare`
+//     detect:
+//       yolo: {stage: detect.yolo, params: {confidence: 0.4}}
+//
+// Parsing and validation collect every error with file:line:column before anything runs.
+
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "combmap/diagnostics.hpp"
+#include "combmap/plugin.hpp"
+
+namespace combmap {
+
+class PluginRegistry;
+
+struct PortRef {
+  std::string node;
+  std::string port;
+  SourceLocation where;
+};
+
+struct NodeSpec {
+  std::string id;
+  std::string stage;
+  std::vector<ParamSource> params;  // the file's map, then each --set
+  std::map<std::string, PortRef> inputs;
+  std::map<std::string, SourceLocation> input_locations;  // of the input port names
+  int concurrency = 1;
+  std::string variant;  // the variant in use, empty for the node as written
+  SourceLocation where, stage_where, concurrency_where;
+};
+
+struct VariantSpec {
+  std::string node_id;
+  std::string name;
+  std::string stage;
+  YAML::Node params;
+  int concurrency = 0;  // 0: keep the node's
+  SourceLocation where;
+};
+
+struct PipelineSpec {
+  std::filesystem::path file;  // where it was read from ("" for text)
+  int version = 1;
+  std::vector<std::filesystem::path> plugin_path;  // resolved against the file's directory
+  int max_in_flight = 8;
+  std::vector<NodeSpec> nodes;
+  std::vector<VariantSpec> variants;
+
+  const NodeSpec* FindNode(const std::string& id) const;
+  NodeSpec* FindNode(const std::string& id);
+  std::filesystem::path directory() const;
+};
+
+inline constexpr int kPipelineVersion = 1;
+
+// Structure, keys and types of the file; stages and ports are checked by ValidatePipeline.
+PipelineSpec ParsePipelineFile(const std::filesystem::path& file, Diagnostics* diagnostics);
+PipelineSpec ParsePipelineText(const std::string& yaml, const std::string& file_label, Diagnostics* diagnostics);
+
+// `--set node.param=value`: the value is YAML ("3", "clahe", "[1, 2]").
+void ApplyOverride(PipelineSpec* spec, const std::string& assignment, Diagnostics* diagnostics);
+// Replaces each node that has a variant of this name by that variant.
+void ApplyVariant(PipelineSpec* spec, const std::string& variant, Diagnostics* diagnostics);
+std::vector<std::string> VariantNames(const PipelineSpec& spec);
+
+// Stages, parameters, ports, types, producers, cycles, concurrency: every error at once.
+void ValidatePipeline(const PipelineSpec& spec, const PluginRegistry& registry, Diagnostics* diagnostics);
+
+// Node ids in an order where every producer comes before its consumers. Precondition: valid.
+std::vector<std::string> TopologicalOrder(const PipelineSpec& spec);
+
+// The pipeline with every parameter's effective value: what a run actually used.
+YAML::Node EffectivePipeline(const PipelineSpec& spec, const PluginRegistry& registry);
+
+}  // namespace combmap

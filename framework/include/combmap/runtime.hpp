@@ -1,0 +1,78 @@
+#pragma once
+// Runs a validated pipeline on a oneTBB flow graph.
+//
+// One flow-graph node per stage, with its concurrency from YAML (default 1). The source is an
+// input_node followed by a limiter_node: at most max_in_flight source messages are inside the
+// graph at once, so memory stays flat however long the input. In front of each stage a keyed
+// gate joins the inputs of one message key (never by arrival order) and admits keys in source
+// order; scan boundaries wait until every earlier key has left the stage, so EndOfScan and
+// EndOfStream always follow that scan's tiles. The first exception stops the run; it is
+// reported with stage id, message key and reason, and every stage is closed (sinks flush).
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <iosfwd>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "combmap/metrics.hpp"
+#include "combmap/pipeline.hpp"
+#include "combmap/registry.hpp"
+
+namespace combmap {
+
+struct RunOptions {
+  std::filesystem::path output_dir = "out";
+  bool quiet = false;        // no progress lines
+  std::ostream* progress = nullptr;  // default std::cerr
+  double progress_interval_s = 1.0;
+  bool write_files = true;   // effective pipeline + run summary into output_dir
+};
+
+struct NodeSummary {
+  std::string id;
+  std::string stage;
+  std::string variant;
+  int concurrency = 1;
+  std::int64_t calls = 0;    // Process/EndOfScan/EndOfStream calls
+  std::int64_t skipped = 0;  // keys with a required input empty
+  std::int64_t packets_out = 0;
+  double busy_seconds = 0;
+  double max_call_seconds = 0;
+  std::map<std::string, Metric> metrics;
+};
+
+struct RunError {
+  std::string node;
+  std::string stage;
+  std::string key;
+  std::string reason;
+  std::string ToString() const;  // "stage 'detect' (detect.cht) failed on scan 3 tile 7: reason"
+};
+
+struct RunSummary {
+  std::string status = "ok";  // ok | failed | interrupted
+  std::optional<RunError> error;
+  double wall_seconds = 0;
+  std::int64_t messages_done = 0;  // source messages that left the graph
+  std::int64_t peak_in_flight = 0;
+  std::vector<NodeSummary> nodes;
+  std::filesystem::path output_dir;
+  const NodeSummary* FindNode(const std::string& id) const;
+};
+
+// Set by the CLI's SIGINT handler: the source stops, what is in flight finishes, sinks flush.
+void RequestStop();
+bool StopRequested();
+void ClearStopRequest();
+
+// Builds every stage (throws ValidationError / PluginError), runs to the end and returns what
+// happened. Writes `effective_pipeline.yaml` and `run_summary.json` into output_dir unless told not to.
+RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options);
+
+void WriteRunSummaryJson(const RunSummary& summary, const std::filesystem::path& file);
+
+}  // namespace combmap

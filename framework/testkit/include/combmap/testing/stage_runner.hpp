@@ -1,0 +1,86 @@
+#pragma once
+// Feeds a single stage in a unit test, the way the runtime would, without a pipeline:
+//
+//   combmap::testing::StageRunner runner("detect.cht", "min_distance_mm: 2.5");
+//   auto out = runner.Process({0, 3}, {{"tile", combmap::Packet::Make(tile)}});
+//   const auto* detections = out.Get<combmap::Detections>("detections");
+//
+// The stage is loaded from its plugin through the registry (the build's plugin directory plus
+// any extra directories), so a test exercises the same .so a pipeline would.
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "combmap/registry.hpp"
+
+namespace combmap::testing {
+
+// What a stage emitted for one call, by output port.
+struct Emitted {
+  MessageKey key;
+  std::map<std::string, std::vector<Packet>> by_port;
+  std::optional<ScanBoundary> boundary;  // sources: this item was the end of a scan
+
+  template <class T>
+  const T* Get(const std::string& port, std::size_t i = 0) const {
+    auto it = by_port.find(port);
+    return it == by_port.end() || it->second.size() <= i ? nullptr : it->second[i].template Get<T>();
+  }
+  std::size_t Count(const std::string& port) const {
+    auto it = by_port.find(port);
+    return it == by_port.end() ? 0 : it->second.size();
+  }
+};
+
+class StageRunner {
+ public:
+  // Throws ValidationError for bad params and PluginError for load problems, as a run would.
+  explicit StageRunner(const std::string& stage, const std::string& params_yaml = "",
+                       std::vector<std::filesystem::path> extra_plugin_dirs = {},
+                       std::filesystem::path output_dir = {});
+  ~StageRunner();
+
+  const StageContract& contract() const { return *contract_; }
+  StageBase& stage() { return *stage_; }
+  MetricsRecorder& metrics() { return metrics_; }
+  const std::filesystem::path& output_dir() const { return output_dir_; }
+
+  // Transforms and sinks.
+  Emitted Process(MessageKey key, const std::map<std::string, std::vector<Packet>>& inputs);
+  Emitted Process(MessageKey key, const std::map<std::string, Packet>& inputs);
+  Emitted EndOfScan(const ScanBoundary& boundary);
+  Emitted EndOfStream();
+  // Sources: every item until the stream ends (or max_items).
+  std::vector<Emitted> Drain(std::size_t max_items = 1000000);
+  void Close();
+
+ private:
+  Emitted Collect(MessageKey key, Outputs& out) const;
+
+  std::unique_ptr<PluginRegistry> registry_;
+  const StageContract* contract_ = nullptr;
+  MetricsRecorder metrics_;
+  std::filesystem::path output_dir_;
+  bool own_output_dir_ = false;
+  StageHandle stage_;
+  bool closed_ = false;
+};
+
+// A fresh empty directory under the system temp dir, removed by the destructor.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// The build's directory of test-only plugins (deliberately broken ones included).
+std::filesystem::path TestPluginDir(const std::string& name);
+
+}  // namespace combmap::testing

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs every Debian package combmap needs. Idempotent: runs `apt-get update` once,
+# then installs only what is missing. Run as root (or through sudo).
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake ninja-build pkg-config git
+  # C++ libraries
+  libopencv-dev libeigen3-dev libyaml-cpp-dev libboost-dev libboost-filesystem-dev
+  libtbb-dev libfmt-dev doctest-dev libcli11-dev nlohmann-json3-dev
+  # ROS 1 (file-level bags, live publishing, RViz) — see ../shared/notes/ros1-on-debian.md
+  librosbag-storage-dev libsensor-msgs-dev libgeometry-msgs-dev libvisualization-msgs-dev
+  libstd-msgs-dev libcv-bridge-dev libroscpp-dev libtf2-msgs-dev
+  python3-rosbag python3-roslaunch rosout python3-rostopic python3-rosnode
+  python3-visualization-msgs rviz xvfb x11-utils imagemagick
+  # training and reference scripts (Debian's interpreter: /usr/bin/python3)
+  python3-torch python3-torchvision python3-onnx python3-opencv python3-numpy python3-yaml
+  libopenblas0-pthread
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]} == 0)); then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+$SUDO apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

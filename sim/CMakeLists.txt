@@ -1,0 +1,36 @@
+# combmap_sim: the hive simulator (comb lattice, colony biology, gantry scans, IR tile rendering).
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(fmt REQUIRED)
+
+add_library(combmap_sim SHARED
+  src/options.cpp
+  src/comb.cpp
+  src/biology.cpp
+  src/gantry.cpp
+  src/render.cpp
+  src/simulator.cpp)
+add_library(combmap::sim ALIAS combmap_sim)
+target_include_directories(combmap_sim PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_compile_features(combmap_sim PUBLIC cxx_std_20)
+target_link_libraries(combmap_sim
+  PUBLIC combmap::framework opencv_core Eigen3::Eigen
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_calib3d fmt::fmt)
+
+if(COMBMAP_BUILD_TESTS)
+  find_package(doctest REQUIRED)
+  file(GLOB combmap_sim_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
+  add_executable(combmap_test_sim ${combmap_sim_test_sources})
+  target_link_libraries(combmap_test_sim PRIVATE combmap::sim doctest::doctest opencv_imgproc)
+  add_test(NAME sim COMMAND combmap_test_sim)
+endif()
+
+if(COMBMAP_BUILD_BENCH)
+  add_executable(combmap_bench_render bench/render_bench.cpp)
+  target_link_libraries(combmap_bench_render PRIVATE combmap::sim opencv_imgcodecs)
+  # Renders a tile next to a downscaled real tile: docs/simulator-vs-real.png.
+  add_executable(combmap_sim_compare bench/compare_figure.cpp)
+  target_link_libraries(combmap_sim_compare PRIVATE combmap::sim opencv_imgproc opencv_imgcodecs)
+endif()

@@ -1,0 +1,85 @@
+#pragma once
+// The hive simulator: comb lattice, colony biology over days, gantry scans with odometry
+// errors, and IR tile rendering with full ground truth. Deterministic from the seed: the same
+// options give the same bytes, whatever the order or thread in which tiles are rendered.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "combmap/ground_truth.hpp"
+#include "combmap/sim/comb.hpp"
+#include "combmap/sim/options.hpp"
+#include "combmap/tile.hpp"
+
+namespace combmap::sim {
+
+// The biological state of one cell on one day.
+struct CellState {
+  TrueCellContent content = TrueCellContent::kEmpty;
+  int day_in_stage = 0;  // 0-based days in the current stage (storage states: days in that state)
+};
+
+struct PlannedTile {
+  int tile_index = 0;  // along the snake path
+  int grid_row = 0;
+  int grid_col = 0;
+  double time_days = 0;
+  Eigen::Vector2d true_position_mm{0, 0};
+  Eigen::Vector2d odometry_position_mm{0, 0};
+  bool missing = false;  // the gantry skipped it; a source should not emit it
+};
+
+struct ScanPlan {
+  std::int64_t scan_id = 0;
+  int side = 0;
+  double time_days = 0;  // start of the scan
+  Eigen::Vector2d odometry_offset_mm{0, 0};  // this scan's common odometry error
+  std::vector<PlannedTile> tiles;            // in snake order, tiles[j].tile_index == j
+};
+
+// The tile grid of one side.
+struct TileGrid {
+  int rows = 0, cols = 0;
+  std::vector<PlannedTile> tiles;  // snake order, true positions only
+};
+
+// Extra per-pixel truth, for tests and evaluation.
+struct TileExtras {
+  cv::Mat bee_mask;  // CV_8UC1, 255 where a bee body covers the pixel (before distortion)
+};
+
+class HiveSimulator {
+ public:
+  // Throws std::invalid_argument naming the field on bad options.
+  explicit HiveSimulator(const SimulatorOptions& options);
+  ~HiveSimulator();
+  HiveSimulator(const HiveSimulator&) = delete;
+  HiveSimulator& operator=(const HiveSimulator&) = delete;
+
+  const SimulatorOptions& options() const { return options_; }
+  int num_sides() const { return options_.gantry.num_sides; }
+  const Comb& comb(int side) const;
+  TileGrid Grid(int side) const;
+
+  // Every scan of the season, sorted by time (scan ids count up from 0).
+  std::vector<ScanPlan> PlanScans() const;
+
+  // Image and ground truth of one tile. Thread-safe; depends only on the options and
+  // (plan.scan_id, tile_index).
+  Tile RenderTile(const ScanPlan& plan, int tile_index, TileExtras* extras = nullptr) const;
+
+  // State on floor(time_days); valid for 0 <= time_days < season_days + 1.
+  CellState StateAt(int side, std::int64_t cell_id, double time_days) const;
+  // All cells of a side (in Comb::cells order) on floor(time_days).
+  std::vector<CellState> StatesAt(int side, double time_days) const;
+
+ private:
+  struct Impl;
+  SimulatorOptions options_;
+  std::unique_ptr<const Impl> impl_;
+};
+
+}  // namespace combmap::sim

@@ -1,0 +1,513 @@
+// IR tile rendering. Everything is drawn straight into the 1920 x 1080 tile in pixel units:
+// a brightness layer L, a texture-amplitude layer A (how strongly the fine hive-frame texture
+// modulates L: porous caps and pollen a lot, honey and liquid little), a bee-body mask and a wing
+// alpha layer. One fused pass composes them; then lens distortion, defocus blur, exposure,
+// illumination gradient, vignetting, sensor noise and a JPEG round trip. Only cells and bees
+// that touch the tile are drawn. Textures live in the hive frame, so overlapping tiles and
+// later scans see the same wax.
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <array>
+
+#include <Eigen/Geometry>
+
+#include "internal.hpp"
+
+namespace combmap::sim::detail {
+namespace {
+
+constexpr int kShift = 4;  // sub-pixel bits of OpenCV drawing
+constexpr double kFix = 1 << kShift;
+constexpr int kLine = cv::LINE_AA;
+
+// Grey levels before exposure, chosen against the Scanning Bee IR tiles: wax walls light,
+// open cells dark, caps light, bees mid-grey with dark bands.
+constexpr int kWaxLevel = 168, kWoodLevel = 92, kHousingLevel = 48;
+
+struct View {
+  Eigen::Vector2d cam;  // true camera position, mm
+  double s;             // mm per px
+  int W, H;
+  Eigen::Vector2d Px(const Eigen::Vector2d& p_mm) const {
+    return (p_mm - cam) / s + Eigen::Vector2d(W * 0.5, H * 0.5);
+  }
+  cv::Point Fix(const Eigen::Vector2d& p_mm) const {
+    const Eigen::Vector2d q = Px(p_mm) * kFix;
+    return {static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))};
+  }
+  int FixLen(double mm) const { return std::max(1, static_cast<int>(std::lround(mm / s * kFix))); }
+  int PxLen(double mm) const { return std::max(1, static_cast<int>(std::lround(mm / s))); }
+};
+
+struct Canvas {
+  View v;
+  cv::Mat L, A, M, wing;  // CV_8UC1 each
+};
+
+void FillPoly(cv::Mat& img, const std::vector<cv::Point>& pts, int value) {
+  const cv::Point* p = pts.data();
+  const int n = static_cast<int>(pts.size());
+  cv::fillPoly(img, &p, &n, 1, cv::Scalar(value), kLine, kShift);
+}
+
+// A hexagon with rounded corners (30 % hexagon, 70 % incircle), as a cell
+// opening looks: inradius r_mm, one corner towards `orientation`.
+std::vector<cv::Point> RoundedHex(const View& v, const Eigen::Vector2d& c, double r_mm, double orientation) {
+  const int n = r_mm / v.s > 30 ? 36 : 18;
+  std::vector<cv::Point> pts(n);
+  for (int i = 0; i < n; ++i) {
+    const double t = 2 * kPi * i / n;
+    const double d = std::fmod(t, kPi / 3) - kPi / 6;  // angle from the nearest wall's normal
+    const double R = r_mm * (0.3 / std::cos(d) + 0.7);
+    pts[i] = v.Fix(c + R * Eigen::Vector2d(std::cos(t + orientation - kPi / 6), std::sin(t + orientation - kPi / 6)));
+  }
+  return pts;
+}
+
+void Ellipse(cv::Mat& img, const View& v, const Eigen::Vector2d& c, double a_mm, double b_mm, double angle, int value) {
+  cv::ellipse(img, v.Fix(c), cv::Size(v.FixLen(a_mm), v.FixLen(b_mm)), angle * 180 / kPi, 0, 360, cv::Scalar(value),
+              cv::FILLED, kLine, kShift);
+}
+
+void Circle(cv::Mat& img, const View& v, const Eigen::Vector2d& c, double r_mm, int value) {
+  cv::circle(img, v.Fix(c), v.FixLen(r_mm), cv::Scalar(value), cv::FILLED, kLine, kShift);
+}
+
+int Level(double x) { return std::clamp(static_cast<int>(std::lround(x)), 0, 255); }
+
+// One cell, drawn by its content. The look (orientation of an egg, glint positions, pollen
+// tone) is seeded by the cell id only, so a cell looks alike in every tile and scan.
+void DrawCell(Canvas& cv_, const Cell& cell, const CellState& st, std::uint64_t seed, const BiologyOptions& bio) {
+  const View& v = cv_.v;
+  Rng look(StreamSeed({seed, kTagCellLook, static_cast<std::uint64_t>(cell.id)}));
+  const double jit = look.Normal(), ang = look.Uniform(0, 2 * kPi);
+  const Eigen::Vector2d off(look.Normal(0, 0.12), look.Normal(0, 0.12));
+  const double r = cell.radius_mm;
+  const Eigen::Vector2d& c = cell.centre_mm;
+  auto hex = [&](double f, int level, int amp) {
+    const auto pts = RoundedHex(v, c, r * f, cell.orientation_rad);
+    FillPoly(cv_.L, pts, level);
+    if (amp >= 0) FillPoly(cv_.A, pts, amp);
+  };
+  auto open_cell = [&] {  // deep and dark; the lit inner wall and the bottom show a little
+    hex(1.0, 60, 6);
+    hex(0.86, 36, -1);
+    Circle(cv_.L, v, c + 0.1 * r * Eigen::Vector2d(std::cos(ang), std::sin(ang)), 0.55 * r, 27);
+    Circle(cv_.L, v, c, 0.2 * r, 42);
+  };
+  switch (st.content) {
+    case TrueCellContent::kEmpty:
+      open_cell();
+      break;
+    case TrueCellContent::kEgg: {
+      open_cell();
+      // Upright when laid, tilting over the next days until it lies on the bottom.
+      const double len = st.day_in_stage == 0 ? 0.22 : (st.day_in_stage == 1 ? 0.5 : 0.75);
+      Ellipse(cv_.L, v, c + off, len, 0.2, ang, 232);
+      break;
+    }
+    case TrueCellContent::kWorkerLarva:
+    case TrueCellContent::kDroneLarva: {
+      open_cell();
+      const double days = st.content == TrueCellContent::kWorkerLarva ? bio.worker_larva_days : bio.drone_larva_days;
+      const double g = std::min(1.0, (st.day_in_stage + 1) / std::max(1.0, days));
+      const double rc = r * (0.16 + 0.34 * g), th = r * (0.16 + 0.5 * g);
+      const cv::Size axes(v.FixLen(rc), v.FixLen(rc * 0.92));
+      cv::ellipse(cv_.L, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 0, 300, cv::Scalar(214), v.PxLen(th), kLine, kShift);
+      cv::ellipse(cv_.L, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 60, 180, cv::Scalar(226),
+                  std::max(1, v.PxLen(th * 0.3)), kLine, kShift);  // glossy highlight
+      cv::ellipse(cv_.A, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 0, 300, cv::Scalar(10), v.PxLen(th), kLine, kShift);
+      break;
+    }
+    case TrueCellContent::kPollen:
+      hex(1.0, 70, 8);
+      hex(0.9, Level(118 + 16 * jit), 45);
+      break;
+    case TrueCellContent::kNectar: {
+      hex(1.0, 64, 4);
+      hex(0.9, 46, -1);
+      Circle(cv_.L, v, c, 0.6 * r, 39);
+      // Liquid surface: a meniscus rim and a few specular glints towards the light.
+      cv::ellipse(cv_.L, v.Fix(c), cv::Size(v.FixLen(0.8 * r), v.FixLen(0.8 * r)), -120 + 20 * jit, -50, 50,
+                  cv::Scalar(110), std::max(1, v.PxLen(0.05 * r)), kLine, kShift);
+      const int glints = 1 + look.UniformInt(3);
+      for (int k = 0; k < glints; ++k) {
+        const double a = -2.1 + look.Normal(0, 0.6), d = look.Uniform(0.45, 0.85) * r;
+        Circle(cv_.L, v, c + d * Eigen::Vector2d(std::cos(a), std::sin(a)), look.Uniform(0.04, 0.09) * r, 250);
+      }
+      break;
+    }
+    case TrueCellContent::kHoney: {
+      const auto pts = RoundedHex(v, c, r * 1.1, cell.orientation_rad);  // flat caps fill the cell
+      FillPoly(cv_.L, pts, Level(198 + 8 * jit));
+      FillPoly(cv_.A, pts, 8);
+      cv::polylines(cv_.L, pts, true, cv::Scalar(170), std::max(1, v.PxLen(0.12)), kLine, kShift);
+      break;
+    }
+    case TrueCellContent::kWorkerCapped:
+      hex(1.14, 138, 20);  // shadowed seam between neighbouring caps
+      hex(1.0, Level(176 + 8 * jit), 30);
+      hex(0.75, Level(186 + 8 * jit), -1);
+      Circle(cv_.L, v, c + 0.3 * off, 0.4 * r, Level(196 + 8 * jit));
+      break;
+    case TrueCellContent::kDroneCapped:
+      hex(1.14, 138, 20);
+      hex(1.04, Level(180 + 8 * jit), 30);
+      hex(0.8, Level(194 + 8 * jit), -1);
+      Circle(cv_.L, v, c + 0.3 * off, 0.5 * r, Level(208 + 8 * jit));
+      Circle(cv_.L, v, c + 0.5 * off, 0.22 * r, Level(222 + 6 * jit));
+      break;
+  }
+}
+
+// A worker bee seen from above: head, thorax, striped abdomen, folded translucent wings, legs
+// and antennae. Local frame: x towards the head, y to the bee's side; k scales a 13 mm bee.
+void DrawBee(Canvas& cv_, const Bee& bee) {
+  const View& v = cv_.v;
+  const double k = bee.length_mm / 13.0;
+  const Eigen::Matrix2d R = Eigen::Rotation2Dd(bee.heading).toRotationMatrix();
+  auto P = [&](double x, double y) -> Eigen::Vector2d { return bee.centre_mm + R * Eigen::Vector2d(x * k, y * k); };
+  const double h = bee.heading;
+  const int tone = Level(8 * bee.tone);
+
+  // Legs and antennae first: the body hides their roots.
+  const int leg_px = std::max(1, v.PxLen(0.15 * k));
+  for (int sgn : {-1, 1}) {
+    const std::array<std::array<double, 6>, 3> legs = {{{2.6, 0.8, 3.6, 2.6, 4.6, 3.2},
+                                                        {1.9, 0.9, 1.6, 3.0, 0.6, 4.0},
+                                                        {1.2, 0.8, -0.6, 2.8, -2.4, 4.0}}};
+    for (const auto& l : legs) {
+      std::vector<cv::Point> pts = {v.Fix(P(l[0], sgn * l[1])), v.Fix(P(l[2], sgn * l[3])), v.Fix(P(l[4], sgn * l[5]))};
+      cv::polylines(cv_.L, pts, false, cv::Scalar(62), leg_px, kLine, kShift);
+    }
+    std::vector<cv::Point> ant = {v.Fix(P(5.1, sgn * 0.4)), v.Fix(P(6.2, sgn * 1.1)), v.Fix(P(7.0, sgn * 2.0))};
+    cv::polylines(cv_.L, ant, false, cv::Scalar(45), std::max(1, v.PxLen(0.12 * k)), kLine, kShift);
+  }
+  // Body parts: into L, the texture amplitude (hairs) and the body mask; no wing over them.
+  struct Part { double x, a, b; int level, amp; };
+  const std::array<Part, 3> parts = {{{-2.6, 3.9, 2.25, 152 + tone, 16}, {1.9, 1.9, 1.85, 112 + tone, 34}, {4.3, 1.05, 1.6, 68, 12}}};
+  for (const auto& p : parts) {
+    Ellipse(cv_.L, v, P(p.x, 0), p.a * k, p.b * k, h, Level(p.level));
+    Ellipse(cv_.A, v, P(p.x, 0), p.a * k, p.b * k, h, p.amp);
+    Ellipse(cv_.M, v, P(p.x, 0), p.a * k, p.b * k, h, 255);
+    Ellipse(cv_.wing, v, P(p.x, 0), p.a * k, p.b * k, h, 0);
+  }
+  // Abdomen bands: dark tergite edges, polygons clipped to the abdomen ellipse.
+  const double ax = -2.6, aa = 3.9, ab = 2.25;
+  for (double t0 : {-0.66, -0.36, -0.06, 0.24}) {
+    const double t1 = t0 + 0.13;
+    std::vector<cv::Point> pts;
+    for (int i = 0; i <= 4; ++i) {
+      const double t = t0 + (t1 - t0) * i / 4;
+      pts.push_back(v.Fix(P(ax + t * aa, -ab * std::sqrt(std::max(0.0, 1 - t * t)))));
+    }
+    for (int i = 4; i >= 0; --i) {
+      const double t = t0 + (t1 - t0) * i / 4;
+      pts.push_back(v.Fix(P(ax + t * aa, ab * std::sqrt(std::max(0.0, 1 - t * t)))));
+    }
+    FillPoly(cv_.L, pts, Level(96 + tone));
+  }
+  Ellipse(cv_.L, v, P(-6.2, 0), 0.35 * k, 0.3 * k, h, 60);  // tip
+  for (int sgn : {-1, 1}) Ellipse(cv_.L, v, P(4.25, sgn * 1.15), 0.75 * k, 0.42 * k, h, 40);  // eyes
+  // Wings, folded over the abdomen (a little spread on some bees).
+  for (int sgn : {-1, 1}) {
+    const double wa = h + kPi + sgn * (0.12 + bee.wing_spread);
+    const Eigen::Vector2d root = P(1.2, sgn * 0.9);
+    const Eigen::Vector2d centre = root + 3.6 * k * Eigen::Vector2d(std::cos(wa), std::sin(wa));
+    Ellipse(cv_.wing, v, centre, 3.8 * k, 1.25 * k, wa, 110);
+  }
+}
+
+// Periodic band-limited noise (spectral synthesis), mean 128, sd ~40.
+cv::Mat SpectralNoise(int n, std::uint64_t seed, double min_wavelength, double max_wavelength, double beta) {
+  Rng rng(seed);
+  cv::Mat white(n, n, CV_32F);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) white.at<float>(y, x) = static_cast<float>(rng.Normal());
+  cv::Mat spec;
+  cv::dft(white, spec, cv::DFT_COMPLEX_OUTPUT);
+  const double f_hi = n / min_wavelength, f_lo = n / max_wavelength;
+  for (int y = 0; y < n; ++y) {
+    const double fy = std::min(y, n - y);
+    for (int x = 0; x < n; ++x) {
+      const double fx = std::min(x, n - x), f = std::hypot(fx, fy);
+      const double w = f < 0.5 ? 0 : std::pow(f, -beta / 2) * std::exp(-(f / f_hi) * (f / f_hi)) * (1 - std::exp(-(f / f_lo) * (f / f_lo)));
+      spec.at<cv::Vec2f>(y, x) *= static_cast<float>(w);
+    }
+  }
+  cv::Mat real;
+  cv::dft(spec, real, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+  cv::Scalar mean, sd;
+  cv::meanStdDev(real, mean, sd);
+  cv::Mat out;
+  real.convertTo(out, CV_8U, 40.0 / std::max(1e-9, sd[0]), 128 - 40.0 * mean[0] / std::max(1e-9, sd[0]));
+  return out;
+}
+
+}  // namespace
+
+Renderer::Renderer(const SimulatorOptions& o) : o_(o) {
+  const auto seed = static_cast<std::uint64_t>(o.seed);
+  auto mips = [](cv::Mat base, int levels) {
+    std::vector<cv::Mat> out{base};
+    for (int i = 1; i < levels; ++i) {
+      cv::Mat half;
+      cv::resize(out.back(), half, cv::Size(), 0.5, 0.5, cv::INTER_AREA);  // exact 2x2 means: stays periodic
+      out.push_back(half);
+    }
+    return out;
+  };
+  // Wax: soft mottling from 0.3 mm to 15 mm at 0.05 mm per texel (51.2 mm period).
+  wax_.texel_mm = 0.05;
+  wax_.levels = mips(SpectralNoise(1024, StreamSeed({seed, kTagTexture, 1}), 6, 300, 1.8), 4);
+  // Fine: porous caps, pollen grains, bee hair; 0.14 to 1.6 mm at 0.02 mm per texel.
+  fine_.texel_mm = 0.02;
+  fine_.levels = mips(SpectralNoise(512, StreamSeed({seed, kTagTexture, 2}), 7, 80, 1.2), 5);
+
+  if (o.render.lens_distortion) {
+    const int W = o.render.image_width_px, H = o.render.image_height_px;
+    const cv::Mat K(3, 3, CV_64F, const_cast<double*>(o.render.camera_matrix.data()));
+    const cv::Mat D(1, 5, CV_64F, const_cast<double*>(o.render.distortion_coeffs.data()));
+    std::vector<cv::Point2f> distorted;
+    distorted.reserve(static_cast<std::size_t>(W) * H);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) distorted.emplace_back(static_cast<float>(x), static_cast<float>(y));
+    std::vector<cv::Point2f> ideal;
+    cv::undistortPoints(distorted, ideal, K, D, cv::noArray(), K);
+    map_x_.create(H, W, CV_32F);
+    map_y_.create(H, W, CV_32F);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        map_x_.at<float>(y, x) = ideal[static_cast<std::size_t>(y) * W + x].x;
+        map_y_.at<float>(y, x) = ideal[static_cast<std::size_t>(y) * W + x].y;
+      }
+  }
+
+  // Body area of a 13 mm bee, measured by drawing one; the bee count per scan follows from it.
+  Canvas c{View{{0, 0}, 0.05, 400, 400}, {}, {}, {}, {}};
+  c.L = cv::Mat::zeros(400, 400, CV_8U);
+  c.A = c.L.clone(); c.M = c.L.clone(); c.wing = c.L.clone();
+  DrawBee(c, Bee{{0, 0}, 0, 13, 0, 0});
+  const double a13 = cv::countNonZero(c.M) * 0.05 * 0.05;
+  const double lo = o.render.bee_length_min_mm, hi = o.render.bee_length_max_mm;
+  const double mean_l2 = hi > lo ? (hi * hi * hi - lo * lo * lo) / (3 * (hi - lo)) : lo * lo;
+  mean_bee_area_mm2_ = a13 * mean_l2 / 169.0;
+}
+
+void Renderer::Sample(const Texture& t, const Eigen::Vector2d& top_left_mm, double scale, cv::Mat* out) const {
+  int level = 0;
+  while (level + 1 < static_cast<int>(t.levels.size()) && t.texel_mm * (1 << (level + 1)) <= scale * 1.3) ++level;
+  const cv::Mat& tex = t.levels[level];
+  const double texel = t.texel_mm * (1 << level);
+  const double n = tex.cols;
+  auto wrap = [n](double x) { const double m = std::fmod(x, n); return m < 0 ? m + n : m; };
+  const cv::Matx23d M(scale / texel, 0, wrap(top_left_mm.x() / texel), 0, scale / texel, wrap(top_left_mm.y() / texel));
+  cv::warpAffine(tex, *out, M, cv::Size(o_.render.image_width_px, o_.render.image_height_px),
+                 cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_WRAP);
+}
+
+Eigen::Vector2d Renderer::Distort(const Eigen::Vector2d& p) const {
+  const auto& K = o_.render.camera_matrix;
+  const auto& D = o_.render.distortion_coeffs;
+  const double x = (p.x() - K[2]) / K[0], y = (p.y() - K[5]) / K[4];
+  const double r2 = x * x + y * y;
+  const double radial = 1 + D[0] * r2 + D[1] * r2 * r2 + D[4] * r2 * r2 * r2;
+  const double xd = x * radial + 2 * D[2] * x * y + D[3] * (r2 + 2 * x * x);
+  const double yd = y * radial + D[2] * (r2 + 2 * y * y) + 2 * D[3] * x * y;
+  return {xd * K[0] + K[2], yd * K[4] + K[5]};
+}
+
+std::vector<Bee> Renderer::BeesOfScan(const Comb& comb, std::int64_t scan_id) const {
+  const auto& ro = o_.render;
+  std::vector<Bee> bees;
+  if (ro.bee_coverage <= 0) return bees;
+  const Rect_mm region{comb.extent.x0 - 10, comb.extent.y0 - 10, comb.extent.x1 + 10, comb.extent.y1 + 10};
+  const double area = (region.x1 - region.x0) * (region.y1 - region.y0);
+  // Bodies dropped independently cover 1 - exp(-n a / A) of the area: invert for n.
+  const int n = static_cast<int>(std::lround(-std::log(1 - ro.bee_coverage) * area / mean_bee_area_mm2_));
+  Rng rng(StreamSeed({static_cast<std::uint64_t>(o_.seed), kTagBees, static_cast<std::uint64_t>(scan_id)}));
+  bees.reserve(n);
+  for (int i = 0; i < n; ++i) {
+    Bee b;
+    if (rng.Bernoulli(ro.bee_nest_preference)) {  // nurse bees crowd the brood nest
+      const NestEllipse& e = comb.nests[rng.UniformInt(static_cast<int>(comb.nests.size()))];
+      const double rr = std::sqrt(rng.Uniform()), a = rng.Uniform(0, 2 * kPi);
+      b.centre_mm = e.centre_mm + Eigen::Vector2d(rr * e.semi_x_mm * std::cos(a), rr * e.semi_y_mm * std::sin(a));
+    } else {
+      b.centre_mm = {rng.Uniform(region.x0, region.x1), rng.Uniform(region.y0, region.y1)};
+    }
+    b.heading = rng.Uniform(0, 2 * kPi);
+    b.length_mm = rng.Uniform(ro.bee_length_min_mm, ro.bee_length_max_mm);
+    b.wing_spread = rng.Bernoulli(0.25) ? rng.Uniform(0, 0.5) : 0;
+    b.tone = std::clamp(rng.Normal(), -2.0, 2.0);
+    bees.push_back(b);
+  }
+  return bees;
+}
+
+void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::int64_t scan_id, int tile_index,
+                      const Eigen::Vector2d& true_pos, cv::Mat* image, TileGroundTruth* truth, cv::Mat* bee_mask) const {
+  const auto& ro = o_.render;
+  const int W = ro.image_width_px, H = ro.image_height_px;
+  const double s = ro.scale_mm_per_px;
+  const std::uint64_t seed = static_cast<std::uint64_t>(o_.seed);
+  Rng rng(StreamSeed({seed, kTagTile, static_cast<std::uint64_t>(scan_id), static_cast<std::uint64_t>(tile_index)}));
+
+  Canvas c{View{true_pos, s, W, H}, {}, {}, {}, {}};
+  const Eigen::Vector2d top_left = true_pos - Eigen::Vector2d(W * 0.5, H * 0.5) * s;
+  const Rect_mm view{top_left.x(), top_left.y(), top_left.x() + W * s, top_left.y() + H * s};
+
+  // Wax everywhere, then wood and the housing where there is no wax.
+  Sample(wax_, top_left, s, &c.L);
+  c.L.convertTo(c.L, CV_8U, 0.35, kWaxLevel - 0.35 * 128);
+  c.A = cv::Mat(H, W, CV_8U, cv::Scalar(14));
+  c.M = cv::Mat::zeros(H, W, CV_8U);
+  c.wing = cv::Mat::zeros(H, W, CV_8U);
+  auto fill_rect = [&](const Rect_mm& r, int level, int amp) {
+    const cv::Point a = c.v.Fix({r.x0, r.y0}), b = c.v.Fix({r.x1, r.y1});
+    std::vector<cv::Point> pts = {a, {b.x, a.y}, b, {a.x, b.y}};
+    const cv::Point* p = pts.data();
+    const int n = 4;
+    cv::fillPoly(c.L, &p, &n, 1, cv::Scalar(level), cv::LINE_8, kShift);
+    cv::fillPoly(c.A, &p, &n, 1, cv::Scalar(amp), cv::LINE_8, kShift);
+  };
+  const double big = 1e4;
+  const Rect_mm& e = comb.extent;
+  for (const Rect_mm& r : {Rect_mm{-big, -big, big, e.y0}, Rect_mm{-big, e.y1, big, big}, Rect_mm{-big, e.y0, e.x0, e.y1},
+                           Rect_mm{e.x1, e.y0, big, e.y1}})
+    if (r.x0 < view.x1 && r.x1 > view.x0 && r.y0 < view.y1 && r.y1 > view.y0) fill_rect(r, kHousingLevel, 20);
+  for (std::size_t k = 0; k < comb.frames.size(); ++k) {
+    const Rect_mm& f = comb.frames[k];
+    const Rect_mm& in = comb.interiors[k];
+    for (const Rect_mm& r : {Rect_mm{f.x0, f.y0, f.x1, in.y0}, Rect_mm{f.x0, in.y1, f.x1, f.y1}, Rect_mm{f.x0, in.y0, in.x0, in.y1},
+                             Rect_mm{in.x1, in.y0, f.x1, in.y1}})
+      if (r.x1 > r.x0 && r.y1 > r.y0 && r.x0 < view.x1 && r.x1 > view.x0 && r.y0 < view.y1 && r.y1 > view.y0)
+        fill_rect(r, kWoodLevel, 45);
+  }
+
+  // Cells touching the tile.
+  const double margin = o_.comb.drone_cell_radius_mm * 1.2 + 1;
+  const std::vector<int> cells = comb.CellsIn(view, margin);
+  for (int i : cells) DrawCell(c, comb.cells[i], biology.At(day, i), seed, o_.biology);
+
+  // Bees touching the tile.
+  for (const Bee& b : BeesOfScan(comb, scan_id)) {
+    const double reach = 0.6 * b.length_mm + 2;
+    if (b.centre_mm.x() + reach < view.x0 || b.centre_mm.x() - reach > view.x1 || b.centre_mm.y() + reach < view.y0 ||
+        b.centre_mm.y() - reach > view.y1)
+      continue;
+    DrawBee(c, b);
+  }
+
+  // Ground truth from the undistorted geometry.
+  if (truth) {
+    truth->true_camera_position_mm = true_pos;
+    truth->cells.clear();
+    const int stride = static_cast<int>(c.M.step);
+    auto masked = [&](const Eigen::Vector2d& q) {
+      const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+      return x >= 0 && y >= 0 && x < W && y < H && c.M.data[y * stride + x] != 0;
+    };
+    for (int i : cells) {
+      const Cell& cell = comb.cells[i];
+      CellTruth t;
+      t.cell_id = cell.id;
+      t.centre_mm = cell.centre_mm;
+      t.radius_mm = cell.radius_mm;
+      const Eigen::Vector2d ideal = c.v.Px(cell.centre_mm);
+      t.centre_px = ro.lens_distortion ? Distort(ideal) : ideal;
+      if (t.centre_px.x() < 0 || t.centre_px.y() < 0 || t.centre_px.x() >= W || t.centre_px.y() >= H) continue;
+      t.radius_px = cell.radius_mm / s;
+      const CellState& st = biology.At(day, i);
+      t.content = st.content;
+      t.day_in_stage = st.day_in_stage;
+      t.drone_cell = cell.drone;
+      const double rp = t.radius_px;
+      const bool capped = st.content == TrueCellContent::kHoney || st.content == TrueCellContent::kWorkerCapped ||
+                          st.content == TrueCellContent::kDroneCapped;
+      bool partial = ideal.x() - rp < 0 || ideal.y() - rp < 0 || ideal.x() + rp > W || ideal.y() + rp > H;
+      for (int k = 0; k < 16 && !partial; ++k) {
+        const double a = 2 * kPi * k / 16;
+        partial = masked(ideal + 0.9 * rp * Eigen::Vector2d(std::cos(a), std::sin(a))) ||
+                  (k % 2 == 0 && masked(ideal + 0.5 * rp * Eigen::Vector2d(std::cos(a), std::sin(a))));
+      }
+      if (masked(ideal)) t.visibility = CellVisibility::kHiddenByBee;
+      else if (capped) t.visibility = CellVisibility::kCapped;
+      else if (partial) t.visibility = CellVisibility::kPartiallyOccluded;
+      else t.visibility = CellVisibility::kFullyVisible;
+      truth->cells.push_back(t);
+    }
+  }
+
+  // Compose: brightness + texture * amplitude, then translucent wings.
+  cv::Mat tex;
+  Sample(fine_, top_left, s, &tex);
+  cv::Mat img(H, W, CV_8U);
+  constexpr int kWingLevel = 205;
+  for (int y = 0; y < H; ++y) {
+    const std::uint8_t* l = c.L.ptr<std::uint8_t>(y);
+    const std::uint8_t* a = c.A.ptr<std::uint8_t>(y);
+    const std::uint8_t* t = tex.ptr<std::uint8_t>(y);
+    const std::uint8_t* w = c.wing.ptr<std::uint8_t>(y);
+    std::uint8_t* out = img.ptr<std::uint8_t>(y);
+    for (int x = 0; x < W; ++x) {
+      int v = l[x] + (((t[x] - 128) * a[x]) >> 6);
+      v += ((kWingLevel + ((t[x] - 128) >> 2) - v) * w[x]) >> 8;
+      out[x] = static_cast<std::uint8_t>(std::clamp(v, 0, 255));
+    }
+  }
+
+  if (ro.lens_distortion) {
+    cv::remap(img, img, map_x_, map_y_, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    if (bee_mask) cv::remap(c.M, c.M, map_x_, map_y_, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+  }
+
+  // Defocus.
+  const double sigma_px = rng.Uniform(ro.defocus_sigma_min_mm, ro.defocus_sigma_max_mm) / s;
+  if (sigma_px > 0.15) cv::GaussianBlur(img, img, cv::Size(0, 0), sigma_px, sigma_px, cv::BORDER_REPLICATE);
+
+  // Exposure, illumination gradient, vignetting and sensor noise in one pass.
+  const double exposure = std::clamp(1 + rng.Normal(0, ro.exposure_jitter), 0.5, 1.5);
+  const double g_ang = rng.Uniform(0, 2 * kPi), g_mag = 0.5 * rng.Uniform(0, ro.illumination_gradient);
+  const double gx = g_mag * std::cos(g_ang), gy = g_mag * std::sin(g_ang);
+  std::vector<float> col_lin(W), col_vig(W);
+  for (int x = 0; x < W; ++x) {
+    const double u = 2.0 * x / (W - 1) - 1;
+    col_lin[x] = static_cast<float>(gx * u);
+    col_vig[x] = static_cast<float>(0.5 * ro.vignetting * u * u);
+  }
+  std::uint64_t state = rng.Next() | 1;  // xorshift64*: fast noise, seeded from the tile's stream
+  const float noise_scale = static_cast<float>(ro.noise_sigma / 147.8);  // sd of a sum of 4 bytes
+  for (int y = 0; y < H; ++y) {
+    const double v = 2.0 * y / (H - 1) - 1;
+    const float row_lin = static_cast<float>(1 + gy * v), row_vig = static_cast<float>(1 - 0.5 * ro.vignetting * v * v);
+    std::uint8_t* p = img.ptr<std::uint8_t>(y);
+    for (int x = 0; x < W; x += 2) {
+      state ^= state >> 12; state ^= state << 25; state ^= state >> 27;
+      const std::uint64_t r = state * 0x2545F4914F6CDD1Dull;
+      const int n0 = static_cast<int>(r & 0xFF) + static_cast<int>((r >> 8) & 0xFF) + static_cast<int>((r >> 16) & 0xFF) +
+                     static_cast<int>((r >> 24) & 0xFF) - 510;
+      const int n1 = static_cast<int>((r >> 32) & 0xFF) + static_cast<int>((r >> 40) & 0xFF) +
+                     static_cast<int>((r >> 48) & 0xFF) + static_cast<int>((r >> 56) & 0xFF) - 510;
+      for (int j = 0; j < 2 && x + j < W; ++j) {
+        const float gain = static_cast<float>(exposure) * (row_lin + col_lin[x + j]) * (row_vig - col_vig[x + j]);
+        const float val = p[x + j] * gain + (j == 0 ? n0 : n1) * noise_scale;
+        p[x + j] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(val + 0.5f), 0, 255));
+      }
+    }
+  }
+
+  if (ro.jpeg_quality > 0) {
+    std::vector<std::uint8_t> buf;
+    cv::imencode(".jpg", img, buf, {cv::IMWRITE_JPEG_QUALITY, ro.jpeg_quality});
+    img = cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
+  }
+  *image = img;
+  if (bee_mask) *bee_mask = c.M;
+}
+
+}  // namespace combmap::sim::detail

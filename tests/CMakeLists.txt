@@ -1,0 +1,17 @@
+add_subdirectory(plugins)
+
+add_executable(combmap_test_framework
+  framework/main_test.cpp
+  framework/options_test.cpp
+  framework/validation_test.cpp
+  framework/plugin_loading_test.cpp
+  framework/runtime_test.cpp
+  framework/cli_test.cpp)
+target_link_libraries(combmap_test_framework PRIVATE combmap::testkit)
+target_compile_definitions(combmap_test_framework PRIVATE
+  COMBMAP_FIXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
+  COMBMAP_CLI="$<TARGET_FILE:combmap>")
+add_dependencies(combmap_test_framework combmap)
+combmap_depends_on_plugins(combmap_test_framework)
+add_test(NAME framework COMMAND combmap_test_framework)
+set_tests_properties(framework PROPERTIES ENVIRONMENT "COMBMAP_PLUGIN_PATH=")

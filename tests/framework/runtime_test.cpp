@@ -1,0 +1,136 @@
+// The runtime's guarantees: scan order for stateful stages, bounded tiles in flight, joins by
+// key, and failures that name stage and key without losing what was written.
+#include <doctest/doctest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "combmap/runtime.hpp"
+#include "test_util.hpp"
+
+using combmap::test::ParseValid;
+using combmap::test::TestRegistry;
+
+namespace {
+combmap::RunSummary Run(const std::string& yaml, const std::filesystem::path& out) {
+  combmap::RunOptions options;
+  options.output_dir = out;
+  options.quiet = true;
+  return combmap::RunPipeline(ParseValid(yaml), TestRegistry(), options);
+}
+
+double Metric(const combmap::RunSummary& s, const std::string& node, const std::string& name) {
+  const auto* n = s.FindNode(node);
+  REQUIRE(n != nullptr);
+  auto it = n->metrics.find(name);
+  return it == n->metrics.end() ? 0.0 : it->second.value;
+}
+
+std::vector<std::string> Lines(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  return lines;
+}
+}  // namespace
+
+TEST_CASE("a scan-ordered stage receives every key in scan order under concurrency 2 with random delays") {
+  combmap::testing::TempDir dir;
+  const auto s = Run(R"(version: 1
+max_in_flight: 8
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 3, tiles: 20}}
+  - {id: delay, stage: testing.delay, inputs: {tile: source/tile}, concurrency: 2, params: {min_ms: 0, max_ms: 4, seed: 3}}
+  - {id: record, stage: testing.order_recorder, inputs: {tile: delay/tile}}
+)", dir.path());
+  REQUIRE(s.status == "ok");
+  CHECK(Metric(s, "record", "messages") == 60);
+  CHECK(Metric(s, "record", "out_of_order") == 0);
+  CHECK(Metric(s, "record", "boundary_misplaced") == 0);
+  std::vector<std::string> expected;
+  for (int scan = 0; scan < 3; ++scan) {
+    for (int tile = 0; tile < 20; ++tile) expected.push_back(std::to_string(scan) + " " + std::to_string(tile));
+    expected.push_back(std::to_string(scan) + " end");
+  }
+  expected.push_back("end of stream");
+  CHECK(Lines(dir.path() / "keys.txt") == expected);
+  CHECK(s.FindNode("delay")->calls == 64);  // 60 tiles, 3 ends of scan, 1 end of stream
+}
+
+TEST_CASE("peak tiles in flight never exceed max_in_flight with a fast source and a slow sink") {
+  combmap::testing::TempDir dir;
+  const auto s = Run(R"(version: 1
+max_in_flight: 3
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 2, tiles: 40, image_px: 512}}
+  - {id: record, stage: testing.order_recorder, inputs: {tile: source/tile}, params: {sleep_ms: 2}}
+)", dir.path());
+  REQUIRE(s.status == "ok");
+  CHECK(s.messages_done == 80);
+  CHECK(s.peak_in_flight <= 3);
+  CHECK(s.peak_in_flight >= 2);  // the limiter was actually reached
+}
+
+TEST_CASE("inputs from two branches are joined by key, never by arrival order") {
+  combmap::testing::TempDir dir;
+  const auto s = Run(R"(version: 1
+max_in_flight: 16
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 2, tiles: 30}}
+  - {id: fast, stage: testing.delay, inputs: {tile: source/tile}, concurrency: 2, params: {max_ms: 1, seed: 1}}
+  - {id: slow, stage: testing.delay, inputs: {tile: source/tile}, concurrency: 2, params: {max_ms: 4, seed: 2}}
+  - {id: join, stage: testing.join_check, inputs: {a: fast/tile, b: slow/tile}, concurrency: 2}
+)", dir.path());
+  REQUIRE(s.status == "ok");
+  CHECK(Metric(s, "join", "joins") == 60);
+  CHECK(Metric(s, "join", "mismatched") == 0);
+}
+
+TEST_CASE("an exception stops the run, names stage and key, and keeps what sinks wrote") {
+  combmap::testing::TempDir dir;
+  const auto s = Run(R"(version: 1
+max_in_flight: 2
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 5, tiles: 10}}
+  - {id: delay, stage: testing.delay, inputs: {tile: source/tile}, params: {throw_scan: 1, throw_tile: 3}}
+  - {id: record, stage: testing.order_recorder, inputs: {tile: delay/tile}}
+)", dir.path());
+  CHECK(s.status == "failed");
+  REQUIRE(s.error.has_value());
+  CHECK(s.error->node == "delay");
+  CHECK(s.error->stage == "testing.delay");
+  CHECK(s.error->key == "scan 1 tile 3");
+  CHECK(s.error->reason == "deliberate failure for the test");
+  CHECK(s.error->ToString() == "stage 'delay' (testing.delay) failed on scan 1 tile 3: deliberate failure for the test");
+  // Everything the sink got before the failure is on disk: all of scan 0, tiles 0-2 of scan 1.
+  const auto lines = Lines(dir.path() / "keys.txt");
+  REQUIRE(lines.size() >= 14);
+  CHECK(lines[10] == "0 end");
+  CHECK(lines[13] == "1 2");
+  CHECK(s.messages_done < 50);
+  // The summary records the failure.
+  std::ifstream summary(dir.path() / "run_summary.json");
+  std::stringstream text;
+  text << summary.rdbuf();
+  CHECK(text.str().find("\"status\": \"failed\"") != std::string::npos);
+  CHECK(text.str().find("deliberate failure for the test") != std::string::npos);
+}
+
+TEST_CASE("every run writes its effective configuration and a summary with per-stage counts") {
+  combmap::testing::TempDir dir;
+  const auto s = Run(R"(version: 1
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 1, tiles: 4}}
+  - {id: record, stage: testing.order_recorder, inputs: {tile: source/tile}}
+)", dir.path());
+  REQUIRE(s.status == "ok");
+  CHECK(std::filesystem::exists(dir.path() / "effective_pipeline.yaml"));
+  const auto eff = YAML::LoadFile((dir.path() / "effective_pipeline.yaml").string());
+  CHECK(eff["nodes"][0]["params"]["tiles"].as<int>() == 4);
+  std::ifstream summary(dir.path() / "run_summary.json");
+  std::stringstream text;
+  text << summary.rdbuf();
+  CHECK(text.str().find("\"status\": \"ok\"") != std::string::npos);
+  CHECK(s.FindNode("source")->calls == 6);  // 4 tiles, 1 end of scan, 1 end of stream
+  CHECK(s.FindNode("record")->calls == 6);
+}
