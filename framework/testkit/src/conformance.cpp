@@ -111,7 +111,7 @@ std::vector<std::string> CheckConformance(const ConformanceSpec& spec) {
     fail(std::string("cannot be built with the given params: ") + e.what());
     return failures;
   }
-  const StageContract& c = probe->contract();
+  const StageContract c = probe->contract();  // a copy: the probe goes before the last checks
   const auto dot = c.info.name.find('.');
   if (dot == std::string::npos || dot == 0) fail("its name is not of the form <plugin>.<what>");
   if (c.info.summary.empty()) fail("declares no summary");

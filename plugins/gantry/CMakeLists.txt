@@ -1,0 +1,10 @@
+# The gantry plugin: one stage per file (glob), plus ROS 1 bag code in ros/ built as C++17.
+file(GLOB gantry_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+file(GLOB gantry_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+list(REMOVE_ITEM gantry_sources ${gantry_tests})
+set(gantry_libraries combmap::sim opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d)
+if(COMBMAP_HAVE_ROS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros/CMakeLists.txt)
+  add_subdirectory(ros)
+  list(APPEND gantry_libraries combmap_gantry_ros)
+endif()
+combmap_add_plugin(gantry SOURCES ${gantry_sources} LIBRARIES ${gantry_libraries} TESTS ${gantry_tests})

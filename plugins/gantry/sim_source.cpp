@@ -1,0 +1,79 @@
+#include "sim_source.hpp"
+
+#include <fmt/format.h>
+
+namespace combmap::gantry {
+
+bool SimulatedGantry::Options::IsValid(std::string* error) const {
+  if (side >= simulator.gantry.num_sides) {
+    *error = fmt::format("side = {} must be < num_sides = {}", side, simulator.gantry.num_sides);
+    return false;
+  }
+  return simulator.IsValid(error);
+}
+
+StageInfo SimulatedGantry::Info() {
+  return {.name = "gantry.sim",
+          .summary = "simulated gantry scans of a living comb, with ground truth",
+          .yaml_example = "id: gantry\nstage: gantry.sim\nparams: {side: 0, season_days: 2, scans_per_day: 2}",
+          .outputs = {kTile}};
+}
+
+SimulatedGantry::SimulatedGantry(const Options& options, const StageContext&)
+    : options_(options), simulator_(options.simulator) {
+  for (auto& plan : simulator_.PlanScans()) {
+    if (options_.side >= 0 && plan.side != options_.side) continue;
+    if (options_.max_scans > 0 && static_cast<int>(scans_.size()) >= options_.max_scans) break;
+    scans_.push_back(std::move(plan));
+  }
+  for (std::size_t s = 0; s < scans_.size(); ++s) {
+    for (std::size_t t = 0; t < scans_[s].tiles.size(); ++t) {
+      // A tile the gantry missed is not emitted; the end of scan counts it as skipped.
+      jobs_.push_back({s, scans_[s].tiles[t].missing ? -2 : static_cast<int>(t)});
+      expected_ += !scans_[s].tiles[t].missing;
+    }
+    jobs_.push_back({s, -1});
+  }
+}
+
+SimulatedGantry::~SimulatedGantry() {
+  for (auto& [job, f] : ahead_) f.wait();
+}
+
+void SimulatedGantry::Refill() {
+  while (next_job_ < jobs_.size() && ahead_.size() <= static_cast<std::size_t>(options_.prefetch_tiles)) {
+    const Job job = jobs_[next_job_++];
+    std::shared_future<Tile> f;
+    if (job.tile >= 0) {
+      const auto policy = options_.prefetch_tiles > 0 ? std::launch::async : std::launch::deferred;
+      f = std::async(policy, [this, job] { return simulator_.RenderTile(scans_[job.scan], job.tile); }).share();
+    }
+    ahead_.emplace_back(job, std::move(f));
+  }
+}
+
+bool SimulatedGantry::Next(SourceOutputs& out) {
+  while (true) {
+    Refill();
+    if (ahead_.empty()) return false;
+    auto [job, tile] = std::move(ahead_.front());
+    ahead_.pop_front();
+    const auto& plan = scans_[job.scan];
+    if (job.tile == -2) {
+      ++skipped_in_scan_;
+      continue;
+    }
+    if (job.tile == -1) {
+      out.EndScan({plan.scan_id, plan.side, plan.time_days, emitted_in_scan_, skipped_in_scan_});
+      emitted_in_scan_ = skipped_in_scan_ = 0;
+      return true;
+    }
+    Tile t = tile.get();
+    out.SetKey(t.key());
+    out.Emit(kTile, std::move(t));
+    ++emitted_in_scan_;
+    return true;
+  }
+}
+
+}  // namespace combmap::gantry
