@@ -1,1 +1,6 @@
-
+# Benchmarks: programs that print figures (never timed tests).
+if(COMBMAP_BUILD_TESTS)
+  add_executable(combmap_bench_runtime runtime_bench.cpp)
+  target_link_libraries(combmap_bench_runtime PRIVATE combmap::testkit)
+  add_dependencies(combmap_bench_runtime combmap_plugin_testing)
+endif()

@@ -415,8 +415,6 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
       return w;
     }
     w.seq = seq++;
-    w.token = std::make_shared<Token>();
-    w.token->flight = flight;
     SourceOutputs out(&source_contract);
     bool more = false;
     if (!StopRequested()) {
@@ -425,7 +423,7 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
       } catch (const std::exception& e) {
         run.Fail({source_id, source_contract.info.name, "the message after " + out.key().ToString(), e.what()});
         fc.stop();
-        return Work{};
+        return w;
       }
     }
     if (!more) {
@@ -441,15 +439,18 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
     } else {
       w.kind = Kind::kMessage;
       w.key = out.key();
-      w.token->is_message = true;
       w.by_port = std::move(out.by_port());
     }
     return w;
   });
   tbb::flow::limiter_node<Work> limiter(graph, static_cast<std::size_t>(spec.max_in_flight));
   flight->limiter = &limiter;
+  // The token is made here, past the limiter: input_node keeps a copy of the last item it
+  // produced, so a token made inside it would hold its limiter place until the next item.
   tbb::flow::function_node<Work> fanout(graph, tbb::flow::serial, [&](Work w) {
-    if (!w.token) return;
+    w.token = std::make_shared<Token>();
+    w.token->flight = flight;
+    w.token->is_message = w.kind == Kind::kMessage;
     w.token->entered = true;
     const auto now = ++flight->current;
     auto peak = flight->peak.load();

@@ -134,3 +134,18 @@ nodes:
   CHECK(s.FindNode("source")->calls == 6);  // 4 tiles, 1 end of scan, 1 end of stream
   CHECK(s.FindNode("record")->calls == 6);
 }
+
+TEST_CASE("max_in_flight 1 runs one message at a time to the end") {
+  combmap::testing::TempDir dir;
+  const auto s = Run(R"(version: 1
+max_in_flight: 1
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 2, tiles: 7}}
+  - {id: delay, stage: testing.delay, inputs: {tile: source/tile}, params: {max_ms: 1}}
+  - {id: record, stage: testing.order_recorder, inputs: {tile: delay/tile}}
+)", dir.path());
+  REQUIRE(s.status == "ok");
+  CHECK(s.messages_done == 14);
+  CHECK(s.peak_in_flight == 1);
+  CHECK(Metric(s, "record", "scans") == 2);
+}
