@@ -46,6 +46,7 @@ include(CombmapPlugin)
 include(CombmapRos)
 
 add_subdirectory(framework)
+add_subdirectory(eval)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)
   add_subdirectory(sim)
 endif()

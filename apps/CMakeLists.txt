@@ -2,8 +2,9 @@ add_executable(combmap
   main.cpp
   cli_common.cpp
   commands/run_commands.cpp
-  commands/inspect_command.cpp)
+  commands/inspect_command.cpp
+  commands/filter_commands.cpp)
 target_include_directories(combmap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(combmap PRIVATE combmap::framework CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(combmap PRIVATE combmap::framework combmap::filter CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(combmap PRIVATE COMBMAP_VERSION="${PROJECT_VERSION}")
 combmap_depends_on_plugins(combmap)

@@ -48,5 +48,6 @@ int Guarded(const std::function<int()>& body);
 using Command = std::function<int()>;
 void AddRunCommands(CLI::App& app, Command* run);
 void AddInspectCommand(CLI::App& app, Command* run);
+void AddFilterCommands(CLI::App& app, Command* run);
 
 }  // namespace combmap::cli

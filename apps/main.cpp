@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   combmap::cli::Command run;
   combmap::cli::AddRunCommands(app, &run);
   combmap::cli::AddInspectCommand(app, &run);
+  combmap::cli::AddFilterCommands(app, &run);
   auto* version = app.add_subcommand("version", "print the version, the plugin ABI and the plugin search path");
   version->callback([&] {
     run = [] {

@@ -1,0 +1,212 @@
+#include "combmap/eval/detection_metrics.hpp"
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <fstream>
+#include <numeric>
+#include <set>
+#include <stdexcept>
+
+namespace combmap::eval {
+
+namespace {
+
+double BoxIoU(const cv::Rect2d& a, const cv::Rect2d& b) {
+  const double inter = (a & b).area();
+  const double uni = a.area() + b.area() - inter;
+  return uni > 0 ? inter / uni : 0;
+}
+
+struct Matching {
+  std::vector<char> is_true_positive;  // per detection, in decreasing score order
+  std::vector<double> scores;
+  std::int64_t ground_truth = 0;
+};
+
+// Greedy matching in decreasing score: each detection takes the unmatched ground-truth box of its
+// image with the highest IoU, if that IoU reaches the threshold (COCO's rule).
+Matching Match(const std::vector<GroundTruthBox>& gt, const std::vector<DetectedBox>& dets, double iou) {
+  std::map<std::int64_t, std::vector<int>> gt_by_image;
+  for (int i = 0; i < static_cast<int>(gt.size()); ++i) gt_by_image[gt[i].image_id].push_back(i);
+  std::vector<int> order(dets.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return dets[a].score > dets[b].score; });
+  std::vector<char> taken(gt.size(), 0);
+  Matching m;
+  m.ground_truth = static_cast<std::int64_t>(gt.size());
+  for (int d : order) {
+    int best = -1;
+    double best_iou = iou;
+    auto it = gt_by_image.find(dets[d].image_id);
+    if (it != gt_by_image.end()) {
+      for (int g : it->second) {
+        if (taken[g]) continue;
+        const double v = BoxIoU(dets[d].box, gt[g].box);
+        if (v >= best_iou) {
+          best_iou = v;
+          best = g;
+        }
+      }
+    }
+    if (best >= 0) taken[best] = 1;
+    m.is_true_positive.push_back(best >= 0);
+    m.scores.push_back(dets[d].score);
+  }
+  return m;
+}
+
+}  // namespace
+
+double AveragePrecision(const std::vector<GroundTruthBox>& gt, const std::vector<DetectedBox>& dets, double iou) {
+  if (gt.empty()) return 0;
+  const Matching m = Match(gt, dets, iou);
+  const std::size_t n = m.is_true_positive.size();
+  std::vector<double> precision(n), recall(n);
+  double tp = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    tp += m.is_true_positive[i];
+    precision[i] = tp / static_cast<double>(i + 1);
+    recall[i] = tp / static_cast<double>(m.ground_truth);
+  }
+  // Precision envelope: the best precision at any recall at least as high.
+  for (std::size_t i = n; i-- > 1;) precision[i - 1] = std::max(precision[i - 1], precision[i]);
+  double sum = 0;
+  for (int k = 0; k <= 100; ++k) {
+    const double r = k / 100.0;
+    const auto it = std::lower_bound(recall.begin(), recall.end(), r - 1e-12);
+    if (it != recall.end()) sum += precision[static_cast<std::size_t>(it - recall.begin())];
+  }
+  return sum / 101.0;
+}
+
+std::vector<ClassDetectionMetrics> EvaluateDetections(const std::vector<GroundTruthBox>& gt_in,
+                                                      const std::vector<DetectedBox>& dets_in,
+                                                      const std::map<int, std::string>& categories,
+                                                      const DetectionEvalOptions& options) {
+  std::vector<GroundTruthBox> gt = gt_in;
+  std::vector<DetectedBox> dets = dets_in;
+  std::map<int, std::string> cats = categories;
+  if (options.class_agnostic) {
+    for (auto& g : gt) g.category_id = 0;
+    for (auto& d : dets) d.category_id = 0;
+    cats = {{0, "all"}};
+  }
+  std::vector<ClassDetectionMetrics> out;
+  for (const auto& [id, name] : cats) {
+    std::vector<GroundTruthBox> g;
+    std::vector<DetectedBox> d;
+    for (const auto& b : gt) if (b.category_id == id) g.push_back(b);
+    for (const auto& b : dets) if (b.category_id == id) d.push_back(b);
+    ClassDetectionMetrics m;
+    m.category_id = id;
+    m.name = name;
+    m.ground_truth = static_cast<std::int64_t>(g.size());
+    m.detections = static_cast<std::int64_t>(d.size());
+    if (!g.empty()) {
+      double sum = 0;
+      for (int k = 0; k < 10; ++k) {
+        const double ap = AveragePrecision(g, d, 0.5 + 0.05 * k);
+        sum += ap;
+        if (k == 0) m.ap50 = ap;
+        if (k == 5) m.ap75 = ap;
+      }
+      m.ap = sum / 10;
+    }
+    std::vector<DetectedBox> confident;
+    for (const auto& b : d) if (b.score >= options.score_threshold) confident.push_back(b);
+    const Matching pr = Match(g, confident, options.pr_iou);
+    m.true_positives = std::count(pr.is_true_positive.begin(), pr.is_true_positive.end(), 1);
+    m.false_positives = static_cast<std::int64_t>(confident.size()) - m.true_positives;
+    m.false_negatives = m.ground_truth - m.true_positives;
+    m.precision = confident.empty() ? 0 : static_cast<double>(m.true_positives) / static_cast<double>(confident.size());
+    m.recall = g.empty() ? 0 : static_cast<double>(m.true_positives) / static_cast<double>(g.size());
+    out.push_back(m);
+  }
+  return out;
+}
+
+namespace {
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read " + path);
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw std::runtime_error(fmt::format("{}: not valid JSON: {}", path, e.what()));
+  }
+}
+
+cv::Rect2d ReadBox(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 4) throw std::runtime_error(where + ": bbox must be [x, y, width, height]");
+  const cv::Rect2d r(j[0].get<double>(), j[1].get<double>(), j[2].get<double>(), j[3].get<double>());
+  if (r.width < 0 || r.height < 0) throw std::runtime_error(where + ": bbox has a negative size");
+  return r;
+}
+}  // namespace
+
+CocoGroundTruth ReadCocoGroundTruth(const std::string& path) {
+  const auto j = ReadJson(path);
+  CocoGroundTruth gt;
+  try {
+    for (const auto& img : j.at("images")) gt.image_files[img.at("id").get<std::int64_t>()] = img.value("file_name", "");
+    for (const auto& c : j.at("categories")) gt.categories[c.at("id").get<int>()] = c.at("name").get<std::string>();
+    const auto& anns = j.at("annotations");
+    for (std::size_t i = 0; i < anns.size(); ++i) {
+      const auto where = fmt::format("{}: annotations[{}]", path, i);
+      GroundTruthBox b;
+      b.image_id = anns[i].at("image_id").get<std::int64_t>();
+      b.category_id = anns[i].at("category_id").get<int>();
+      if (!gt.image_files.count(b.image_id)) throw std::runtime_error(fmt::format("{}: image_id {} is not in 'images'", where, b.image_id));
+      if (!gt.categories.count(b.category_id)) throw std::runtime_error(fmt::format("{}: category_id {} is not in 'categories'", where, b.category_id));
+      b.box = ReadBox(anns[i].at("bbox"), where);
+      gt.boxes.push_back(b);
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(fmt::format("{}: not a COCO ground-truth file: {}", path, e.what()));
+  }
+  return gt;
+}
+
+std::vector<DetectedBox> ReadCocoResults(const std::string& path, const CocoGroundTruth& gt) {
+  const auto j = ReadJson(path);
+  if (!j.is_array()) throw std::runtime_error(path + ": a COCO results file is a JSON list of detections");
+  std::map<std::string, std::int64_t> by_file;
+  for (const auto& [id, f] : gt.image_files) by_file[f] = id;
+  std::vector<DetectedBox> out;
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const auto where = fmt::format("{}: [{}]", path, i);
+    try {
+      DetectedBox d;
+      if (j[i].contains("image_id")) {
+        d.image_id = j[i].at("image_id").get<std::int64_t>();
+      } else {
+        const auto f = j[i].at("file_name").get<std::string>();
+        auto it = by_file.find(f);
+        if (it == by_file.end()) throw std::runtime_error(where + ": file_name '" + f + "' is not in the ground truth");
+        d.image_id = it->second;
+      }
+      d.category_id = j[i].at("category_id").get<int>();
+      d.box = ReadBox(j[i].at("bbox"), where);
+      d.score = j[i].at("score").get<double>();
+      out.push_back(d);
+    } catch (const nlohmann::json::exception& e) {
+      throw std::runtime_error(fmt::format("{}: {}", where, e.what()));
+    }
+  }
+  return out;
+}
+
+std::string FormatDetectionTable(const std::vector<ClassDetectionMetrics>& metrics, const std::string& title) {
+  auto pct = [](const std::optional<double>& v) { return v ? fmt::format("{:6.1f}", 100 * *v) : std::string("     -"); };
+  std::string s = fmt::format("{}\n{:<20} {:>6} {:>6} {:>6} {:>6} {:>8} {:>8}\n", title, "class", "AP", "AP50", "P", "R",
+                              "GT", "dets");
+  for (const auto& m : metrics) {
+    s += fmt::format("{:<20} {} {} {:6.1f} {:6.1f} {:8} {:8}\n", m.name, pct(m.ap), pct(m.ap50), 100 * m.precision,
+                     100 * m.recall, m.ground_truth, m.detections);
+  }
+  return s;
+}
+
+}  // namespace combmap::eval

@@ -1,0 +1,76 @@
+// detect_cht.hough on simulated tiles with ground truth.
+#define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN
+#include <doctest/doctest.h>
+
+#include "combmap/sim/simulator.hpp"
+#include "combmap/testing/conformance.hpp"
+#include "hough_detector.hpp"
+
+using combmap::Tile;
+
+namespace {
+Tile SimulatedTile(double scale_mm_per_px, double bees, int tile_index = 40) {
+  combmap::sim::SimulatorOptions o;
+  o.render.scale_mm_per_px = scale_mm_per_px;
+  o.render.bee_coverage = bees;
+  o.gantry.season_days = 1;
+  o.gantry.tile_overlap = scale_mm_per_px < 0.04 ? 0.1 : 0.73;
+  combmap::sim::HiveSimulator sim(o);
+  const auto plans = sim.PlanScans();
+  return sim.RenderTile(plans.front(), tile_index);
+}
+
+// Share of the fully visible open cells that some detection centre lies within half a radius of.
+double Recall(const Tile& tile, const std::vector<combmap::Detection>& dets) {
+  int open = 0, found = 0;
+  for (const auto& c : tile.ground_truth->cells) {
+    if (c.visibility != combmap::CellVisibility::kFullyVisible) continue;
+    ++open;
+    for (const auto& d : dets) {
+      if ((d.centre_px - c.centre_px).norm() < 0.5 * c.radius_px) {
+        ++found;
+        break;
+      }
+    }
+  }
+  REQUIRE(open > 0);
+  return static_cast<double>(found) / open;
+}
+}  // namespace
+
+TEST_CASE("detect_cht finds the open cells of a bee-free tile at 67 and at 25 um/px with one parameter set") {
+  const combmap::detect_cht::HoughOptions options;
+  for (double scale : {0.067, 0.025}) {
+    CAPTURE(scale);
+    const Tile tile = SimulatedTile(scale, 0.0);
+    const auto dets = combmap::detect_cht::DetectCells(tile.image, tile.scale_mm_per_px, options);
+    CHECK(Recall(tile, dets) >= 0.9);
+    for (const auto& d : dets) {
+      CHECK(d.detection_class == combmap::DetectionClass::kFullyVisible);
+      CHECK(d.radius_px * scale >= options.min_radius_mm * 0.95);
+      CHECK(d.radius_px * scale <= options.max_radius_mm * 1.05);
+    }
+  }
+}
+
+TEST_CASE("detect_cht detections survive class-agnostic NMS at IoU 0.3") {
+  const Tile tile = SimulatedTile(0.067, 0.3);
+  const auto dets = combmap::detect_cht::DetectCells(tile.image, tile.scale_mm_per_px, {});
+  for (std::size_t i = 0; i < dets.size(); ++i)
+    for (std::size_t j = i + 1; j < dets.size(); ++j) CHECK(combmap::IoU(dets[i].box_px, dets[j].box_px) <= 0.3 + 1e-9);
+}
+
+TEST_CASE("detect_cht.hough conforms") {
+  combmap::testing::ConformanceSpec spec;
+  spec.stage = "detect_cht.hough";
+  spec.bad_params = {{"{min_radius_mm: 3, max_radius_mm: 2}", "max_radius_mm"},
+                     {"{contrast: sharpen}", "contrast"},
+                     {"{min_distance_mm: 0}", "min_distance_mm"}};
+  spec.make_inputs = [](std::uint64_t seed) {
+    std::vector<combmap::testing::InputSet> in;
+    in.push_back({{"tile", {combmap::Packet::Make(SimulatedTile(0.067, 0.2, static_cast<int>(seed % 90)))}}});
+    return in;
+  };
+  spec.make_empty_input = [] { return combmap::testing::InputSet{{"tile", {combmap::Packet::Make(Tile{})}}}; };
+  COMBMAP_CHECK_CONFORMANCE(spec);
+}
