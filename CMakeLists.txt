@@ -17,7 +17,10 @@ option(COMBMAP_BUILD_BENCH "Build the benchmark programs" ON)
 # Designated initializers that leave fields at their defaults are intended (StageInfo).
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
 if(COMBMAP_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # vptr is off: oneTBB's flow graph casts freshly allocated task memory to the task type before
+  # constructing it there (_flow_graph_impl.h), which the vptr check reports in TBB's own headers.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=vptr -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -3,8 +3,13 @@ add_executable(combmap
   cli_common.cpp
   commands/run_commands.cpp
   commands/inspect_command.cpp
-  commands/filter_commands.cpp)
+  commands/filter_commands.cpp
+  commands/eval_commands.cpp
+  commands/detect_command.cpp
+  commands/recording_commands.cpp
+  commands/dataset_commands.cpp)
 target_include_directories(combmap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(combmap PRIVATE combmap::framework combmap::filter CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(combmap PRIVATE combmap::framework combmap::filter combmap::eval combmap::sim CLI11::CLI11 nlohmann_json::nlohmann_json
+  opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(combmap PRIVATE COMBMAP_VERSION="${PROJECT_VERSION}")
 combmap_depends_on_plugins(combmap)

@@ -49,5 +49,9 @@ using Command = std::function<int()>;
 void AddRunCommands(CLI::App& app, Command* run);
 void AddInspectCommand(CLI::App& app, Command* run);
 void AddFilterCommands(CLI::App& app, Command* run);
+void AddEvalCommands(CLI::App& app, Command* run);
+void AddDetectCommand(CLI::App& app, Command* run);
+void AddRecordingCommands(CLI::App& app, Command* run);
+void AddDatasetCommands(CLI::App& app, Command* run);
 
 }  // namespace combmap::cli

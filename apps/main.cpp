@@ -14,6 +14,10 @@ int main(int argc, char** argv) {
   combmap::cli::AddRunCommands(app, &run);
   combmap::cli::AddInspectCommand(app, &run);
   combmap::cli::AddFilterCommands(app, &run);
+  combmap::cli::AddEvalCommands(app, &run);
+  combmap::cli::AddDetectCommand(app, &run);
+  combmap::cli::AddRecordingCommands(app, &run);
+  combmap::cli::AddDatasetCommands(app, &run);
   auto* version = app.add_subcommand("version", "print the version, the plugin ABI and the plugin search path");
   version->callback([&] {
     run = [] {

@@ -55,8 +55,10 @@ std::vector<Detection> DetectCells(const cv::Mat& image, double scale_mm_per_px,
     d.radius_px = c[2] / factor;
     d.box_px = cv::Rect2d(d.centre_px.x() - d.radius_px, d.centre_px.y() - d.radius_px, 2 * d.radius_px, 2 * d.radius_px);
     d.detection_class = DetectionClass::kFullyVisible;
-    // Share of the circumference (at the working scale) whose edge points voted for this circle.
-    d.score = static_cast<float>(std::clamp(c[3] / (2 * CV_PI * c[2]), 0.0, 1.0));
+    // The transform has no confidence: like the thesis, every circle counts as a detection at the
+    // usual 0.5 threshold (score >= 0.5); the share of the circumference whose edge points voted
+    // for it orders them for AP.
+    d.score = static_cast<float>(0.5 + 0.5 * std::clamp(c[3] / (2 * CV_PI * c[2]), 0.0, 1.0));
     found.push_back(d);
   }
   std::vector<Detection> kept;

@@ -3,8 +3,9 @@
 // resampled to a working scale (default 67 um/px, where the thesis tuned its parameters), so the
 // parameters, given in millimetres, mean the same at 25 and 67 um/px and one YAML serves both.
 // Preprocessing: histogram equalisation or CLAHE, then Gaussian or bilateral denoising. Every
-// detection is "fully visible" (the transform cannot tell), scored by the share of the circle's
-// edge that voted for it, and class-agnostic NMS at IoU 0.3 follows.
+// detection is "fully visible" (the transform cannot tell) with a score in [0.5, 1] (all count at
+// the 0.5 threshold; the share of the circle's edge that voted orders them), and class-agnostic
+// NMS at IoU 0.3 follows.
 //
 //   - id: detect
 //     stage: detect_cht.hough

@@ -149,3 +149,19 @@ nodes:
   CHECK(s.peak_in_flight == 1);
   CHECK(Metric(s, "record", "scans") == 2);
 }
+
+TEST_CASE("a stage may emit 0..N packets per input; a key that brings nothing skips its consumer") {
+  combmap::testing::TempDir dir;
+  const auto s = Run(R"(version: 1
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 1, tiles: 9}}
+  - {id: fan, stage: testing.fanout, inputs: {tile: source/tile}, params: {copies: 3, drop_every: 3}}
+  - {id: record, stage: testing.order_recorder, inputs: {tile: fan/tile}}
+)", dir.path());
+  REQUIRE(s.status == "ok");
+  // Tiles 0, 3 and 6 bring nothing: the recorder is skipped for them and sees 6 keys of 3 packets.
+  CHECK(Metric(s, "record", "messages") == 6);
+  CHECK(Metric(s, "record", "packets") == 18);
+  CHECK(s.FindNode("record")->skipped == 3);
+  CHECK(s.FindNode("fan")->packets_out == 18);
+}

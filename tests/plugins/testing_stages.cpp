@@ -174,6 +174,7 @@ class OrderRecorder final : public Stage {
     if (k < last_) ctx_.metrics->Add("out_of_order", 1);
     last_ = k;
     ctx_.metrics->Add("messages", 1);
+    ctx_.metrics->Add("packets", static_cast<double>(in.All(kIn).size()));
     file_ << k.scan << " " << k.tile << "\n";
     file_.flush();
   }
@@ -190,6 +191,36 @@ class OrderRecorder final : public Stage {
   StageContext ctx_;
   std::ofstream file_;
   MessageKey last_{-1, -1};
+};
+
+// Emits `copies` packets per input tile (0..N): the runtime must carry any number downstream.
+class Fanout final : public Stage {
+ public:
+  struct Options {
+    int copies = 2;
+    int drop_every = 0;  // emit nothing for every n-th tile (0: never)
+    template <class V> void VisitParams(V&& v) {
+      v("copies", copies, Param().Min(0).Max(1000).Doc("packets emitted per input"));
+      v("drop_every", drop_every, Param().Min(0).Doc("emit nothing for tiles whose index is a multiple of this"));
+    }
+  };
+  static constexpr Input<Tile> kIn{"tile", "any tile"};
+  static constexpr Output<Tile> kOut{"tile", "copies of the tile"};
+  static StageInfo Info() {
+    return {.name = "testing.fanout",
+            .summary = "emits N copies of each tile, or none",
+            .yaml_example = "id: fan\nstage: testing.fanout\ninputs: {tile: source/tile}\nparams: {copies: 2}",
+            .inputs = {kIn},
+            .outputs = {kOut}};
+  }
+  Fanout(const Options& o, const StageContext&) : o_(o) {}
+  void Process(const Inputs& in, Outputs& out) override {
+    if (o_.drop_every > 0 && in.key().tile % o_.drop_every == 0) return;
+    for (int i = 0; i < o_.copies; ++i) out.Share(kOut, in.Share(kIn));
+  }
+
+ private:
+  Options o_;
 };
 
 // Two inputs joined by key: counts joins whose packets come from different keys.
@@ -238,6 +269,6 @@ class ThrowingConstructor final : public Stage {
 }  // namespace combmap::testing_stages
 
 COMBMAP_PLUGIN("testing", "1.0", COMBMAP_STAGE(combmap::testing_stages::CounterSource),
-               COMBMAP_STAGE(combmap::testing_stages::Delay), COMBMAP_STAGE(combmap::testing_stages::Busy),
+               COMBMAP_STAGE(combmap::testing_stages::Delay), COMBMAP_STAGE(combmap::testing_stages::Busy), COMBMAP_STAGE(combmap::testing_stages::Fanout),
                COMBMAP_STAGE(combmap::testing_stages::OrderRecorder), COMBMAP_STAGE(combmap::testing_stages::JoinCheck),
                COMBMAP_STAGE(combmap::testing_stages::ThrowingConstructor));

@@ -1,0 +1,150 @@
+// `combmap detect`: try a detector on your own images. Writes COCO-style results and an overlay
+// picture per image with each detection in its class colour and the counts in a legend.
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "cli_common.hpp"
+
+namespace combmap::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// The user-facing detector names and the stages that implement them.
+const std::map<std::string, std::string> kDetectorStages = {
+    {"cht", "detect_cht.hough"}, {"yolo", "detect_yolo.onnx"}, {"frcnn", "detect_frcnn.onnx"}};
+
+struct DetectArgs {
+  std::string detector = "cht";
+  std::vector<std::string> overrides;
+  double scale_um_per_px = 0;
+  std::vector<std::string> images;
+  std::string out = "detections";
+  std::vector<std::string> plugin_path;
+};
+
+const cv::Scalar kFullyVisibleColour(80, 200, 60);        // BGR green
+const cv::Scalar kPartiallyOccludedColour(0, 150, 255);   // BGR orange
+
+void DrawLegend(cv::Mat& img, int full, int partial) {
+  const double s = std::max(0.6, img.cols / 1600.0);
+  const int pad = static_cast<int>(12 * s), line = static_cast<int>(34 * s);
+  cv::rectangle(img, cv::Rect(pad, pad, static_cast<int>(420 * s), line * 3 + pad), cv::Scalar(255, 255, 255), cv::FILLED);
+  auto text = [&](int row, const std::string& t, const cv::Scalar& c) {
+    const cv::Point at(pad * 2, pad + line * (row + 1) - static_cast<int>(8 * s));
+    if (row > 0) cv::circle(img, at + cv::Point(static_cast<int>(8 * s), -static_cast<int>(8 * s)), static_cast<int>(8 * s), c, cv::FILLED);
+    cv::putText(img, t, at + cv::Point(row > 0 ? static_cast<int>(26 * s) : 0, 0), cv::FONT_HERSHEY_SIMPLEX, 0.8 * s,
+                cv::Scalar(20, 20, 20), std::max(1, static_cast<int>(2 * s)), cv::LINE_AA);
+  };
+  text(0, fmt::format("{} cells", full + partial), {});
+  text(1, fmt::format("fully visible: {}", full), kFullyVisibleColour);
+  text(2, fmt::format("partially occluded: {}", partial), kPartiallyOccludedColour);
+}
+
+int Detect(const DetectArgs& args) {
+  auto it = kDetectorStages.find(args.detector);
+  if (it == kDetectorStages.end()) throw std::invalid_argument("unknown detector '" + args.detector + "': use cht, yolo or frcnn");
+  PluginRegistry registry(SearchPath(args.plugin_path));
+  const std::string& stage_name = it->second;
+  if (!registry.Find(stage_name)) {
+    throw PluginError(PluginError::Kind::kNotFound,
+                      fmt::format("detector '{}' (stage {}) is not built or not on the plugin path (searched: {})",
+                                  args.detector, stage_name, registry.SearchPathText()));
+  }
+  std::vector<ParamSource> params;
+  Diagnostics d;
+  for (const auto& o : args.overrides) {
+    const auto eq = o.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      d.Error({"--set " + o, 0, 0}, "a detector parameter is name=value", "see `combmap inspect " + stage_name + "`");
+      continue;
+    }
+    YAML::Node m(YAML::NodeType::Map);
+    m[o.substr(0, eq)] = YAML::Load(o.substr(eq + 1));
+    params.push_back({m, "--set " + o});
+  }
+  registry.Get(stage_name).check_params(params, "detector " + args.detector, &d);
+  d.ThrowIfAny("invalid detector parameters");
+
+  fs::create_directories(args.out);
+  MetricsRecorder metrics;
+  StageContext ctx;
+  ctx.node_id = "detect";
+  ctx.output_dir = args.out;
+  ctx.pipeline_dir = fs::current_path();
+  ctx.metrics = &metrics;
+  auto handle = registry.Create(stage_name, params, ctx);
+  auto* stage = dynamic_cast<Stage*>(handle.get());
+  const StageContract& contract = registry.ContractOf(stage_name);
+
+  nlohmann::json results = nlohmann::json::array();
+  nlohmann::json images = nlohmann::json::array();
+  int failures = 0;
+  for (std::size_t i = 0; i < args.images.size(); ++i) {
+    const auto& file = args.images[i];
+    Tile tile;
+    tile.tile_index = static_cast<int>(i);
+    tile.scale_mm_per_px = args.scale_um_per_px / 1000.0;
+    tile.image = cv::imread(file, cv::IMREAD_GRAYSCALE);
+    if (tile.image.empty()) {
+      std::cerr << "error: " << file << ": cannot read the image (missing, or not an image); skipped\n";
+      ++failures;
+      continue;
+    }
+    Outputs out(&contract);
+    stage->Process(Inputs(&contract, tile.key(), {{Packet::Make(tile)}}), out);
+    const Detections& found = *out.by_port()[0].front().Get<Detections>();
+    images.push_back({{"id", i}, {"file_name", file}, {"width", tile.image.cols}, {"height", tile.image.rows}});
+    cv::Mat overlay;
+    cv::cvtColor(tile.image, overlay, cv::COLOR_GRAY2BGR);
+    int full = 0, partial = 0;
+    for (const auto& c : found.cells) {
+      const bool is_full = c.detection_class == DetectionClass::kFullyVisible;
+      (is_full ? full : partial)++;
+      results.push_back({{"image_id", i}, {"file_name", file}, {"category_id", static_cast<int>(c.detection_class) + 1},
+                         {"bbox", {c.box_px.x, c.box_px.y, c.box_px.width, c.box_px.height}}, {"score", c.score},
+                         {"centre_px", {c.centre_px.x(), c.centre_px.y()}}, {"radius_px", c.radius_px}});
+      cv::circle(overlay, cv::Point(cvRound(c.centre_px.x()), cvRound(c.centre_px.y())), cvRound(c.radius_px),
+                 is_full ? kFullyVisibleColour : kPartiallyOccludedColour, std::max(2, overlay.cols / 800), cv::LINE_AA);
+    }
+    DrawLegend(overlay, full, partial);
+    const auto overlay_file = fs::path(args.out) / (fs::path(file).stem().string() + "_detections.png");
+    cv::imwrite(overlay_file.string(), overlay);
+    std::cout << fmt::format("{}: {} cells ({} fully visible, {} partially occluded) -> {}\n", file, full + partial, full,
+                             partial, overlay_file.string());
+  }
+  stage->Close();
+  const auto results_file = fs::path(args.out) / "results.json";
+  std::ofstream(results_file) << results.dump(1) << "\n";
+  std::ofstream(fs::path(args.out) / "images.json") << images.dump(1) << "\n";
+  std::cout << "COCO-style results: " << results_file.string() << "\n";
+  return failures == 0 ? kExitOk : kExitRunFailed;
+}
+
+}  // namespace
+
+void AddDetectCommand(CLI::App& app, Command* run) {
+  auto args = std::make_shared<DetectArgs>();
+  auto* cmd = app.add_subcommand("detect", "run a cell detector on your own images (COCO results + overlays)");
+  cmd->add_option("--detector", args->detector, "cht, yolo or frcnn")->check(CLI::IsMember({"cht", "yolo", "frcnn"}));
+  cmd->add_option("--set", args->overrides, "a detector parameter: name=value (repeatable)");
+  cmd->add_option("--scale", args->scale_um_per_px, "pixel size of the images on the comb, um/px (e.g. 67)")
+      ->required()
+      ->check(CLI::Range(1.0, 1000.0));
+  cmd->add_option("images", args->images, "image files")->required();
+  cmd->add_option("--out", args->out, "output directory (default detections/)");
+  cmd->add_option("--plugin-path", args->plugin_path, "also search this directory for plugins");
+  cmd->callback([run, args] { *run = [args] { return Detect(*args); }; });
+}
+
+}  // namespace combmap::cli

@@ -1,0 +1,20 @@
+# Detectors against the simulator's ground truth (METHOD §4.1 metrics), one scan of side 0 with
+# bees. `combmap compare pipelines/detection.yaml --variants base,equalize_gaussian` puts the
+# variants side by side; YOLO and Faster R-CNN join as variants when their plugins land.
+version: 1
+max_in_flight: 8
+nodes:
+  - id: gantry
+    stage: gantry.sim
+    params: {side: 0, max_scans: 1, season_days: 1, bee_coverage: 0.35, seed: 11}
+  - id: detect
+    stage: detect_cht.hough
+    inputs: {tile: gantry/tile}
+    concurrency: 2
+    params: {contrast: clahe, denoise: bilateral}
+  - id: score
+    stage: eval.detection
+    inputs: {tile: gantry/tile, detections: detect/detections}
+variants:
+  detect:
+    equalize_gaussian: {params: {contrast: equalize, denoise: gaussian}}
