@@ -14,6 +14,8 @@ function(combmap_add_plugin name)
   set(objs combmap_${name}_objects)
   add_library(${objs} OBJECT ${P_SOURCES})
   target_link_libraries(${objs} PUBLIC combmap::framework ${P_LIBRARIES})
+  # Benchmarks and tools that link the objects include the plugin's headers by name.
+  target_include_directories(${objs} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   # Only the descriptor leaves the .so; a test that links the same objects sees no clash.
   set_target_properties(${objs} PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 

@@ -9,7 +9,9 @@ add_library(combmap_sim SHARED
   src/biology.cpp
   src/gantry.cpp
   src/render.cpp
-  src/simulator.cpp)
+  src/simulator.cpp
+  src/datasets_options.cpp
+  src/datasets.cpp)
 add_library(combmap::sim ALIAS combmap_sim)
 target_include_directories(combmap_sim PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -17,13 +19,13 @@ target_include_directories(combmap_sim PUBLIC
 target_compile_features(combmap_sim PUBLIC cxx_std_20)
 target_link_libraries(combmap_sim
   PUBLIC combmap::framework opencv_core Eigen3::Eigen
-  PRIVATE opencv_imgproc opencv_imgcodecs opencv_calib3d fmt::fmt)
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_calib3d fmt::fmt nlohmann_json::nlohmann_json)
 
 if(COMBMAP_BUILD_TESTS)
   find_package(doctest REQUIRED)
   file(GLOB combmap_sim_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
   add_executable(combmap_test_sim ${combmap_sim_test_sources})
-  target_link_libraries(combmap_test_sim PRIVATE combmap::sim doctest::doctest opencv_imgproc)
+  target_link_libraries(combmap_test_sim PRIVATE combmap::sim doctest::doctest opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json)
   add_test(NAME sim COMMAND combmap_test_sim)
 endif()
 

@@ -1,4 +1,5 @@
 add_subdirectory(plugins)
+add_subdirectory(tools)
 
 add_executable(combmap_test_framework
   framework/main_test.cpp

@@ -87,8 +87,9 @@ int ToBag(const ToBagArgs& args) {
   }
   std::cout << fmt::format("wrote {}: {} tiles ({} skipped)\n", bag.string(), summary.messages_done, skipped);
   std::cout << fmt::format(
-      "read it back with:\n  - id: gantry\n    stage: gantry.rosbag\n    params: {{bag: {}, image_topic: {}, "
-      "position_topic: {}, position_units: {}, scan_start_topic: {}}}\n",
+      "read it back with (a bag has no pixel scale: add scale_mm_per_px, the manifest's column):\n"
+      "  - id: gantry\n    stage: gantry.rosbag\n"
+      "    params: {{bag: {}, image_topic: {}, position_topic: {}, position_units: {}, scan_start_topic: '{}'}}\n",
       bag.string(), image_topic, args.position_topic, args.position_units, args.scan_start_topic);
   return kExitOk;
 }

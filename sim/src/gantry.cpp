@@ -74,8 +74,8 @@ std::vector<ScanPlan> MakePlans(const SimulatorOptions& o) {
       for (auto& t : plan.tiles) {
         t.time_days = start + t.tile_index * g.seconds_per_tile / 86400.0;
         t.odometry_position_mm = t.true_position_mm + plan.odometry_offset_mm +
-                                 Eigen::Vector2d(rng.Normal(0, o.odometry.odometry_tile_noise_mm),
-                                                 rng.Normal(0, o.odometry.odometry_tile_noise_mm));
+                                 Eigen::Vector2d(rng.Normal(0, o.odometry.EffectiveTileNoise_mm()),
+                                                 rng.Normal(0, o.odometry.EffectiveTileNoise_mm()));
         t.missing = rng.Bernoulli(g.missing_tile_probability);
       }
       start = plan.tiles.back().time_days + 60.0 / 86400.0;

@@ -62,6 +62,11 @@ double OdometryOptions::EffectiveSigma_mm() const {
   if (odometry_profile == "fixed") return 1.2;
   return odometry_offset_sigma_mm;
 }
+double OdometryOptions::EffectiveTileNoise_mm() const {
+  if (odometry_profile == "2023") return 0.6;
+  if (odometry_profile == "fixed") return 0.1;
+  return odometry_tile_noise_mm;
+}
 double OdometryOptions::EffectiveMax_mm() const {
   if (odometry_profile == "2023") return 8.0;
   if (odometry_profile == "fixed") return 4.0;

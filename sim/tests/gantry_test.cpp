@@ -85,13 +85,22 @@ TEST_CASE("odometry offsets: 2023 profile under 5.7 mm for 97.5 % of scans and u
     CHECK(testing::Percentile(offsets, 1.0) < 8.5);
     double ss = 0;
     for (double e : tile_noise) ss += e * e;
-    CHECK(std::sqrt(ss / tile_noise.size()) == doctest::Approx(0.3).epsilon(0.05));
+    CHECK(std::sqrt(ss / tile_noise.size()) == doctest::Approx(0.6).epsilon(0.05));  // the 2023 tile noise
   }
   {
     o.odometry.odometry_profile = "fixed";
     const HiveSimulator sim(o);
-    std::vector<double> offsets;
-    for (const auto& p : sim.PlanScans()) offsets.push_back(p.odometry_offset_mm.norm());
+    std::vector<double> offsets, neighbour_error;
+    for (const auto& p : sim.PlanScans()) {
+      offsets.push_back(p.odometry_offset_mm.norm());
+      for (std::size_t t = 1; t < p.tiles.size(); ++t) {
+        const Eigen::Vector2d odo = p.tiles[t].odometry_position_mm - p.tiles[t - 1].odometry_position_mm;
+        const Eigen::Vector2d truth = p.tiles[t].true_position_mm - p.tiles[t - 1].true_position_mm;
+        neighbour_error.push_back(std::abs((odo - truth).x()));
+      }
+    }
     CHECK(testing::Percentile(offsets, 1.0) < 4.1);
+    // Neighbouring tiles: the thesis's IS2 odometry error, ~0.11 mm (1.67 px at 67 um/px).
+    CHECK(testing::Percentile(neighbour_error, 0.5) == doctest::Approx(0.11).epsilon(0.3));
   }
 }

@@ -198,22 +198,25 @@ struct GantryOptions {
 
 // Odometry errors (METHOD §1): a per-scan offset plus per-tile noise.
 struct OdometryOptions {
-  // "2023": the buggy 2023 system (97.5 % of scans under 5.7 mm, max 8 mm);
-  // "fixed": the corrected system (under 4.1 mm); "custom": the two fields below.
+  // "2023": the buggy 2023 system (97.5 % of scans under 5.7 mm, max 8 mm; tile noise 0.6 mm,
+  // which gives neighbouring tiles the thesis's IS1 odometry error of ~0.7-0.8 mm);
+  // "fixed": the corrected system (under 4.1 mm; tile noise 0.1 mm, IS2's ~0.11 mm);
+  // "custom": the three fields below.
   std::string odometry_profile = "2023";
   double odometry_offset_sigma_mm = 2.0;  // Rayleigh sigma of the per-scan offset (custom)
   double odometry_offset_max_mm = 8.0;    // truncation of the per-scan offset (custom)
-  double odometry_tile_noise_mm = 0.3;    // sd per axis of each tile's own error
+  double odometry_tile_noise_mm = 0.3;    // sd per axis of each tile's own error (custom)
 
   template <class V> void VisitParams(V&& v) {
     v("odometry_profile", odometry_profile, Param().OneOf({"2023", "fixed", "custom"}).Doc("per-scan offset model"));
     v("odometry_offset_sigma_mm", odometry_offset_sigma_mm, Param().Unit("mm").Min(0).Max(50).Doc("Rayleigh sigma of the scan offset (custom profile)"));
     v("odometry_offset_max_mm", odometry_offset_max_mm, Param().Unit("mm").Min(0).Max(100).Doc("largest scan offset (custom profile)"));
-    v("odometry_tile_noise_mm", odometry_tile_noise_mm, Param().Unit("mm").Min(0).Max(10).Doc("sd per axis of the per-tile error"));
+    v("odometry_tile_noise_mm", odometry_tile_noise_mm, Param().Unit("mm").Min(0).Max(10).Doc("sd per axis of the per-tile error (custom profile)"));
   }
   // The effective (sigma, max) of the per-scan offset for the chosen profile.
   double EffectiveSigma_mm() const;
   double EffectiveMax_mm() const;
+  double EffectiveTileNoise_mm() const;
 };
 
 struct SimulatorOptions {

@@ -1,0 +1,63 @@
+#include "folder_recorder.hpp"
+
+#include <fmt/format.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <stdexcept>
+
+#include "recording_manifest.hpp"
+
+namespace combmap::gantry {
+
+namespace fs = std::filesystem;
+
+bool FolderRecorder::Options::IsValid(std::string* error) const {
+  if (folder.empty() || folder.find("..") != std::string::npos) {
+    *error = fmt::format("folder = '{}' must be a non-empty name inside the output directory", folder);
+    return false;
+  }
+  return true;
+}
+
+StageInfo FolderRecorder::Info() {
+  return {.name = "gantry.record_folder",
+          .summary = "records tiles as image files plus a manifest CSV (read back by gantry.folder)",
+          .yaml_example = "id: record\nstage: gantry.record_folder\ninputs: {tile: gantry/tile}\nparams: {folder: recording}",
+          .inputs = {kTile},
+          // The manifest lists tiles in the order they arrive; gantry.folder needs scans contiguous.
+          .scan_ordered = true};
+}
+
+FolderRecorder::FolderRecorder(const Options& options, const StageContext& context)
+    : options_(options), context_(context), folder_(context.output_dir / options.folder) {
+  fs::create_directories(folder_);
+  const fs::path file = folder_ / kManifestFileName;
+  manifest_.open(file, std::ios::trunc);
+  if (!manifest_) throw std::runtime_error("cannot write " + file.string());
+  manifest_ << ManifestHeaderLine() << std::flush;
+}
+
+void FolderRecorder::Process(const Inputs& in, Outputs&) {
+  const Tile& tile = *in.Get(kTile);
+  const std::string dir = fmt::format("scan_{:06d}", tile.scan_id);
+  const std::string name = fmt::format("tile_{:04d}.{}", tile.tile_index, options_.image_format);
+  fs::create_directories(folder_ / dir);
+  // Written under a temporary name and renamed, so a crash never leaves a partial image under
+  // the name a manifest row points to.
+  const fs::path final_path = folder_ / dir / name;
+  const fs::path temp_path = folder_ / dir / ("." + name + ".part." + options_.image_format);
+  std::vector<int> flags;
+  if (options_.image_format == "jpg") flags = {cv::IMWRITE_JPEG_QUALITY, options_.jpeg_quality};
+  if (!cv::imwrite(temp_path.string(), tile.image, flags)) {
+    throw std::runtime_error(fmt::format("cannot write {} (image {}x{} type {})", temp_path.string(), tile.image.cols,
+                                         tile.image.rows, tile.image.type()));
+  }
+  fs::rename(temp_path, final_path);
+  manifest_ << ManifestRowLine(ManifestRow::Of(tile, dir + "/" + name)) << std::flush;
+  if (!manifest_) throw std::runtime_error("cannot append to " + (folder_ / kManifestFileName).string());
+  context_.metrics->Add("tiles_written", 1);
+}
+
+void FolderRecorder::Close() { manifest_.close(); }
+
+}  // namespace combmap::gantry

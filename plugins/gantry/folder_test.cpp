@@ -1,0 +1,220 @@
+// gantry.record_folder and gantry.folder: recordings on disk round-trip exactly, and a broken
+// recording is reported row by row (manifest:line and reason) and skipped, or stops a strict run.
+#include <doctest/doctest.h>
+
+#include <fstream>
+#include <iostream>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "recording_testing.hpp"
+
+namespace fs = std::filesystem;
+using combmap::Tile;
+using combmap::testing::StageRunner;
+using combmap::testing::TempDir;
+using namespace combmap::gantry::testing;
+
+namespace {
+
+// Collects what is written to std::cerr while alive (the stages' warnings).
+class CaptureStderr {
+ public:
+  CaptureStderr() : old_(std::cerr.rdbuf(buffer_.rdbuf())) {}
+  ~CaptureStderr() { std::cerr.rdbuf(old_); }
+  std::string text() const { return buffer_.str(); }
+
+ private:
+  std::ostringstream buffer_;
+  std::streambuf* old_;
+};
+
+std::vector<std::string> ReadLines(const fs::path& file) {
+  std::ifstream in(file);
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  return lines;
+}
+
+void WriteLines(const fs::path& file, const std::vector<std::string>& lines) {
+  std::ofstream out(file);
+  for (const auto& l : lines) out << l << "\n";
+}
+
+std::string FolderParams(const fs::path& manifest, const std::string& extra = "") {
+  return "{manifest: '" + manifest.string() + "'" + (extra.empty() ? "" : ", " + extra) + "}";
+}
+
+}  // namespace
+
+TEST_CASE("gantry.record_folder then gantry.folder gives the same tiles and pixels") {
+  TempDir dir;
+  const Stream recorded = RecordSimulatedScans(dir.path());
+  REQUIRE(recorded.boundaries.size() == 2);
+  CHECK(recorded.boundaries[0].scan_id == 0);
+  CHECK(recorded.boundaries[1].scan_id == 2);  // side 1 was scanned in between
+  REQUIRE(recorded.tiles.size() == 24);
+
+  const fs::path manifest = dir.path() / "rec" / "manifest.csv";
+  const auto lines = ReadLines(manifest);
+  REQUIRE(lines.size() == 25);
+  CHECK(lines[0] == "scan,side,time_days,tile,grid_row,grid_col,x_mm,y_mm,scale_mm_per_px,path");
+  CHECK(lines[1].find(",scan_000000/tile_0000.png") != std::string::npos);
+
+  std::map<std::string, double> metrics;
+  const Stream read = Drain("gantry.folder", FolderParams(manifest), &metrics);
+  CheckSameStream(recorded, read);
+  CHECK(metrics["tiles_emitted"] == 24);
+  CHECK(metrics.count("tiles_skipped") == 0);
+}
+
+TEST_CASE("gantry.record_folder writes JPEG when asked; gantry.folder reads it as grayscale") {
+  TempDir dir;
+  const Stream recorded = RecordSimulatedScans(dir.path(), "jpg_rec", "jpg");
+  const Stream read = Drain("gantry.folder", FolderParams(dir.path() / "jpg_rec" / "manifest.csv"));
+  REQUIRE(read.tiles.size() == recorded.tiles.size());
+  CHECK(fs::exists(dir.path() / "jpg_rec" / "scan_000000" / "tile_0000.jpg"));
+  const Tile& a = recorded.tiles[0];
+  const Tile& b = read.tiles[0];
+  CHECK(b.image.type() == CV_8UC1);
+  CHECK(b.image.size() == a.image.size());
+  CHECK(cv::norm(a.image, b.image, cv::NORM_L1) / static_cast<double>(a.image.total()) < 4.0);  // lossy, but close
+}
+
+TEST_CASE("gantry.folder reports a missing image, a corrupt image and a malformed row with manifest:line") {
+  TempDir dir;
+  const Stream recorded = RecordSimulatedScans(dir.path());
+  const fs::path folder = dir.path() / "rec";
+  const auto lines = ReadLines(folder / "manifest.csv");
+  fs::remove(folder / "scan_000000" / "tile_0002.png");  // manifest line 4
+  std::ofstream(folder / "scan_000000" / "tile_0005.png") << "not a PNG";  // line 7
+  std::vector<std::string> broken(lines.begin(), lines.begin() + 9);
+  broken.push_back("0,0,zzz,99,0,0,1,2,0.067,scan_000000/tile_0099.png");  // line 10
+  broken.insert(broken.end(), lines.begin() + 9, lines.end());
+  const fs::path manifest = folder / "broken.csv";
+  WriteLines(manifest, broken);
+
+  SUBCASE("skipped and counted, the run goes on") {
+    std::map<std::string, double> metrics;
+    Stream read;
+    std::string warnings;
+    {
+      CaptureStderr capture;
+      read = Drain("gantry.folder", FolderParams(manifest), &metrics);
+      warnings = capture.text();
+    }
+    CHECK(read.tiles.size() == recorded.tiles.size() - 2);
+    REQUIRE(read.boundaries.size() == 2);
+    CHECK(read.boundaries[0].tiles_emitted == 10);
+    CHECK(read.boundaries[0].tiles_skipped == 3);
+    CHECK(read.boundaries[1].tiles_skipped == 0);
+    CHECK(metrics["skipped_missing_image"] == 1);
+    CHECK(metrics["skipped_corrupt_image"] == 1);
+    CHECK(metrics["skipped_malformed_row"] == 1);
+    CHECK(metrics["tiles_skipped"] == 3);
+    const std::string m = manifest.string();
+    CHECK(warnings.find(m + ":4: image 'scan_000000/tile_0002.png' is missing") != std::string::npos);
+    CHECK(warnings.find(m + ":7: image 'scan_000000/tile_0005.png' cannot be decoded") != std::string::npos);
+    CHECK(warnings.find(m + ":10: malformed row: column 'time_days' = 'zzz' is not a valid number") !=
+          std::string::npos);
+    // The tiles around the broken ones are intact.
+    CheckSameTile(recorded.tiles[3], read.tiles[2]);
+  }
+
+  SUBCASE("strict: the stage throws naming file:line") {
+    const fs::path missing = folder / "missing.csv", corrupt = folder / "corrupt.csv", malformed = folder / "malformed.csv";
+    WriteLines(missing, {lines[0], lines[1], lines[3]});
+    WriteLines(corrupt, {lines[0], lines[6]});
+    WriteLines(malformed, {lines[0], lines[1], "0,0,0.5,1,0,1,2,3,0.067"});
+    auto drain_strict = [](const fs::path& m) { Drain("gantry.folder", FolderParams(m, "strict: true")); };
+    CHECK_THROWS_WITH_AS(drain_strict(missing), doctest::Contains((missing.string() + ":3: image").c_str()), std::runtime_error);
+    CHECK_THROWS_WITH_AS(drain_strict(corrupt), doctest::Contains((corrupt.string() + ":2: image").c_str()), std::runtime_error);
+    CHECK_THROWS_WITH_AS(drain_strict(malformed), doctest::Contains((malformed.string() + ":3: malformed row").c_str()),
+                         std::runtime_error);
+  }
+}
+
+TEST_CASE("gantry.folder: rows of a tile or scan seen before are reported, columns found by name") {
+  TempDir dir;
+  RecordSimulatedScans(dir.path());
+  const fs::path folder = dir.path() / "rec";
+  const auto lines = ReadLines(folder / "manifest.csv");
+  SUBCASE("duplicate tile and a scan that comes back") {
+    // Lines: header, scan 0 tile 0, scan 0 tile 0 again, scan 2 tile 0, scan 0 tile 1.
+    const fs::path m = folder / "dup.csv";
+    WriteLines(m, {lines[0], lines[1], lines[1], lines[13], lines[2]});
+    std::map<std::string, double> metrics;
+    CaptureStderr capture;
+    const Stream read = Drain("gantry.folder", FolderParams(m), &metrics);
+    CHECK(read.order == std::vector<std::string>{"t", "b", "t", "b"});
+    CHECK(metrics["skipped_malformed_row"] == 2);
+    CHECK(capture.text().find(m.string() + ":3: tile 0 of scan 0 appears a second time") != std::string::npos);
+    CHECK(capture.text().find(m.string() + ":5: scan 0 already ended") != std::string::npos);
+  }
+  SUBCASE("a header without a column fails at once, naming it") {
+    const fs::path m = folder / "noheader.csv";
+    WriteLines(m, {"scan,side,time_days,tile,grid_row,grid_col,x_mm,y_mm,path", lines[1]});
+    CHECK_THROWS_WITH(Drain("gantry.folder", FolderParams(m)), doctest::Contains("scale_mm_per_px"));
+  }
+  SUBCASE("columns in another order, with an extra one") {
+    const fs::path m = folder / "reordered.csv";
+    // path first, the rest shifted; a quoted extra column.
+    std::vector<std::string> out = {"path,note,scan,side,time_days,tile,grid_row,grid_col,x_mm,y_mm,scale_mm_per_px"};
+    for (std::size_t i = 1; i < 4; ++i) {
+      const auto comma = lines[i].rfind(',');
+      out.push_back(lines[i].substr(comma + 1) + ",\"a, note\"," + lines[i].substr(0, comma));
+    }
+    WriteLines(m, out);
+    const Stream a = Drain("gantry.folder", FolderParams(folder / "manifest.csv"));
+    const Stream b = Drain("gantry.folder", FolderParams(m));
+    REQUIRE(b.tiles.size() == 3);
+    for (int i = 0; i < 3; ++i) CheckSameTile(a.tiles[i], b.tiles[i]);
+  }
+}
+
+TEST_CASE("gantry.folder undistorts with K and D from the YAML, as cv::undistort does") {
+  TempDir dir;
+  const Stream recorded = RecordSimulatedScans(dir.path());
+  const std::string K = "[300, 0, 160, 0, 300, 120, 0, 0, 1]", D = "[-0.3, 0.2, 0.001, 0.001, 0.1]";
+  const Stream read = Drain("gantry.folder", FolderParams(dir.path() / "rec" / "manifest.csv",
+                                                          "undistort: true, camera_matrix: " + K +
+                                                              ", distortion_coeffs: " + D));
+  REQUIRE(read.tiles.size() == recorded.tiles.size());
+  const cv::Matx33d k(300, 0, 160, 0, 300, 120, 0, 0, 1);
+  const cv::Matx<double, 1, 5> d(-0.3, 0.2, 0.001, 0.001, 0.1);
+  for (std::size_t i : {std::size_t{0}, std::size_t{13}}) {
+    cv::Mat expected;
+    cv::undistort(recorded.tiles[i].image, expected, k, d);
+    CHECK(cv::norm(expected, read.tiles[i].image, cv::NORM_INF) <= 1);
+    CHECK(cv::norm(recorded.tiles[i].image, read.tiles[i].image, cv::NORM_L1) > 0);
+  }
+}
+
+TEST_CASE("gantry.folder conforms") {
+  TempDir dir;
+  RecordSimulatedScans(dir.path());
+  combmap::testing::ConformanceSpec spec;
+  spec.stage = "gantry.folder";
+  spec.params_yaml = FolderParams(dir.path() / "rec" / "manifest.csv");
+  spec.max_source_items = 8;
+  spec.bad_params = {{"{manifest: ''}", "manifest"},
+                     {"{manifest: m.csv, camera_matrix: [1, 2]}", "camera_matrix"},
+                     {"{manifest: m.csv, camera_matrix: [1, 0, 1, 0, 1, 1, 0, 0, 2]}", "camera_matrix"},
+                     {"{manifest: m.csv, distortion_coeffs: [0, 0, 0, 0, 20]}", "distortion_coeffs"}};
+  COMBMAP_CHECK_CONFORMANCE(spec);
+}
+
+TEST_CASE("gantry.record_folder conforms") {
+  combmap::testing::ConformanceSpec spec;
+  spec.stage = "gantry.record_folder";
+  spec.params_yaml = "{folder: rec}";
+  spec.bad_params = {{"{folder: ''}", "folder"}, {"{folder: ../up}", "folder"}, {"{image_format: tiff}", "image_format"},
+                     {"{jpeg_quality: 0}", "jpeg_quality"}};
+  spec.make_inputs = [](std::uint64_t seed) {
+    std::vector<combmap::testing::InputSet> inputs;
+    for (int i = 0; i < 3; ++i) inputs.push_back({{"tile", {combmap::Packet::Make(NoiseTile(seed, i))}}});
+    return inputs;
+  };
+  COMBMAP_CHECK_CONFORMANCE(spec);
+}

@@ -1,0 +1,277 @@
+#include "live_source.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <thread>
+
+#include "recording_manifest.hpp"
+
+namespace combmap::gantry {
+namespace {
+
+namespace fs = std::filesystem;
+
+double DaysSinceUnixEpoch(std::chrono::system_clock::time_point t) {
+  return std::chrono::duration<double>(t.time_since_epoch()).count() / 86400.0;
+}
+
+bool IsDeviceIndex(const std::string& s) {
+  return !s.empty() && s.size() < 6 && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); });
+}
+
+// Time a move of d mm takes at top speed v with acceleration a (trapezoid, or triangle when
+// the move is too short to reach v).
+double TravelTime_s(double d, double v, double a) {
+  if (d <= 0) return 0;
+  return d >= v * v / a ? d / v + v / a : 2 * std::sqrt(d / a);
+}
+
+cv::Mat ToGray8(const cv::Mat& frame) {
+  cv::Mat gray;
+  if (frame.channels() == 3) cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
+  else if (frame.channels() == 4) cv::cvtColor(frame, gray, cv::COLOR_BGRA2GRAY);
+  else gray = frame;
+  if (gray.depth() == CV_16U) gray.convertTo(gray, CV_8U, 1.0 / 256);
+  else if (gray.depth() != CV_8U) gray.convertTo(gray, CV_8U);
+  // The capture reuses its buffer for the next frame: the tile must own its pixels.
+  return gray.data == frame.data ? gray.clone() : gray;
+}
+
+}  // namespace
+
+sim::TileGrid SnakePath(const std::vector<double>& region, double fov_w, double fov_h, double overlap) {
+  auto count = [&](double extent, double fov) {
+    const double step = fov * (1 - overlap);
+    if (extent <= fov) return 1;
+    return static_cast<int>(std::ceil((extent - fov) / step - 1e-9)) + 1;
+  };
+  sim::TileGrid grid;
+  grid.cols = count(region[2] - region[0], fov_w);
+  grid.rows = count(region[3] - region[1], fov_h);
+  const double step_x = fov_w * (1 - overlap), step_y = fov_h * (1 - overlap);
+  const double x0 = 0.5 * (region[0] + region[2]) - 0.5 * (grid.cols - 1) * step_x;
+  const double y0 = 0.5 * (region[1] + region[3]) - 0.5 * (grid.rows - 1) * step_y;
+  int index = 0;
+  for (int r = 0; r < grid.rows; ++r) {
+    for (int k = 0; k < grid.cols; ++k) {
+      const int c = r % 2 == 0 ? k : grid.cols - 1 - k;  // boustrophedon: no long return moves
+      sim::PlannedTile t;
+      t.tile_index = index++;
+      t.grid_row = r;
+      t.grid_col = c;
+      t.true_position_mm = {x0 + c * step_x, y0 + r * step_y};
+      t.odometry_position_mm = t.true_position_mm;
+      grid.tiles.push_back(t);
+    }
+  }
+  return grid;
+}
+
+bool LiveGantry::Options::IsValid(std::string* error) const {
+  if (device.empty()) {
+    *error = "device is empty: give the XY table's serial device (e.g. /dev/ttyUSB0)";
+    return false;
+  }
+  if (capture.empty()) {
+    *error = "capture is empty: give a camera index (\"0\") or a path OpenCV opens";
+    return false;
+  }
+  const auto& r = scan_region_mm;
+  if (!(r[0] < r[2] && r[1] < r[3])) {
+    *error = fmt::format("scan_region_mm = [{}, {}, {}, {}] must have x_min < x_max and y_min < y_max", r[0], r[1],
+                         r[2], r[3]);
+    return false;
+  }
+  if (r[2] > travel_mm[0] || r[3] > travel_mm[1]) {
+    *error = fmt::format("scan_region_mm = [{}, {}, {}, {}] leaves the travel: x_max must be <= travel_mm[0] = {}, "
+                         "y_max <= travel_mm[1] = {}",
+                         r[0], r[1], r[2], r[3], travel_mm[0], travel_mm[1]);
+    return false;
+  }
+  if (!fov_mm.empty() && fov_mm.size() != 2) {
+    *error = fmt::format("fov_mm has {} elements: must have 2 (width height) or none", fov_mm.size());
+    return false;
+  }
+  return true;
+}
+
+StageInfo LiveGantry::Info() {
+  return {.name = "gantry.live",
+          .summary = "drives the XY table along the snake path and grabs a camera frame at every stop",
+          .yaml_example = "id: gantry\nstage: gantry.live\nparams: {device: /dev/ttyUSB0, capture: \"0\", side: 0, "
+                          "scan_region_mm: [0, 0, 420, 220], scale_mm_per_px: 0.067, scans: 1}",
+          .outputs = {kTile}};
+}
+
+LiveGantry::LiveGantry(const Options& options, const StageContext& context)
+    : options_(options), context_(context) {
+  link_ = std::make_unique<xy_table::Link>(options_.device,
+                                           xy_table::LinkOptions{.timeout_s = options_.timeout_s, .retries = options_.retries});
+  if (IsDeviceIndex(options_.capture)) {
+    capture_name_ = "camera " + options_.capture;
+    capture_.open(std::stoi(options_.capture));
+  } else {
+    // URLs pass as they are; paths are the pipeline's.
+    const bool url = options_.capture.find("://") != std::string::npos;
+    capture_name_ = url ? options_.capture : context_.Resolve(options_.capture).string();
+    capture_.open(capture_name_);
+  }
+  if (!capture_.isOpened()) {
+    throw std::runtime_error(fmt::format("gantry.live: cannot open capture '{}' (param capture = \"{}\")", capture_name_,
+                                         options_.capture));
+  }
+  double fov_w = 0, fov_h = 0;
+  if (options_.fov_mm.size() == 2) {
+    fov_w = options_.fov_mm[0];
+    fov_h = options_.fov_mm[1];
+  } else {
+    const double w = capture_.get(cv::CAP_PROP_FRAME_WIDTH), h = capture_.get(cv::CAP_PROP_FRAME_HEIGHT);
+    if (!(w > 0 && h > 0)) {
+      throw std::runtime_error(fmt::format("gantry.live: capture '{}' does not tell its image size: set fov_mm",
+                                           capture_name_));
+    }
+    fov_w = w * options_.scale_mm_per_px;
+    fov_h = h * options_.scale_mm_per_px;
+  }
+  grid_ = SnakePath(options_.scan_region_mm, fov_w, fov_h, options_.overlap);
+  if (!options_.record_folder.empty()) record_dir_ = context_.Resolve(options_.record_folder);
+}
+
+LiveGantry::~LiveGantry() { Close(); }
+
+void LiveGantry::Close() {
+  if (capture_.isOpened()) capture_.release();
+  link_.reset();
+  if (manifest_.is_open()) manifest_.close();
+}
+
+std::optional<std::int64_t> LiveGantry::ExpectedMessages() const {
+  if (options_.scans == 0) return std::nullopt;
+  return static_cast<std::int64_t>(options_.scans) * static_cast<std::int64_t>(grid_.tiles.size());
+}
+
+bool LiveGantry::SleepFor(double seconds) const {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point end = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  while (true) {
+    if (context_.stop_requested()) return false;
+    const auto now = Clock::now();
+    if (now >= end) return true;
+    std::this_thread::sleep_for(std::min<Clock::duration>(end - now, std::chrono::milliseconds(100)));
+  }
+}
+
+xy_table::Position LiveGantry::MoveTo(double x_mm, double y_mm) {
+  const float speed = static_cast<float>(options_.speed_mm_s);
+  const xy_table::Command move = xy_table::Move{static_cast<float>(x_mm), speed, static_cast<float>(y_mm), speed};
+  auto reached = [&](const xy_table::Position& p) {
+    return std::abs(p.x_mm - x_mm) <= options_.tolerance_mm && std::abs(p.y_mm - y_mm) <= options_.tolerance_mm;
+  };
+  // The reply to the move is where the table starts from: it gives the distance to go.
+  const xy_table::Position start = link_->Send(move);
+  if (reached(start)) return start;
+  const double d = std::max(std::abs(start.x_mm - x_mm), std::abs(start.y_mm - y_mm));
+  const double planned = TravelTime_s(d, options_.speed_mm_s, options_.accel_mm_s2);
+  // Polling re-sends the same move (the table answers every command with its position); waiting
+  // out the planned travel first keeps the polls to the last moments of the move.
+  SleepFor(planned);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(options_.move_slack_s);
+  xy_table::Position p = link_->Send(move);
+  while (!reached(p)) {
+    if (context_.stop_requested()) return p;
+    if (std::chrono::steady_clock::now() > deadline) {
+      throw std::runtime_error(fmt::format(
+          "gantry.live: the XY table on '{}' did not reach ({:.3f}, {:.3f}) mm within {:.1f} s of travel + "
+          "move_slack_s = {} s: it reports ({:.3f}, {:.3f}) mm (tolerance_mm = {})",
+          options_.device, x_mm, y_mm, planned, options_.move_slack_s, p.x_mm, p.y_mm, options_.tolerance_mm));
+    }
+    SleepFor(options_.poll_s);
+    p = link_->Send(move);
+  }
+  return p;
+}
+
+cv::Mat LiveGantry::Grab(int tile_index) {
+  cv::Mat frame;
+  for (int i = 0; i <= options_.discard_frames; ++i) {
+    if (!capture_.read(frame) || frame.empty()) {
+      throw std::runtime_error(fmt::format("gantry.live: capture '{}' returned no frame for tile {} of scan {}{}",
+                                           capture_name_, tile_index, scan_id(),
+                                           i > 0 ? fmt::format(" (after {} discarded)", i) : std::string()));
+    }
+  }
+  return ToGray8(frame);
+}
+
+void LiveGantry::Record(const Tile& tile) {
+  if (!manifest_.is_open()) {
+    fs::create_directories(record_dir_);
+    const fs::path path = record_dir_ / kManifestFileName;
+    // Appending keeps one manifest for a series of runs (first_scan_id continues the ids).
+    const bool fresh = !fs::exists(path) || fs::file_size(path) == 0;
+    manifest_.open(path, std::ios::app);
+    if (!manifest_) throw std::runtime_error(fmt::format("gantry.live: cannot write '{}'", path.string()));
+    if (fresh) manifest_ << ManifestHeaderLine();
+  }
+  // The layout of gantry.record_folder, so that gantry.folder replays either recording.
+  const std::string dir = fmt::format("scan_{:06d}", tile.scan_id);
+  const std::string name = fmt::format("tile_{:04d}.png", tile.tile_index);
+  fs::create_directories(record_dir_ / dir);
+  const fs::path png = record_dir_ / dir / name;
+  if (!cv::imwrite(png.string(), tile.image)) {
+    throw std::runtime_error(fmt::format("gantry.live: cannot write frame '{}'", png.string()));
+  }
+  manifest_ << ManifestRowLine(ManifestRow::Of(tile, dir + "/" + name));
+  // Per tile: a run that dies mid-scan leaves a manifest row for every frame on disk.
+  manifest_.flush();
+  if (!manifest_) throw std::runtime_error(fmt::format("gantry.live: cannot append to '{}'", (record_dir_ / kManifestFileName).string()));
+}
+
+bool LiveGantry::Next(SourceOutputs& out) {
+  if (context_.stop_requested()) return false;
+  if (options_.scans > 0 && scan_ >= options_.scans) return false;
+  const int n = static_cast<int>(grid_.tiles.size());
+  if (tile_ == n) {
+    out.EndScan({scan_id(), options_.side, scan_time_days_, n, 0});
+    ++scan_;
+    tile_ = 0;
+    return true;
+  }
+  if (tile_ == 0) {
+    if (scan_ > 0) {
+      const auto next = scan_start_ + std::chrono::duration_cast<std::chrono::system_clock::duration>(
+                                          std::chrono::duration<double>(options_.scan_interval_s));
+      const double wait = std::chrono::duration<double>(next - std::chrono::system_clock::now()).count();
+      if (wait > 0 && !SleepFor(wait)) return false;
+    }
+    scan_start_ = std::chrono::system_clock::now();
+  }
+  const auto& stop = grid_.tiles[tile_];
+  position_ = MoveTo(stop.true_position_mm.x(), stop.true_position_mm.y());
+  if (!SleepFor(options_.settle_s)) return false;
+  Tile tile;
+  tile.image = Grab(stop.tile_index);
+  const auto now = std::chrono::system_clock::now();
+  tile.scan_id = scan_id();
+  tile.side = options_.side;
+  tile.time_days = DaysSinceUnixEpoch(now);
+  tile.tile_index = stop.tile_index;
+  tile.grid_row = stop.grid_row;
+  tile.grid_col = stop.grid_col;
+  tile.camera_position_mm = {position_.x_mm, position_.y_mm};
+  tile.scale_mm_per_px = options_.scale_mm_per_px;
+  if (tile_ == 0) scan_time_days_ = tile.time_days;
+  if (!record_dir_.empty()) Record(tile);
+  ++tile_;
+  out.SetKey(tile.key());
+  out.Emit(kTile, std::move(tile));
+  return true;
+}
+
+}  // namespace combmap::gantry

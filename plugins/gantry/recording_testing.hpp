@@ -1,0 +1,125 @@
+#pragma once
+// Test support shared by folder_test.cpp and rosbag_test.cpp: a small simulated recording, and
+// comparisons of tile streams field by field and pixel by pixel.
+
+#include <doctest/doctest.h>
+
+#include <filesystem>
+#include <map>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "combmap/testing/conformance.hpp"
+
+namespace combmap::gantry::testing {
+
+// Two scans of side 0 (ids 0 and 2: side 1 is scanned in between) of 4 x 3 tiles, 320 x 240 px.
+inline const char* kSimParams =
+    "{side: 0, max_scans: 2, season_days: 1, image_width_px: 320, image_height_px: 240, tile_overlap: 0.2, "
+    "scan_region_side0_mm: [0, 0, 60, 40], missing_tile_probability: 0, bee_coverage: 0.1}";
+
+// What a source emitted: its tiles and its ends of scan, in order.
+struct Stream {
+  std::vector<Tile> tiles;
+  std::vector<ScanBoundary> boundaries;
+  std::vector<std::string> order;  // "t" or "b" per item, to compare interleaving
+};
+
+inline Stream Collect(const std::vector<combmap::testing::Emitted>& items) {
+  Stream s;
+  for (const auto& item : items) {
+    if (item.boundary) {
+      s.boundaries.push_back(*item.boundary);
+      s.order.push_back("b");
+    } else {
+      const Tile* t = item.Get<Tile>("tile");
+      REQUIRE(t != nullptr);
+      s.tiles.push_back(*t);
+      s.order.push_back("t");
+    }
+  }
+  return s;
+}
+
+inline Stream Drain(const std::string& stage, const std::string& params,
+                    std::map<std::string, double>* metrics = nullptr) {
+  combmap::testing::StageRunner runner(stage, params);
+  Stream s = Collect(runner.Drain());
+  if (metrics) {
+    for (const auto& [name, m] : runner.metrics().Snapshot()) (*metrics)[name] = m.value;
+  }
+  return s;
+}
+
+// Records the simulator's scans with gantry.record_folder into out_dir/folder; returns what the
+// simulator emitted.
+inline Stream RecordSimulatedScans(const std::filesystem::path& out_dir, const std::string& folder = "rec",
+                                   const std::string& format = "png") {
+  combmap::testing::StageRunner sim("gantry.sim", kSimParams);
+  combmap::testing::StageRunner rec("gantry.record_folder", "{folder: " + folder + ", image_format: " + format + "}", {},
+                                    out_dir);
+  const auto items = sim.Drain();
+  for (const auto& item : items) {
+    if (item.boundary) {
+      rec.EndOfScan(*item.boundary);
+    } else {
+      const Tile* t = item.Get<Tile>("tile");
+      REQUIRE(t != nullptr);
+      rec.Process(t->key(), std::map<std::string, Packet>{{"tile", item.by_port.at("tile").front()}});
+    }
+  }
+  rec.EndOfStream();
+  rec.Close();
+  return Collect(items);
+}
+
+inline bool SamePixels(const cv::Mat& a, const cv::Mat& b) {
+  if (a.size() != b.size() || a.type() != b.type()) return false;
+  return a.empty() || cv::norm(a, b, cv::NORM_INF) == 0;
+}
+
+// Every Tile field but the ground truth, and every pixel; time within time_tolerance_days.
+inline void CheckSameTile(const Tile& a, const Tile& b, double time_tolerance_days = 0) {
+  INFO("scan ", a.scan_id, " tile ", a.tile_index);
+  CHECK(a.scan_id == b.scan_id);
+  CHECK(a.side == b.side);
+  if (time_tolerance_days == 0) CHECK(a.time_days == b.time_days);
+  else CHECK(std::abs(a.time_days - b.time_days) <= time_tolerance_days);
+  CHECK(a.tile_index == b.tile_index);
+  CHECK(a.grid_row == b.grid_row);
+  CHECK(a.grid_col == b.grid_col);
+  CHECK(a.camera_position_mm.x() == b.camera_position_mm.x());
+  CHECK(a.camera_position_mm.y() == b.camera_position_mm.y());
+  CHECK(a.scale_mm_per_px == b.scale_mm_per_px);
+  CHECK(b.image.type() == CV_8UC1);
+  CHECK(SamePixels(a.image, b.image));
+}
+
+inline void CheckSameStream(const Stream& a, const Stream& b, double time_tolerance_days = 0) {
+  REQUIRE(a.order == b.order);
+  for (std::size_t i = 0; i < a.tiles.size(); ++i) CheckSameTile(a.tiles[i], b.tiles[i], time_tolerance_days);
+  for (std::size_t i = 0; i < a.boundaries.size(); ++i) {
+    CHECK(a.boundaries[i].scan_id == b.boundaries[i].scan_id);
+    CHECK(a.boundaries[i].side == b.boundaries[i].side);
+    CHECK(std::abs(a.boundaries[i].time_days - b.boundaries[i].time_days) <= time_tolerance_days);
+    CHECK(a.boundaries[i].tiles_emitted == b.boundaries[i].tiles_emitted);
+    CHECK(a.boundaries[i].tiles_skipped == b.boundaries[i].tiles_skipped);
+  }
+}
+
+// A small tile for sink conformance: noise from the seed.
+inline Tile NoiseTile(std::uint64_t seed, int index) {
+  Tile t;
+  t.scan_id = 0;
+  t.tile_index = index;
+  t.grid_col = index;
+  t.time_days = 1.0 + index * 3.0 / 86400;
+  t.camera_position_mm = {10.0 + index * 17.0, 20.0};
+  t.image = cv::Mat(48, 64, CV_8UC1);
+  cv::RNG rng(seed * 131 + static_cast<std::uint64_t>(index));
+  rng.fill(t.image, cv::RNG::UNIFORM, 0, 256);
+  return t;
+}
+
+}  // namespace combmap::gantry::testing

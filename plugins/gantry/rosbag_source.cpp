@@ -1,0 +1,243 @@
+#include "rosbag_source.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <iostream>
+#include <map>
+#include <numeric>
+#include <stdexcept>
+
+namespace combmap::gantry {
+
+namespace {
+
+// Ranks of values along one axis, values closer than `tolerance` to their sorted neighbour
+// sharing a rank: the grid column (x) or row (y) of each tile of a scan.
+std::vector<int> AxisRanks(const std::vector<double>& values, double tolerance) {
+  std::vector<std::size_t> order(values.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return values[a] < values[b]; });
+  std::vector<int> ranks(values.size(), 0);
+  int rank = 0;
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    if (k > 0 && values[order[k]] - values[order[k - 1]] > tolerance) ++rank;
+    ranks[order[k]] = rank;
+  }
+  return ranks;
+}
+
+}  // namespace
+
+bool RosbagSource::Options::IsValid(std::string* error) const {
+  if (bag.empty()) {
+    *error = "bag = '' must name the ROS 1 bag to read";
+    return false;
+  }
+  if (image_topic.empty() || position_topic.empty()) {
+    *error = "image_topic and position_topic must not be empty";
+    return false;
+  }
+  return camera.IsValid(error);
+}
+
+StageInfo RosbagSource::Info() {
+  return {.name = "gantry.rosbag",
+          .summary = "recorded scans from a ROS 1 bag of camera images and gantry positions",
+          .yaml_example = "id: gantry\nstage: gantry.rosbag\nparams: {bag: recording.bag, scale_mm_per_px: 0.033}",
+          .outputs = {kTile}};
+}
+
+RosbagSource::RosbagSource(const Options& options, const StageContext& context)
+    : options_(options), context_(context), file_(context.Resolve(options.bag)) {
+  reader_ = std::make_unique<bag::BagReader>(file_.string());
+  Plan();
+  reader_->OpenImages(options_.image_topic);
+}
+
+RosbagSource::~RosbagSource() = default;
+
+void RosbagSource::Plan() {
+  auto require_topic = [&](const std::string& topic, const char* param) {
+    if (reader_->TopicType(topic).empty()) {
+      const auto topics = reader_->Topics();
+      throw std::runtime_error(fmt::format("{}: {} '{}' is not in the bag (its topics: {})", file_.string(), param, topic,
+                                           topics.empty() ? "none" : fmt::format("{}", fmt::join(topics, ", "))));
+    }
+  };
+  require_topic(options_.image_topic, "image_topic");
+  require_topic(options_.position_topic, "position_topic");
+
+  if (options_.camera.undistort) {
+    if (options_.camera_info_topic.empty()) {
+      undistorter_.emplace(options_.camera.camera_matrix, options_.camera.distortion_coeffs);
+    } else {
+      require_topic(options_.camera_info_topic, "camera_info_topic");
+      const auto cal = reader_->ReadCameraInfo(options_.camera_info_topic);
+      if (!cal || cal->K.size() != 9 || cal->D.empty()) {
+        throw std::runtime_error(fmt::format("{}: camera_info_topic '{}' has no usable K and D", file_.string(),
+                                             options_.camera_info_topic));
+      }
+      undistorter_.emplace(cal->K, cal->D);
+    }
+  }
+
+  auto positions = reader_->ReadPositions(options_.position_topic);
+  std::stable_sort(positions.begin(), positions.end(),
+                   [](const bag::Position& a, const bag::Position& b) { return a.stamp_s < b.stamp_s; });
+  const double to_mm = options_.position_units == "m" ? 1000.0 : 1.0;
+
+  std::vector<bag::Marker> markers;
+  if (!options_.scan_start_topic.empty()) {
+    require_topic(options_.scan_start_topic, "scan_start_topic");
+    markers = reader_->ReadMarkers(options_.scan_start_topic);
+    std::stable_sort(markers.begin(), markers.end(),
+                     [](const bag::Marker& a, const bag::Marker& b) { return a.stamp_s < b.stamp_s; });
+    for (std::size_t k = 0; k < markers.size(); ++k) {
+      scans_.push_back({markers[k].seq ? static_cast<std::int64_t>(*markers[k].seq)
+                                       : options_.first_scan_id + static_cast<std::int64_t>(k)});
+    }
+  }
+
+  const auto stamps = reader_->ReadImageStamps(options_.image_topic);
+  plan_.resize(stamps.size());
+  int last_scan = -1;
+  std::vector<bool> scan_ended;  // a scan whose images resumed after another scan's
+  for (std::size_t i = 0; i < stamps.size(); ++i) {
+    Planned& p = plan_[i];
+    p.stamp_s = stamps[i];
+    if (markers.empty()) {
+      if (i == 0 || p.stamp_s - stamps[i - 1] > options_.scan_gap_s) {
+        scans_.push_back({options_.first_scan_id + static_cast<std::int64_t>(scans_.size())});
+      }
+      p.scan = static_cast<int>(scans_.size()) - 1;
+    } else {
+      // The last scan start at or before the image.
+      const auto after = std::upper_bound(markers.begin(), markers.end(), p.stamp_s,
+                                          [](double t, const bag::Marker& m) { return t < m.stamp_s; });
+      p.scan = static_cast<int>(after - markers.begin()) - 1;
+      if (p.scan < 0) {
+        p.skipped = "skipped_before_scan_start";
+        continue;
+      }
+    }
+    scan_ended.resize(scans_.size(), false);
+    if (last_scan >= 0 && p.scan != last_scan) scan_ended[static_cast<std::size_t>(last_scan)] = true;
+    if (scan_ended[static_cast<std::size_t>(p.scan)]) {
+      p.skipped = "skipped_out_of_order";
+      continue;
+    }
+    last_scan = p.scan;
+    // The position nearest in time, within the tolerance.
+    const auto it = std::lower_bound(positions.begin(), positions.end(), p.stamp_s,
+                                     [](const bag::Position& q, double t) { return q.stamp_s < t; });
+    const bag::Position* best = nullptr;
+    if (it != positions.end()) best = &*it;
+    if (it != positions.begin() && (!best || p.stamp_s - std::prev(it)->stamp_s <= best->stamp_s - p.stamp_s)) {
+      best = &*std::prev(it);
+    }
+    if (!best || std::abs(best->stamp_s - p.stamp_s) > options_.position_tolerance_s) {
+      p.skipped = "skipped_no_position";
+      continue;
+    }
+    p.position_mm = {best->x * to_mm, best->y * to_mm};
+  }
+
+  // Tile index, grid row and column within each scan, from the images that have a position.
+  for (int s = 0; s < static_cast<int>(scans_.size()); ++s) {
+    std::vector<Planned*> tiles;
+    for (auto& p : plan_) {
+      if (p.scan == s && p.skipped.empty()) tiles.push_back(&p);
+    }
+    std::vector<double> xs, ys;
+    for (const auto* p : tiles) {
+      xs.push_back(p->position_mm.x());
+      ys.push_back(p->position_mm.y());
+    }
+    const auto cols = AxisRanks(xs, options_.grid_tolerance_mm);
+    const auto rows = AxisRanks(ys, options_.grid_tolerance_mm);
+    for (std::size_t k = 0; k < tiles.size(); ++k) {
+      tiles[k]->tile_index = static_cast<int>(k);
+      tiles[k]->grid_col = cols[k];
+      tiles[k]->grid_row = rows[k];
+    }
+    expected_ += static_cast<std::int64_t>(tiles.size());
+  }
+
+  std::map<std::string, int> skipped;
+  for (const auto& p : plan_) {
+    if (!p.skipped.empty()) ++skipped[p.skipped];
+  }
+  for (const auto& [metric, n] : skipped) {
+    const char* why = metric == "skipped_no_position"         ? "have no position within position_tolerance_s"
+                      : metric == "skipped_before_scan_start" ? "come before the first scan start"
+                                                              : "belong to a scan that had already ended";
+    std::cerr << fmt::format("warning: {} ({}): {}: {} of {} images on '{}' {}; they are skipped\n", context_.node_id,
+                             Info().name, file_.string(), n, plan_.size(), options_.image_topic, why);
+  }
+}
+
+void RosbagSource::CountSkip(const std::string& metric) {
+  context_.metrics->Add(metric, 1);
+  context_.metrics->Add("tiles_skipped", 1);
+  if (current_ >= 0) ++boundary_.tiles_skipped;
+}
+
+bool RosbagSource::Next(SourceOutputs& out) {
+  while (next_ < plan_.size()) {
+    const Planned& p = plan_[next_];
+    // Images skipped as out of order or before the first scan start end no scan.
+    const bool in_a_scan = p.scan >= 0 && p.skipped != "skipped_out_of_order";
+    if (current_ >= 0 && in_a_scan && p.scan != current_) {
+      out.EndScan(boundary_);
+      current_ = -1;
+      return true;  // this image is planned again by the next call
+    }
+    ++next_;
+    if (current_ < 0 && in_a_scan) {
+      current_ = p.scan;
+      boundary_ = {scans_[static_cast<std::size_t>(p.scan)].scan_id, options_.side, p.stamp_s / 86400.0, 0, 0};
+    }
+    cv::Mat image;
+    double stamp_s = 0;
+    std::string error;
+    if (!reader_->NextImage(&image, &stamp_s, &error)) {
+      throw std::runtime_error(file_.string() + ": the bag has fewer images than its first pass found");
+    }
+    if (!p.skipped.empty()) {
+      CountSkip(p.skipped);
+      continue;
+    }
+    if (image.empty()) {
+      const std::string what = fmt::format("{}: image at {:.9f} s on '{}': {}", file_.string(), stamp_s,
+                                           options_.image_topic, error);
+      if (options_.strict) throw std::runtime_error(what);
+      std::cerr << fmt::format("warning: {} ({}): {}; tile skipped\n", context_.node_id, Info().name, what);
+      CountSkip("skipped_corrupt_image");
+      continue;
+    }
+    Tile tile;
+    tile.scan_id = boundary_.scan_id;
+    tile.side = options_.side;
+    tile.time_days = p.stamp_s / 86400.0;
+    tile.tile_index = p.tile_index;
+    tile.grid_row = p.grid_row;
+    tile.grid_col = p.grid_col;
+    tile.camera_position_mm = p.position_mm;
+    tile.scale_mm_per_px = options_.scale_mm_per_px;
+    tile.image = undistorter_ ? undistorter_->Apply(image) : std::move(image);
+    out.SetKey(tile.key());
+    out.Emit(kTile, std::move(tile));
+    if (boundary_.tiles_emitted++ == 0) boundary_.time_days = p.stamp_s / 86400.0;  // the first tile's time
+    context_.metrics->Add("tiles_emitted", 1);
+    return true;
+  }
+  if (current_ >= 0) {
+    out.EndScan(boundary_);
+    current_ = -1;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace combmap::gantry

@@ -1,0 +1,99 @@
+#pragma once
+// gantry.rosbag — a ROS 1 bag as a source (docs/recordings.md): camera images
+// (sensor_msgs/Image mono8 or sensor_msgs/CompressedImage) and gantry positions
+// (geometry_msgs/PoseStamped or PointStamped). Each image takes the position nearest in time
+// within position_tolerance_s (else it is skipped and counted). Scans are split where the
+// images pause for more than scan_gap_s, or at each message on scan_start_topic. A bag has no
+// grid: a tile's grid row and column are the ranks of its y and x among the scan's positions
+// (positions closer than grid_tolerance_mm share a row or column); its tile index is its place
+// in the scan. Time in days = stamp seconds / 86400. The ROS code is in ros/ (C++17).
+//
+//   - id: gantry
+//     stage: gantry.rosbag
+//     params: {bag: recordings/hive2.bag, scale_mm_per_px: 0.033, undistort: true}
+
+#include <Eigen/Core>
+#include <memory>
+
+#include "combmap/stage.hpp"
+#include "recording_camera.hpp"
+#include "ros/bag_io.hpp"
+
+namespace combmap::gantry {
+
+class RosbagSource final : public Source {
+ public:
+  struct Options {
+    std::string bag;
+    std::string image_topic = "/hive_2/xy_0/camera/image_mono/compressed";
+    std::string position_topic = "/hive_2/xy_0/xy_position";
+    std::string position_units = "m";
+    double position_tolerance_s = 0.5;
+    std::string scan_start_topic;
+    double scan_gap_s = 600;
+    int first_scan_id = 0;
+    int side = 0;
+    double scale_mm_per_px = 0.033;
+    double grid_tolerance_mm = 5;
+    std::string camera_info_topic;
+    bool strict = false;
+    UndistortOptions camera;
+    template <class V> void VisitParams(V&& v) {
+      v("bag", bag, Param().Doc("the ROS 1 bag; relative to the pipeline file's directory"));
+      v("image_topic", image_topic, Param().Doc("sensor_msgs/Image (mono8) or sensor_msgs/CompressedImage"));
+      v("position_topic", position_topic, Param().Doc("geometry_msgs/PoseStamped or PointStamped, hive frame"));
+      v("position_units", position_units, Param().OneOf({"m", "mm"}).Doc("unit of the position messages"));
+      v("position_tolerance_s", position_tolerance_s,
+        Param().Unit("s").Min(0).Max(3600).Doc("largest time between an image and its position"));
+      v("scan_start_topic", scan_start_topic,
+        Param().Doc("each message here starts a scan (a std_msgs/Header's seq is the scan id); empty: split by scan_gap_s"));
+      v("scan_gap_s", scan_gap_s, Param().Unit("s").Above(0).Max(1e7).Doc("a pause between images longer than this starts a scan"));
+      v("first_scan_id", first_scan_id, Param().Min(0).Max(1e9).Doc("id of the first scan when scans are numbered"));
+      v("side", side, Param().Min(0).Max(1).Doc("comb side the bag shows"));
+      v("scale_mm_per_px", scale_mm_per_px, Param().Unit("mm/px").Min(0.001).Max(1).Doc("pixel size on the comb"));
+      v("grid_tolerance_mm", grid_tolerance_mm,
+        Param().Unit("mm").Above(0).Max(1000).Doc("positions closer than this share a grid row or column"));
+      v("camera_info_topic", camera_info_topic,
+        Param().Doc("with undistort: take K and D from this sensor_msgs/CameraInfo topic instead of the YAML"));
+      v("strict", strict, Param().Doc("stop the run at an image that cannot be decoded instead of skipping it"));
+      camera.VisitParams(v);
+    }
+    bool IsValid(std::string* error) const;
+  };
+  static constexpr Output<Tile> kTile{"tile", "a recorded tile, image in grayscale"};
+  static StageInfo Info();
+
+  RosbagSource(const Options& options, const StageContext& context);
+  ~RosbagSource() override;
+  bool Next(SourceOutputs& out) override;
+  std::optional<std::int64_t> ExpectedMessages() const override { return expected_; }
+
+ private:
+  // What the first pass over the bag decided for each image, in bag order.
+  struct Planned {
+    double stamp_s = 0;
+    int scan = -1;        // index into scans_; -1: before the first scan start
+    std::string skipped;  // metric name when the image is not used
+    int tile_index = 0, grid_row = 0, grid_col = 0;
+    Eigen::Vector2d position_mm{0, 0};
+  };
+  struct PlannedScan {
+    std::int64_t scan_id = 0;
+  };
+  void Plan();
+  void CountSkip(const std::string& metric);
+
+  Options options_;
+  StageContext context_;
+  std::filesystem::path file_;
+  std::unique_ptr<bag::BagReader> reader_;
+  std::optional<Undistorter> undistorter_;
+  std::vector<Planned> plan_;
+  std::vector<PlannedScan> scans_;
+  std::size_t next_ = 0;
+  std::int64_t expected_ = 0;
+  int current_ = -1;  // scan in progress, index into scans_
+  ScanBoundary boundary_;
+};
+
+}  // namespace combmap::gantry

@@ -1,0 +1,292 @@
+// gantry.rosbag and gantry.record_rosbag: a scan read from a folder and from the bag converted
+// from it give the same tiles; scans split by a time gap or a scan-start topic; positions
+// matched to images within a tolerance; undistortion from CameraInfo.
+#include <doctest/doctest.h>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "combmap/runtime.hpp"
+#include "recording_testing.hpp"
+#include "ros/bag_io.hpp"
+
+namespace fs = std::filesystem;
+using combmap::Tile;
+using combmap::gantry::bag::BagWriter;
+using combmap::testing::StageRunner;
+using combmap::testing::TempDir;
+using namespace combmap::gantry::testing;
+
+namespace {
+
+// The same two stages `combmap recording to-bag` runs: gantry.folder into gantry.record_rosbag.
+void ConvertFolderToBag(const fs::path& manifest, const fs::path& bag, const std::string& recorder_params) {
+  const std::string yaml = "version: 1\nnodes:\n"
+                           "  - id: recording\n    stage: gantry.folder\n    params: {manifest: '" +
+                           manifest.string() +
+                           "', strict: true}\n"
+                           "  - id: bag\n    stage: gantry.record_rosbag\n    inputs: {tile: recording/tile}\n"
+                           "    params: {bag: '" +
+                           bag.string() + "', " + recorder_params + "}\n";
+  combmap::Diagnostics d;
+  const auto spec = combmap::ParsePipelineText(yaml, "<to-bag>", &d);
+  combmap::PluginRegistry registry;
+  combmap::ValidatePipeline(spec, registry, &d);
+  REQUIRE_MESSAGE(d.empty(), d.ToString());
+  combmap::RunOptions options;
+  options.output_dir = bag.parent_path();
+  options.quiet = true;
+  options.write_files = false;
+  const auto summary = combmap::RunPipeline(spec, registry, options);
+  REQUIRE_MESSAGE(summary.status == "ok", (summary.error ? summary.error->ToString() : summary.status));
+}
+
+cv::Mat TestImage(int i) {
+  cv::Mat m(24, 32, CV_8UC1);
+  cv::RNG rng(static_cast<std::uint64_t>(i) + 1);
+  rng.fill(m, cv::RNG::UNIFORM, 0, 256);
+  return m;
+}
+
+std::string BagParams(const fs::path& bag, const std::string& extra) {
+  return "{bag: '" + bag.string() + "', image_topic: /cam, position_topic: /pos, " + extra + "}";
+}
+
+constexpr double kDay = 86400;
+// Stamps are integer nanoseconds in a bag: a time in days comes back within this.
+constexpr double kStampToleranceDays = 1e-13;
+
+}  // namespace
+
+#define SKIP_WITHOUT_ROS()                                                        \
+  if (!combmap::gantry::bag::Available()) {                                       \
+    MESSAGE("combmap was built without ROS 1 bag support: test skipped");         \
+    return;                                                                       \
+  }
+
+TEST_CASE("the same scans read through a folder and through the bag converted from it are identical") {
+  SKIP_WITHOUT_ROS();
+  TempDir dir;
+  RecordSimulatedScans(dir.path());
+  const fs::path manifest = dir.path() / "rec" / "manifest.csv";
+  const Stream folder = Drain("gantry.folder", "{manifest: '" + manifest.string() + "'}");
+  REQUIRE(folder.tiles.size() == 24);
+  const std::string reader = "scan_start_topic: /combmap/scan_start, scale_mm_per_px: 0.067";
+
+  SUBCASE("sensor_msgs/Image mono8, positions in mm: every field and pixel") {
+    const fs::path bag = dir.path() / "raw.bag";
+    ConvertFolderToBag(manifest, bag, "compressed: false, position_units: mm");
+    const Stream read = Drain("gantry.rosbag", "{bag: '" + bag.string() +
+                                                   "', image_topic: /hive_2/xy_0/camera/image_mono/compressed, "
+                                                   "position_units: mm, " + reader + "}");
+    CheckSameStream(folder, read, kStampToleranceDays);
+  }
+  SUBCASE("sensor_msgs/CompressedImage PNG, positions in m, lz4 chunks: pixels identical, positions to 1e-9 mm") {
+    const fs::path bag = dir.path() / "png.bag";
+    ConvertFolderToBag(manifest, bag, "compression: lz4");
+    const Stream read = Drain("gantry.rosbag", "{bag: '" + bag.string() + "', " + reader + "}");
+    REQUIRE(read.order == folder.order);
+    for (std::size_t i = 0; i < folder.tiles.size(); ++i) {
+      Tile expected = folder.tiles[i];
+      CHECK((read.tiles[i].camera_position_mm - expected.camera_position_mm).norm() < 1e-9);
+      expected.camera_position_mm = read.tiles[i].camera_position_mm;
+      CheckSameTile(expected, read.tiles[i], kStampToleranceDays);
+    }
+  }
+}
+
+TEST_CASE("gantry.rosbag splits scans at a pause longer than scan_gap_s") {
+  SKIP_WITHOUT_ROS();
+  TempDir dir;
+  const fs::path file = dir.path() / "gap.bag";
+  {
+    BagWriter w(file.string(), BagWriter::Compression::kNone);
+    for (int i = 0; i < 3; ++i) {
+      w.WriteImage("/cam", 1000 + i, TestImage(i), "camera");
+      w.WritePose("/pos", 1000 + i, 0.010 * i, 0.020, 0, "hive");
+    }
+    for (int i = 0; i < 4; ++i) {
+      // Two rows of two: a snake over a 2 x 2 grid, 25 mm apart, with 0.3 mm of jitter.
+      const double x = (i == 1 || i == 2 ? 0.025 : 0.0) + 0.0003 * i, y = i < 2 ? 0.0 : 0.025;
+      w.WriteImage("/cam", 5000 + 2 * i, TestImage(10 + i), "camera");
+      w.WritePose("/pos", 5000 + 2 * i, x, y, 0, "hive");
+    }
+    w.Close();
+  }
+  const Stream two = Drain("gantry.rosbag", BagParams(file, "scan_gap_s: 600, first_scan_id: 5, side: 1"));
+  CHECK(two.order == std::vector<std::string>{"t", "t", "t", "b", "t", "t", "t", "t", "b"});
+  REQUIRE(two.boundaries.size() == 2);
+  CHECK(two.boundaries[0].scan_id == 5);
+  CHECK(two.boundaries[0].tiles_emitted == 3);
+  CHECK(two.boundaries[0].time_days == doctest::Approx(1000 / kDay).epsilon(1e-12));
+  CHECK(two.boundaries[1].scan_id == 6);
+  CHECK(two.boundaries[1].side == 1);
+  CHECK(two.boundaries[1].tiles_emitted == 4);
+  REQUIRE(two.tiles.size() == 7);
+  for (int i = 0; i < 3; ++i) {
+    CHECK(two.tiles[i].tile_index == i);
+    CHECK(two.tiles[i].grid_col == i);
+    CHECK(two.tiles[i].grid_row == 0);
+    CHECK(two.tiles[i].camera_position_mm.x() == doctest::Approx(10.0 * i));
+    CHECK(SamePixels(two.tiles[i].image, TestImage(i)));
+  }
+  const int cols[] = {0, 1, 1, 0}, rows[] = {0, 0, 1, 1};
+  for (int i = 0; i < 4; ++i) {
+    const Tile& t = two.tiles[3 + i];
+    CHECK(t.scan_id == 6);
+    CHECK(t.tile_index == i);
+    CHECK(t.grid_col == cols[i]);
+    CHECK(t.grid_row == rows[i]);
+    CHECK(std::abs(t.time_days - (5000 + 2 * i) / kDay) < kStampToleranceDays);
+  }
+  const Stream one = Drain("gantry.rosbag", BagParams(file, "scan_gap_s: 10000"));
+  REQUIRE(one.boundaries.size() == 1);
+  CHECK(one.boundaries[0].scan_id == 0);
+  CHECK(one.boundaries[0].tiles_emitted == 7);
+}
+
+TEST_CASE("gantry.rosbag takes the position nearest in time, within position_tolerance_s") {
+  SKIP_WITHOUT_ROS();
+  TempDir dir;
+  const fs::path file = dir.path() / "poses.bag";
+  {
+    BagWriter w(file.string(), BagWriter::Compression::kNone);
+    for (int i = 0; i < 3; ++i) w.WriteImage("/cam", 100 + 10 * i, TestImage(i), "camera");
+    const double stamps[] = {100.2, 109.0, 111.5, 121.4};
+    for (int k = 0; k < 4; ++k) w.WritePoint("/pos", stamps[k], k + 1.0, 0.5, 0, "hive");
+    w.Close();
+  }
+  SUBCASE("tight tolerance: images without a close position are skipped and counted") {
+    std::map<std::string, double> metrics;
+    const Stream s = Drain("gantry.rosbag", BagParams(file, "position_tolerance_s: 0.5"), &metrics);
+    REQUIRE(s.tiles.size() == 1);
+    CHECK(s.tiles[0].camera_position_mm.x() == doctest::Approx(1000));
+    CHECK(s.tiles[0].camera_position_mm.y() == doctest::Approx(500));
+    REQUIRE(s.boundaries.size() == 1);
+    CHECK(s.boundaries[0].tiles_emitted == 1);
+    CHECK(s.boundaries[0].tiles_skipped == 2);
+    CHECK(metrics["skipped_no_position"] == 2);
+  }
+  SUBCASE("wider tolerance: each image takes the nearest position") {
+    const Stream s = Drain("gantry.rosbag", BagParams(file, "position_tolerance_s: 1.5, position_units: mm"));
+    REQUIRE(s.tiles.size() == 3);
+    CHECK(s.tiles[0].camera_position_mm.x() == 1.0);
+    CHECK(s.tiles[1].camera_position_mm.x() == 2.0);  // 109.0 (1.0 s) rather than 111.5 (1.5 s)
+    CHECK(s.tiles[2].camera_position_mm.x() == 4.0);
+  }
+}
+
+TEST_CASE("gantry.rosbag starts a scan at each message on scan_start_topic") {
+  SKIP_WITHOUT_ROS();
+  TempDir dir;
+  const fs::path file = dir.path() / "starts.bag";
+  {
+    BagWriter w(file.string(), BagWriter::Compression::kNone);
+    const double images[] = {40, 100, 110, 120};
+    for (int i = 0; i < 4; ++i) {
+      w.WriteImage("/cam", images[i], TestImage(i), "camera");
+      w.WritePose("/pos", images[i], 0.01 * i, 0, 0, "hive");
+    }
+    // Any message type marks a start; these are not std_msgs/Header, so scans are numbered.
+    w.WritePoint("/start", 50, 0, 0, 0, "hive");
+    w.WritePoint("/start", 115, 0, 0, 0, "hive");
+    w.Close();
+  }
+  std::map<std::string, double> metrics;
+  const Stream s = Drain("gantry.rosbag", BagParams(file, "scan_start_topic: /start, first_scan_id: 3"), &metrics);
+  CHECK(s.order == std::vector<std::string>{"t", "t", "b", "t", "b"});
+  REQUIRE(s.boundaries.size() == 2);
+  CHECK(s.boundaries[0].scan_id == 3);
+  CHECK(s.boundaries[0].tiles_emitted == 2);
+  CHECK(s.boundaries[1].scan_id == 4);
+  CHECK(s.boundaries[1].tiles_emitted == 1);
+  CHECK(s.tiles[2].tile_index == 0);
+  CHECK(metrics["skipped_before_scan_start"] == 1);
+}
+
+TEST_CASE("gantry.rosbag undistorts with K and D from a CameraInfo topic or from the YAML") {
+  SKIP_WITHOUT_ROS();
+  TempDir dir;
+  const fs::path file = dir.path() / "camera.bag";
+  combmap::gantry::bag::Calibration cal;
+  cal.width = 32;
+  cal.height = 24;
+  cal.K = {30, 0, 16, 0, 30, 12, 0, 0, 1};
+  cal.D = {-0.3, 0.1, 0, 0, 0};
+  {
+    BagWriter w(file.string(), BagWriter::Compression::kNone);
+    w.WriteCameraInfo("/info", 1, cal, "camera");
+    w.WriteImage("/cam", 10, TestImage(0), "camera");
+    w.WritePose("/pos", 10, 0, 0, 0, "hive");
+    w.Close();
+  }
+  cv::Mat expected;
+  cv::undistort(TestImage(0), expected, cv::Mat(cal.K).reshape(1, 3), cv::Mat(cal.D));
+  const Stream from_topic = Drain("gantry.rosbag", BagParams(file, "undistort: true, camera_info_topic: /info"));
+  REQUIRE(from_topic.tiles.size() == 1);
+  CHECK(cv::norm(expected, from_topic.tiles[0].image, cv::NORM_INF) <= 1);
+  const Stream from_yaml = Drain("gantry.rosbag", BagParams(file, "undistort: true, camera_matrix: [30, 0, 16, 0, 30, 12, 0, 0, 1], "
+                                                                  "distortion_coeffs: [-0.3, 0.1, 0, 0, 0]"));
+  REQUIRE(from_yaml.tiles.size() == 1);
+  CHECK(SamePixels(from_topic.tiles[0].image, from_yaml.tiles[0].image));
+  CHECK_FALSE(SamePixels(from_topic.tiles[0].image, TestImage(0)));
+}
+
+TEST_CASE("gantry.rosbag skips an image it cannot decode, or stops when strict; a missing topic is named") {
+  SKIP_WITHOUT_ROS();
+  TempDir dir;
+  const fs::path file = dir.path() / "corrupt.bag";
+  {
+    BagWriter w(file.string(), BagWriter::Compression::kNone);
+    std::vector<std::uint8_t> png;
+    cv::imencode(".png", TestImage(0), png);
+    w.WriteCompressedImage("/cam", 10, png, "mono8; png compressed", "camera");
+    w.WriteCompressedImage("/cam", 11, {1, 2, 3, 4}, "mono8; png compressed", "camera");
+    for (int i = 0; i < 2; ++i) w.WritePose("/pos", 10 + i, 0.03 * i, 0, 0, "hive");
+    w.Close();
+  }
+  std::map<std::string, double> metrics;
+  const Stream s = Drain("gantry.rosbag", BagParams(file, "side: 0"), &metrics);
+  REQUIRE(s.tiles.size() == 1);
+  CHECK(SamePixels(s.tiles[0].image, TestImage(0)));
+  CHECK(s.boundaries.at(0).tiles_skipped == 1);
+  CHECK(metrics["skipped_corrupt_image"] == 1);
+  CHECK_THROWS_WITH_AS(Drain("gantry.rosbag", BagParams(file, "strict: true")), doctest::Contains("cannot be decoded"),
+                       std::runtime_error);
+  CHECK_THROWS_WITH(Drain("gantry.rosbag", "{bag: '" + file.string() + "', image_topic: /nope, position_topic: /pos}"),
+                    doctest::Contains("image_topic '/nope' is not in the bag"));
+}
+
+TEST_CASE("gantry.rosbag and gantry.record_rosbag conform") {
+  SKIP_WITHOUT_ROS();
+  TempDir dir;
+  const fs::path file = dir.path() / "conform.bag";
+  {
+    BagWriter w(file.string(), BagWriter::Compression::kNone);
+    for (int i = 0; i < 4; ++i) {
+      w.WriteImage("/cam", 100 + i, TestImage(i), "camera");
+      w.WritePose("/pos", 100 + i, 0.02 * i, 0, 0, "hive");
+    }
+    w.Close();
+  }
+  combmap::testing::ConformanceSpec source;
+  source.stage = "gantry.rosbag";
+  source.params_yaml = BagParams(file, "side: 0");
+  source.bad_params = {{"{bag: ''}", "bag"},
+                       {"{bag: x.bag, position_units: km}", "position_units"},
+                       {"{bag: x.bag, scan_gap_s: 0}", "scan_gap_s"},
+                       {"{bag: x.bag, side: 2}", "side"},
+                       {"{bag: x.bag, camera_matrix: [1, 2, 3]}", "camera_matrix"}};
+  COMBMAP_CHECK_CONFORMANCE(source);
+
+  combmap::testing::ConformanceSpec sink;
+  sink.stage = "gantry.record_rosbag";
+  sink.params_yaml = "{bag: out.bag}";
+  sink.bad_params = {{"{bag: ''}", "bag"}, {"{compression: zip}", "compression"}, {"{position_units: ft}", "position_units"}};
+  sink.make_inputs = [](std::uint64_t seed) {
+    std::vector<combmap::testing::InputSet> inputs;
+    for (int i = 0; i < 3; ++i) inputs.push_back({{"tile", {combmap::Packet::Make(NoiseTile(seed, i))}}});
+    return inputs;
+  };
+  COMBMAP_CHECK_CONFORMANCE(sink);
+}
