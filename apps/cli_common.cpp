@@ -36,6 +36,34 @@ LoadedPipeline LoadPipeline(const PipelineArgs& args, const std::string& variant
   return out;
 }
 
+std::vector<ParamSource> CommandLineParams(const std::string& params_file, const std::vector<std::string>& overrides,
+                                           const std::string& example, Diagnostics* d) {
+  std::vector<ParamSource> sources;
+  if (!params_file.empty()) {
+    try {
+      sources.push_back({YAML::LoadFile(params_file), params_file});
+    } catch (const YAML::Exception& e) {
+      d->Error({params_file, e.mark.line + 1, e.mark.column + 1}, "cannot read parameters: " + e.msg);
+    }
+  }
+  for (const auto& o : overrides) {
+    const auto eq = o.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      d->Error({"--set " + o, 0, 0}, "a parameter is name=value", "e.g. --set " + example);
+      continue;
+    }
+    YAML::Node m(YAML::NodeType::Map);
+    try {
+      m[o.substr(0, eq)] = YAML::Load(o.substr(eq + 1));
+    } catch (const YAML::Exception& e) {
+      d->Error({"--set " + o, 0, 0}, "cannot parse the value: " + e.msg);
+      continue;
+    }
+    sources.push_back({m, "--set " + o});
+  }
+  return sources;
+}
+
 int Guarded(const std::function<int()>& body) {
   try {
     return body();

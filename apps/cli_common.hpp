@@ -41,6 +41,11 @@ LoadedPipeline LoadPipeline(const PipelineArgs& args, const std::string& variant
 std::vector<std::filesystem::path> SearchPath(const std::vector<std::string>& extra_front,
                                               const std::vector<std::filesystem::path>& extra_back = {});
 
+// A command's parameter maps in the order they apply: the --params YAML file (if any), then each
+// `--set name=value` (the value read as YAML). Malformed ones are reported in `diagnostics`.
+std::vector<ParamSource> CommandLineParams(const std::string& params_file, const std::vector<std::string>& overrides,
+                                           const std::string& example, Diagnostics* diagnostics);
+
 // Runs `body`, mapping combmap's exceptions to messages on stderr and exit codes.
 int Guarded(const std::function<int()>& body);
 

@@ -48,27 +48,8 @@ struct ExportArgs {
   sim::ExportOptions Load() const {
     sim::ExportOptions options;
     Diagnostics d;
-    if (!params_file.empty()) {
-      try {
-        sim::LoadExportParams(YAML::LoadFile(params_file), params_file, &options, &d);
-      } catch (const YAML::Exception& e) {
-        d.Error({params_file, e.mark.line + 1, e.mark.column + 1}, "cannot read parameters: " + e.msg);
-      }
-    }
-    for (const auto& o : overrides) {
-      const auto eq = o.find('=');
-      if (eq == std::string::npos || eq == 0) {
-        d.Error({"--set " + o, 0, 0}, "a parameter is name=value", "e.g. --set image_width_px=640");
-        continue;
-      }
-      YAML::Node m(YAML::NodeType::Map);
-      try {
-        m[o.substr(0, eq)] = YAML::Load(o.substr(eq + 1));
-      } catch (const YAML::Exception& e) {
-        d.Error({"--set " + o, 0, 0}, "cannot parse the value: " + e.msg);
-        continue;
-      }
-      sim::LoadExportParams(m, "--set " + o, &options, &d);
+    for (const auto& source : CommandLineParams(params_file, overrides, "image_width_px=640", &d)) {
+      sim::LoadExportParams(source.params, source.file, &options, &d);
     }
     if (!split.empty()) {
       YAML::Node m(YAML::NodeType::Map);

@@ -61,18 +61,8 @@ int Detect(const DetectArgs& args) {
                       fmt::format("detector '{}' (stage {}) is not built or not on the plugin path (searched: {})",
                                   args.detector, stage_name, registry.SearchPathText()));
   }
-  std::vector<ParamSource> params;
   Diagnostics d;
-  for (const auto& o : args.overrides) {
-    const auto eq = o.find('=');
-    if (eq == std::string::npos || eq == 0) {
-      d.Error({"--set " + o, 0, 0}, "a detector parameter is name=value", "see `combmap inspect " + stage_name + "`");
-      continue;
-    }
-    YAML::Node m(YAML::NodeType::Map);
-    m[o.substr(0, eq)] = YAML::Load(o.substr(eq + 1));
-    params.push_back({m, "--set " + o});
-  }
+  const auto params = CommandLineParams("", args.overrides, "min_radius_mm=2.2", &d);
   registry.Get(stage_name).check_params(params, "detector " + args.detector, &d);
   d.ThrowIfAny("invalid detector parameters");
 

@@ -30,24 +30,7 @@ struct FilterArgs {
   filter::FilterOptions Load() const {
     filter::FilterOptions options;
     Diagnostics d;
-    std::vector<ParamSource> sources;
-    if (!params_file.empty()) {
-      try {
-        sources.push_back({YAML::LoadFile(params_file), params_file});
-      } catch (const YAML::Exception& e) {
-        d.Error({params_file, e.mark.line + 1, e.mark.column + 1}, "cannot read filter parameters: " + e.msg);
-      }
-    }
-    for (const auto& o : overrides) {
-      const auto eq = o.find('=');
-      if (eq == std::string::npos || eq == 0) {
-        d.Error({"--set " + o, 0, 0}, "a filter parameter is name=value", "e.g. --set p_egg=0.04");
-        continue;
-      }
-      YAML::Node m(YAML::NodeType::Map);
-      m[o.substr(0, eq)] = YAML::Load(o.substr(eq + 1));
-      sources.push_back({m, "--set " + o});
-    }
+    const auto sources = CommandLineParams(params_file, overrides, "p_egg=0.04", &d);
     for (std::size_t i = 0; i < sources.size(); ++i) {
       LoadOptions(sources[i].params, sources[i].file, "filter", &options, &d, i + 1 == sources.size());
     }

@@ -2,6 +2,7 @@
 #include <doctest/doctest.h>
 
 #include <fstream>
+#include <sstream>
 
 #include "test_util.hpp"
 
@@ -65,4 +66,43 @@ TEST_CASE("Ctrl-C finishes what is in flight, flushes and exits 130") {
   CHECK(n > 10);
   CHECK(last == "end of stream");
   CHECK(std::filesystem::exists(dir.path() / "run_summary.json"));
+}
+
+TEST_CASE("combmap recording to-bag converts a folder recording and refuses a missing manifest") {
+  combmap::testing::TempDir dir;
+  const auto rec = RunCli("run " + Fixture("pipelines/record_sim.yaml").string() + " --quiet --out " + dir.path().string());
+  INFO(rec.output);
+  REQUIRE(rec.exit_code == 0);
+  const auto manifest = dir.path() / "recording" / "manifest.csv";
+  REQUIRE(std::filesystem::exists(manifest));
+  const auto bag = dir.path() / "scans.bag";
+  const auto conv = RunCli("recording to-bag " + manifest.string() + " " + bag.string() + " --quiet");
+  INFO(conv.output);
+  CHECK(conv.exit_code == 0);
+  CHECK(std::filesystem::file_size(bag) > 1000);
+  const auto missing = RunCli("recording to-bag " + (dir.path() / "nope.csv").string() + " " + bag.string());
+  CHECK(missing.exit_code == 2);
+}
+
+TEST_CASE("combmap dataset export writes COCO detection sets and names a mistyped parameter") {
+  combmap::testing::TempDir dir;
+  const auto r = RunCli("dataset export --kind detection --out " + dir.path().string() +
+                        " --set image_width_px=320 --set image_height_px=240 --set tile_overlap=0.2 --set days=1"
+                        " --set max_tiles_per_scan=3");
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  CHECK(std::filesystem::exists(dir.path() / "detection" / "annotations" / "train.json"));
+  CHECK(std::filesystem::exists(dir.path() / "detection" / "README.md"));
+  const auto bad = RunCli("dataset export --kind detection --out " + dir.path().string() + " --set image_widht_px=320");
+  CHECK(bad.exit_code == 2);
+  CHECK(bad.output.find("did you mean 'image_width_px'?") != std::string::npos);
+}
+
+TEST_CASE("docs/stages.md is what combmap inspect --markdown prints (regenerate it when a stage changes)") {
+  const auto r = RunCli("inspect --markdown");
+  REQUIRE(r.exit_code == 0);
+  std::ifstream in(std::filesystem::path(COMBMAP_FIXTURE_DIR) / ".." / ".." / "docs" / "stages.md");
+  std::stringstream doc;
+  doc << in.rdbuf();
+  CHECK_MESSAGE(doc.str() == r.output, "run: build/bin/combmap inspect --markdown > docs/stages.md");
 }
