@@ -46,6 +46,7 @@ struct View {
 struct Canvas {
   View v;
   cv::Mat L, A, M, wing;  // CV_8UC1 each
+  cv::Mat soft;           // where bees are drawn, legs included: there the image is softened
 };
 
 void FillPoly(cv::Mat& img, const std::vector<cv::Point>& pts, int value) {
@@ -54,18 +55,53 @@ void FillPoly(cv::Mat& img, const std::vector<cv::Point>& pts, int value) {
   cv::fillPoly(img, &p, &n, 1, cv::Scalar(value), kLine, kShift);
 }
 
-// A hexagon with rounded corners (30 % hexagon, 70 % incircle), as a cell
-// opening looks: inradius r_mm, one corner towards `orientation`.
-std::vector<cv::Point> RoundedHex(const View& v, const Eigen::Vector2d& c, double r_mm, double orientation) {
-  const int n = r_mm / v.s > 30 ? 36 : 18;
-  std::vector<cv::Point> pts(n);
-  for (int i = 0; i < n; ++i) {
-    const double t = 2 * kPi * i / n;
-    const double d = std::fmod(t, kPi / 3) - kPi / 6;  // angle from the nearest wall's normal
-    const double R = r_mm * (0.3 / std::cos(d) + 0.7);
-    pts[i] = v.Fix(c + R * Eigen::Vector2d(std::cos(t + orientation - kPi / 6), std::sin(t + orientation - kPi / 6)));
+// Shades a rounded hexagon pixel by pixel: `profile(t, ux, uy)` gives the grey level at depth
+// t (0 on the outline, 1 at the centre, in units of r_mm) and offset (ux, uy) from the centre
+// (units of r_mm, image axes). The outline is anti-aliased over one pixel; `amp` >= 0 also sets
+// the texture amplitude. All in float with a fixed operation order, so the bytes are
+// reproducible.
+template <class Profile>
+void ShadeHex(Canvas& cv_, const Eigen::Vector2d& c_mm, double r_mm, double orientation, double corner, int amp,
+              Profile profile) {
+  const View& v = cv_.v;
+  const Eigen::Vector2d c = v.Px(c_mm);
+  const float r = static_cast<float>(r_mm / v.s), rc = static_cast<float>(corner) * r, h = r - rc;
+  const float reach = h / 0.8660254f + rc + 1.5f;
+  const int x0 = std::max(0, static_cast<int>(std::floor(c.x() - reach))), x1 = std::min(cv_.L.cols - 1, static_cast<int>(std::ceil(c.x() + reach)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(c.y() - reach))), y1 = std::min(cv_.L.rows - 1, static_cast<int>(std::ceil(c.y() + reach)));
+  if (x0 > x1 || y0 > y1) return;
+  const float ca = static_cast<float>(std::cos(orientation)), sa = static_cast<float>(std::sin(orientation));
+  const float cx = static_cast<float>(c.x()), cy = static_cast<float>(c.y()), inv_r = 1.0f / r;
+  const float kx = -0.8660254f, ky = 0.5f, kz = 0.57735027f * h;
+  for (int y = y0; y <= y1; ++y) {
+    std::uint8_t* L = cv_.L.ptr<std::uint8_t>(y);
+    std::uint8_t* A = cv_.A.ptr<std::uint8_t>(y);
+    const float dy = static_cast<float>(y) - cy;
+    const float span2 = reach * reach - dy * dy;
+    if (span2 <= 0) continue;
+    const float span = std::sqrt(span2);
+    const int xa = std::max(x0, static_cast<int>(std::floor(cx - span))), xb = std::min(x1, static_cast<int>(std::ceil(cx + span)));
+    for (int x = xa; x <= xb; ++x) {
+      const float dx = static_cast<float>(x) - cx;
+      // Local frame with a corner along +x; signed distance to the rounded hexagon (IQ's sdHexagon).
+      float px = std::fabs(dx * ca + dy * sa), py = std::fabs(-dx * sa + dy * ca);
+      const float d = std::min(kx * px + ky * py, 0.0f);
+      px -= 2 * d * kx;
+      py -= 2 * d * ky;
+      const float qx = px - std::clamp(px, -kz, kz), qy = py - h;
+      const float sd = std::copysign(std::sqrt(qx * qx + qy * qy), qy) - rc;
+      if (sd >= 0.5f) continue;
+      const float cover = std::min(1.0f, 0.5f - sd);
+      const float level = profile(std::clamp(-sd * inv_r, 0.0f, 1.0f), dx * inv_r, dy * inv_r);
+      L[x] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(L[x] + (level - L[x]) * cover + 0.5f), 0, 255));
+      if (amp >= 0) A[x] = static_cast<std::uint8_t>(static_cast<int>(A[x] + (amp - A[x]) * cover + 0.5f));
+    }
   }
-  return pts;
+}
+
+inline float Smooth(float x) {  // smoothstep on [0, 1]
+  x = std::clamp(x, 0.0f, 1.0f);
+  return x * x * (3 - 2 * x);
 }
 
 void Ellipse(cv::Mat& img, const View& v, const Eigen::Vector2d& c, double a_mm, double b_mm, double angle, int value) {
@@ -88,79 +124,82 @@ void DrawCell(Canvas& cv_, const Cell& cell, const CellState& st, std::uint64_t 
   const Eigen::Vector2d off(look.Normal(0, 0.12), look.Normal(0, 0.12));
   const double r = cell.radius_mm;
   const Eigen::Vector2d& c = cell.centre_mm;
-  auto hex = [&](double f, int level, int amp) {
-    const auto pts = RoundedHex(v, c, r * f, cell.orientation_rad);
-    FillPoly(cv_.L, pts, level);
-    if (amp >= 0) FillPoly(cv_.A, pts, amp);
-  };
-  auto open_cell = [&] {  // deep and dark; the lit inner wall and the bottom show a little
-    hex(1.0, 60, 6);
-    hex(0.86, 36, -1);
-    Circle(cv_.L, v, c + 0.1 * r * Eigen::Vector2d(std::cos(ang), std::sin(ang)), 0.55 * r, 27);
-    Circle(cv_.L, v, c, 0.2 * r, 42);
+  const double orient = cell.orientation_rad;
+  // Light falls from the upper left: the far inner wall of an opening catches it.
+  const float lx = 0.6f, ly = 0.8f;
+  auto open_cell = [&](float rim, float deep, float bottom) {  // dark, a soft gradient up to the walls
+    ShadeHex(cv_, c, r, orient, 0.42, 6, [=](float t, float ux, float uy) {
+      const float wall = 1 - Smooth(t * 1.7f);  // 1 at the wall, 0 from ~0.6 r inwards
+      const float lit = std::max(0.0f, ux * lx + uy * ly);
+      return deep + (rim - deep) * wall * wall * wall + 12 * lit * wall * wall + bottom * Smooth((t - 0.6f) * 2.5f);
+    });
   };
   switch (st.content) {
     case TrueCellContent::kEmpty:
-      open_cell();
+      open_cell(104, 62, 8);
       break;
     case TrueCellContent::kEgg: {
-      open_cell();
+      open_cell(104, 62, 8);
       // Upright when laid, tilting over the next days until it lies on the bottom.
       const double len = st.day_in_stage == 0 ? 0.22 : (st.day_in_stage == 1 ? 0.5 : 0.75);
-      Ellipse(cv_.L, v, c + off, len, 0.2, ang, 232);
+      Ellipse(cv_.L, v, c + off, len, 0.2, ang, 226);
       break;
     }
     case TrueCellContent::kWorkerLarva:
     case TrueCellContent::kDroneLarva: {
-      open_cell();
+      open_cell(104, 64, 6);
       const double days = st.content == TrueCellContent::kWorkerLarva ? bio.worker_larva_days : bio.drone_larva_days;
       const double g = std::min(1.0, (st.day_in_stage + 1) / std::max(1.0, days));
       const double rc = r * (0.16 + 0.34 * g), th = r * (0.16 + 0.5 * g);
       const cv::Size axes(v.FixLen(rc), v.FixLen(rc * 0.92));
-      cv::ellipse(cv_.L, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 0, 300, cv::Scalar(214), v.PxLen(th), kLine, kShift);
-      cv::ellipse(cv_.L, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 60, 180, cv::Scalar(226),
+      cv::ellipse(cv_.L, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 0, 300, cv::Scalar(206), v.PxLen(th), kLine, kShift);
+      cv::ellipse(cv_.L, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 60, 180, cv::Scalar(220),
                   std::max(1, v.PxLen(th * 0.3)), kLine, kShift);  // glossy highlight
       cv::ellipse(cv_.A, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 0, 300, cv::Scalar(10), v.PxLen(th), kLine, kShift);
       break;
     }
-    case TrueCellContent::kPollen:
-      hex(1.0, 70, 8);
-      hex(0.9, Level(118 + 16 * jit), 45);
+    case TrueCellContent::kPollen: {
+      const float base = static_cast<float>(118 + 16 * jit);
+      ShadeHex(cv_, c, r, orient, 0.42, 45, [=](float t, float, float) {
+        return base - 34 * (1 - Smooth(t * 4)) + 6 * Smooth(t * 1.5f);  // packed to the rim, a shadowed edge
+      });
       break;
+    }
     case TrueCellContent::kNectar: {
-      hex(1.0, 64, 4);
-      hex(0.9, 46, -1);
-      Circle(cv_.L, v, c, 0.6 * r, 39);
+      ShadeHex(cv_, c, r, orient, 0.42, 4, [=](float t, float ux, float uy) {
+        const float wall = 1 - Smooth(t * 3);
+        const float lit = std::max(0.0f, ux * lx + uy * ly);
+        return 42 + 44 * wall * wall + 10 * lit * wall;
+      });
       // Liquid surface: a meniscus rim and a few specular glints towards the light.
       cv::ellipse(cv_.L, v.Fix(c), cv::Size(v.FixLen(0.8 * r), v.FixLen(0.8 * r)), -120 + 20 * jit, -50, 50,
-                  cv::Scalar(110), std::max(1, v.PxLen(0.05 * r)), kLine, kShift);
+                  cv::Scalar(104), std::max(1, v.PxLen(0.05 * r)), kLine, kShift);
       const int glints = 1 + look.UniformInt(3);
       for (int k = 0; k < glints; ++k) {
         const double a = -2.1 + look.Normal(0, 0.6), d = look.Uniform(0.45, 0.85) * r;
-        Circle(cv_.L, v, c + d * Eigen::Vector2d(std::cos(a), std::sin(a)), look.Uniform(0.04, 0.09) * r, 250);
+        Circle(cv_.L, v, c + d * Eigen::Vector2d(std::cos(a), std::sin(a)), look.Uniform(0.04, 0.09) * r, 245);
       }
       break;
     }
-    case TrueCellContent::kHoney: {
-      const auto pts = RoundedHex(v, c, r * 1.1, cell.orientation_rad);  // flat caps fill the cell
-      FillPoly(cv_.L, pts, Level(198 + 8 * jit));
-      FillPoly(cv_.A, pts, 8);
-      cv::polylines(cv_.L, pts, true, cv::Scalar(170), std::max(1, v.PxLen(0.12)), kLine, kShift);
+    case TrueCellContent::kHoney: {  // flat smooth caps fill the cell up to a thin seam
+      const float base = static_cast<float>(198 + 8 * jit);
+      ShadeHex(cv_, c, 1.1 * r, orient, 0.2, 8, [=](float t, float, float) { return base - 30 * (1 - Smooth(t * 12)); });
       break;
     }
-    case TrueCellContent::kWorkerCapped:
-      hex(1.14, 138, 20);  // shadowed seam between neighbouring caps
-      hex(1.0, Level(176 + 8 * jit), 30);
-      hex(0.75, Level(186 + 8 * jit), -1);
-      Circle(cv_.L, v, c + 0.3 * off, 0.4 * r, Level(196 + 8 * jit));
+    case TrueCellContent::kWorkerCapped: {  // porous, slightly domed
+      const float base = static_cast<float>(8 * jit);
+      ShadeHex(cv_, c, 1.1 * r, orient, 0.25, 30, [=](float t, float, float) {
+        return 128 + base + 50 * Smooth(t * 5) + 16 * Smooth(t * 1.2f);
+      });
       break;
-    case TrueCellContent::kDroneCapped:
-      hex(1.14, 138, 20);
-      hex(1.04, Level(180 + 8 * jit), 30);
-      hex(0.8, Level(194 + 8 * jit), -1);
-      Circle(cv_.L, v, c + 0.3 * off, 0.5 * r, Level(208 + 8 * jit));
-      Circle(cv_.L, v, c + 0.5 * off, 0.22 * r, Level(222 + 6 * jit));
+    }
+    case TrueCellContent::kDroneCapped: {  // larger and more domed
+      const float base = static_cast<float>(8 * jit);
+      ShadeHex(cv_, c, 1.1 * r, orient, 0.3, 30, [=](float t, float, float) {
+        return 130 + base + 46 * Smooth(t * 5) + 40 * Smooth(t * 1.1f);
+      });
       break;
+    }
   }
 }
 
@@ -182,19 +221,22 @@ void DrawBee(Canvas& cv_, const Bee& bee) {
                                                         {1.2, 0.8, -0.6, 2.8, -2.4, 4.0}}};
     for (const auto& l : legs) {
       std::vector<cv::Point> pts = {v.Fix(P(l[0], sgn * l[1])), v.Fix(P(l[2], sgn * l[3])), v.Fix(P(l[4], sgn * l[5]))};
-      cv::polylines(cv_.L, pts, false, cv::Scalar(62), leg_px, kLine, kShift);
+      cv::polylines(cv_.L, pts, false, cv::Scalar(72), leg_px, kLine, kShift);
+      if (!cv_.soft.empty()) cv::polylines(cv_.soft, pts, false, cv::Scalar(255), leg_px, cv::LINE_8, kShift);
     }
     std::vector<cv::Point> ant = {v.Fix(P(5.1, sgn * 0.4)), v.Fix(P(6.2, sgn * 1.1)), v.Fix(P(7.0, sgn * 2.0))};
-    cv::polylines(cv_.L, ant, false, cv::Scalar(45), std::max(1, v.PxLen(0.12 * k)), kLine, kShift);
+    cv::polylines(cv_.L, ant, false, cv::Scalar(60), std::max(1, v.PxLen(0.12 * k)), kLine, kShift);
+    if (!cv_.soft.empty()) cv::polylines(cv_.soft, ant, false, cv::Scalar(255), std::max(1, v.PxLen(0.12 * k)), cv::LINE_8, kShift);
   }
   // Body parts: into L, the texture amplitude (hairs) and the body mask; no wing over them.
   struct Part { double x, a, b; int level, amp; };
-  const std::array<Part, 3> parts = {{{-2.6, 3.9, 2.25, 152 + tone, 16}, {1.9, 1.9, 1.85, 112 + tone, 34}, {4.3, 1.05, 1.6, 68, 12}}};
+  const std::array<Part, 3> parts = {{{-2.6, 3.9, 2.25, 160 + tone, 18}, {1.9, 1.9, 1.85, 124 + tone, 36}, {4.3, 1.05, 1.6, 82, 14}}};
   for (const auto& p : parts) {
     Ellipse(cv_.L, v, P(p.x, 0), p.a * k, p.b * k, h, Level(p.level));
     Ellipse(cv_.A, v, P(p.x, 0), p.a * k, p.b * k, h, p.amp);
     Ellipse(cv_.M, v, P(p.x, 0), p.a * k, p.b * k, h, 255);
     Ellipse(cv_.wing, v, P(p.x, 0), p.a * k, p.b * k, h, 0);
+    if (!cv_.soft.empty()) Ellipse(cv_.soft, v, P(p.x, 0), p.a * k, p.b * k, h, 255);
   }
   // Abdomen bands: dark tergite edges, polygons clipped to the abdomen ellipse.
   const double ax = -2.6, aa = 3.9, ab = 2.25;
@@ -209,10 +251,10 @@ void DrawBee(Canvas& cv_, const Bee& bee) {
       const double t = t0 + (t1 - t0) * i / 4;
       pts.push_back(v.Fix(P(ax + t * aa, ab * std::sqrt(std::max(0.0, 1 - t * t)))));
     }
-    FillPoly(cv_.L, pts, Level(96 + tone));
+    FillPoly(cv_.L, pts, Level(122 + tone));  // soft bands: blurred with the body later
   }
-  Ellipse(cv_.L, v, P(-6.2, 0), 0.35 * k, 0.3 * k, h, 60);  // tip
-  for (int sgn : {-1, 1}) Ellipse(cv_.L, v, P(4.25, sgn * 1.15), 0.75 * k, 0.42 * k, h, 40);  // eyes
+  Ellipse(cv_.L, v, P(-6.2, 0), 0.35 * k, 0.3 * k, h, 84);  // tip
+  for (int sgn : {-1, 1}) Ellipse(cv_.L, v, P(4.25, sgn * 1.15), 0.75 * k, 0.42 * k, h, 54);  // eyes
   // Wings, folded over the abdomen (a little spread on some bees).
   for (int sgn : {-1, 1}) {
     const double wa = h + kPi + sgn * (0.12 + bee.wing_spread);
@@ -288,7 +330,7 @@ Renderer::Renderer(const SimulatorOptions& o) : o_(o) {
   }
 
   // Body area of a 13 mm bee, measured by drawing one; the bee count per scan follows from it.
-  Canvas c{View{{0, 0}, 0.05, 400, 400}, {}, {}, {}, {}};
+  Canvas c{View{{0, 0}, 0.05, 400, 400}, {}, {}, {}, {}, {}};
   c.L = cv::Mat::zeros(400, 400, CV_8U);
   c.A = c.L.clone(); c.M = c.L.clone(); c.wing = c.L.clone();
   DrawBee(c, Bee{{0, 0}, 0, 13, 0, 0});
@@ -357,7 +399,7 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
   const std::uint64_t seed = static_cast<std::uint64_t>(o_.seed);
   Rng rng(StreamSeed({seed, kTagTile, static_cast<std::uint64_t>(scan_id), static_cast<std::uint64_t>(tile_index)}));
 
-  Canvas c{View{true_pos, s, W, H}, {}, {}, {}, {}};
+  Canvas c{View{true_pos, s, W, H}, {}, {}, {}, {}, {}};
   const Eigen::Vector2d top_left = true_pos - Eigen::Vector2d(W * 0.5, H * 0.5) * s;
   const Rect_mm view{top_left.x(), top_left.y(), top_left.x() + W * s, top_left.y() + H * s};
 
@@ -395,12 +437,29 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
   for (int i : cells) DrawCell(c, comb.cells[i], biology.At(day, i), seed, o_.biology);
 
   // Bees touching the tile.
+  c.soft = cv::Mat::zeros(H, W, CV_8U);
+  int bees_drawn = 0;
   for (const Bee& b : BeesOfScan(comb, scan_id)) {
     const double reach = 0.6 * b.length_mm + 2;
     if (b.centre_mm.x() + reach < view.x0 || b.centre_mm.x() - reach > view.x1 || b.centre_mm.y() + reach < view.y0 ||
         b.centre_mm.y() - reach > view.y1)
       continue;
     DrawBee(c, b);
+    ++bees_drawn;
+  }
+  // Bees are hairy, move and stand above the focal plane: soften them (and only them) a little.
+  cv::Mat L_soft, soft_w;
+  if (bees_drawn > 0) {
+    // Two box passes of odd width w approximate a Gaussian of sd sqrt((w^2 - 1) / 6) cheaply.
+    auto soften = [](const cv::Mat& src, cv::Mat& dst, double sigma) {
+      const int w = 2 * static_cast<int>(std::sqrt(6 * sigma * sigma + 1) / 2) + 1;
+      cv::blur(src, dst, cv::Size(w, w), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+      cv::blur(dst, dst, cv::Size(w, w), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+    };
+    const double sb = std::max(0.9, 0.06 / s);
+    soften(c.L, L_soft, sb);
+    soften(c.soft, soft_w, 1.5 * sb);
+    soften(c.wing, c.wing, sb);
   }
 
   // Ground truth from the undistorted geometry.
@@ -454,8 +513,12 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
     const std::uint8_t* t = tex.ptr<std::uint8_t>(y);
     const std::uint8_t* w = c.wing.ptr<std::uint8_t>(y);
     std::uint8_t* out = img.ptr<std::uint8_t>(y);
+    const std::uint8_t* ls = L_soft.empty() ? nullptr : L_soft.ptr<std::uint8_t>(y);
+    const std::uint8_t* sw = soft_w.empty() ? nullptr : soft_w.ptr<std::uint8_t>(y);
     for (int x = 0; x < W; ++x) {
-      int v = l[x] + (((t[x] - 128) * a[x]) >> 6);
+      int base = l[x];
+      if (ls) base += ((ls[x] - base) * std::min(256, 2 * sw[x])) >> 8;
+      int v = base + (((t[x] - 128) * a[x]) >> 6);
       v += ((kWingLevel + ((t[x] - 128) >> 2) - v) * w[x]) >> 8;
       out[x] = static_cast<std::uint8_t>(std::clamp(v, 0, 255));
     }
