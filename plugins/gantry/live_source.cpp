@@ -45,34 +45,6 @@ cv::Mat ToGray8(const cv::Mat& frame) {
 
 }  // namespace
 
-sim::TileGrid SnakePath(const std::vector<double>& region, double fov_w, double fov_h, double overlap) {
-  auto count = [&](double extent, double fov) {
-    const double step = fov * (1 - overlap);
-    if (extent <= fov) return 1;
-    return static_cast<int>(std::ceil((extent - fov) / step - 1e-9)) + 1;
-  };
-  sim::TileGrid grid;
-  grid.cols = count(region[2] - region[0], fov_w);
-  grid.rows = count(region[3] - region[1], fov_h);
-  const double step_x = fov_w * (1 - overlap), step_y = fov_h * (1 - overlap);
-  const double x0 = 0.5 * (region[0] + region[2]) - 0.5 * (grid.cols - 1) * step_x;
-  const double y0 = 0.5 * (region[1] + region[3]) - 0.5 * (grid.rows - 1) * step_y;
-  int index = 0;
-  for (int r = 0; r < grid.rows; ++r) {
-    for (int k = 0; k < grid.cols; ++k) {
-      const int c = r % 2 == 0 ? k : grid.cols - 1 - k;  // boustrophedon: no long return moves
-      sim::PlannedTile t;
-      t.tile_index = index++;
-      t.grid_row = r;
-      t.grid_col = c;
-      t.true_position_mm = {x0 + c * step_x, y0 + r * step_y};
-      t.odometry_position_mm = t.true_position_mm;
-      grid.tiles.push_back(t);
-    }
-  }
-  return grid;
-}
-
 bool LiveGantry::Options::IsValid(std::string* error) const {
   if (device.empty()) {
     *error = "device is empty: give the XY table's serial device (e.g. /dev/ttyUSB0)";

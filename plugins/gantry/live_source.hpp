@@ -22,10 +22,8 @@
 
 namespace combmap::gantry {
 
-// The stops of a scan: the fewest tiles of fov_w x fov_h mm with the given overlap that cover the
-// region {x0, y0, x1, y1}, centred on it, in snake order (row 0 left to right, row 1 back, ...);
-// the same grid the simulator plans (sim/src/gantry.cpp).
-sim::TileGrid SnakePath(const std::vector<double>& region_mm, double fov_w_mm, double fov_h_mm, double overlap);
+// The stops of a scan come from sim::SnakePath, the path the simulator plans too.
+using sim::SnakePath;
 
 class LiveGantry final : public Source {
  public:

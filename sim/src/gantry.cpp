@@ -5,29 +5,25 @@
 
 #include "internal.hpp"
 
-namespace combmap::sim::detail {
+namespace combmap::sim {
 
-TileGrid MakeGrid(const SimulatorOptions& o, int side) {
-  const auto& g = o.gantry;
-  const auto& region = side == 0 ? g.scan_region_side0_mm : g.scan_region_side1_mm;
-  const double fov_w = o.render.image_width_px * o.render.scale_mm_per_px;
-  const double fov_h = o.render.image_height_px * o.render.scale_mm_per_px;
+TileGrid SnakePath(const std::vector<double>& region, double fov_w, double fov_h, double overlap) {
   // The fewest tiles with the requested overlap that cover the region, centred on it.
   auto count = [&](double extent, double fov) {
-    const double step = fov * (1 - g.tile_overlap);
+    const double step = fov * (1 - overlap);
     if (extent <= fov) return 1;
     return static_cast<int>(std::ceil((extent - fov) / step - 1e-9)) + 1;
   };
   TileGrid grid;
   grid.cols = count(region[2] - region[0], fov_w);
   grid.rows = count(region[3] - region[1], fov_h);
-  const double step_x = fov_w * (1 - g.tile_overlap), step_y = fov_h * (1 - g.tile_overlap);
+  const double step_x = fov_w * (1 - overlap), step_y = fov_h * (1 - overlap);
   const double x0 = 0.5 * (region[0] + region[2]) - 0.5 * (grid.cols - 1) * step_x;
   const double y0 = 0.5 * (region[1] + region[3]) - 0.5 * (grid.rows - 1) * step_y;
   int index = 0;
-  for (int r = 0; r < grid.rows; ++r)
+  for (int r = 0; r < grid.rows; ++r) {
     for (int k = 0; k < grid.cols; ++k) {
-      const int c = r % 2 == 0 ? k : grid.cols - 1 - k;  // boustrophedon
+      const int c = r % 2 == 0 ? k : grid.cols - 1 - k;  // boustrophedon: no long return moves
       PlannedTile t;
       t.tile_index = index++;
       t.grid_row = r;
@@ -36,7 +32,19 @@ TileGrid MakeGrid(const SimulatorOptions& o, int side) {
       t.odometry_position_mm = t.true_position_mm;
       grid.tiles.push_back(t);
     }
+  }
   return grid;
+}
+
+}  // namespace combmap::sim
+
+namespace combmap::sim::detail {
+
+TileGrid MakeGrid(const SimulatorOptions& o, int side) {
+  const auto& g = o.gantry;
+  return SnakePath(side == 0 ? g.scan_region_side0_mm : g.scan_region_side1_mm,
+                   o.render.image_width_px * o.render.scale_mm_per_px, o.render.image_height_px * o.render.scale_mm_per_px,
+                   g.tile_overlap);
 }
 
 Eigen::Vector2d SampleScanOffset(const OdometryOptions& o, Rng& rng) {

@@ -46,6 +46,11 @@ struct TileGrid {
   std::vector<PlannedTile> tiles;  // snake order, true positions only
 };
 
+// The stops of a scan: the fewest tiles of fov_w x fov_h mm with the given overlap that cover the
+// region {x0, y0, x1, y1} mm, centred on it, in snake order (row 0 left to right, row 1 back, ...).
+// The simulator plans its scans with it and the live gantry drives the table along it.
+TileGrid SnakePath(const std::vector<double>& region_mm, double fov_w_mm, double fov_h_mm, double overlap);
+
 // Extra per-pixel truth, for tests and evaluation.
 struct TileExtras {
   cv::Mat bee_mask;  // CV_8UC1, 255 where a bee body covers the pixel (before distortion)
