@@ -106,3 +106,16 @@ TEST_CASE("docs/stages.md is what combmap inspect --markdown prints (regenerate 
   doc << in.rdbuf();
   CHECK_MESSAGE(doc.str() == r.output, "run: build/bin/combmap inspect --markdown > docs/stages.md");
 }
+
+TEST_CASE("every shipped pipeline validates, variants included") {
+  const auto dir = std::filesystem::path(COMBMAP_FIXTURE_DIR) / ".." / ".." / "pipelines";
+  int n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".yaml") continue;
+    ++n;
+    const auto r = RunCli("validate " + entry.path().string());
+    INFO(entry.path().string() << "\n" << r.output);
+    CHECK(r.exit_code == 0);
+  }
+  CHECK(n >= 5);
+}
