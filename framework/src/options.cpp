@@ -54,6 +54,11 @@ std::string Param::CheckSize(const std::string& name, std::size_t n) const {
   return fmt::format("{} has {} elements: must have {}", name, n, *size_);
 }
 
+std::string CheckOutputName(const std::string& name, const std::string& value) {
+  if (!value.empty() && value.find("..") == std::string::npos && value.front() != '/') return {};
+  return fmt::format("{} = '{}' must be a non-empty relative name inside the output directory", name, value);
+}
+
 namespace detail {
 std::string ToYamlFlow(bool v) { return v ? "true" : "false"; }
 std::string ToYamlFlow(int v) { return std::to_string(v); }

@@ -7,11 +7,8 @@
 namespace combmap::example {
 
 bool CountCsv::Options::IsValid(std::string* error) const {
-  if (file.empty() || file.find("..") != std::string::npos) {
-    *error = fmt::format("file = '{}' must be a non-empty name inside the output directory", file);
-    return false;
-  }
-  return true;
+  *error = CheckOutputName("file", file);
+  return error->empty();
 }
 
 StageInfo CountCsv::Info() {

@@ -12,11 +12,8 @@ namespace combmap::gantry {
 namespace fs = std::filesystem;
 
 bool FolderRecorder::Options::IsValid(std::string* error) const {
-  if (folder.empty() || folder.find("..") != std::string::npos) {
-    *error = fmt::format("folder = '{}' must be a non-empty name inside the output directory", folder);
-    return false;
-  }
-  return true;
+  *error = CheckOutputName("folder", folder);
+  return error->empty();
 }
 
 StageInfo FolderRecorder::Info() {

@@ -83,6 +83,10 @@ class Param {
   std::optional<std::size_t> size_;
 };
 
+// For parameters naming a file or folder a sink writes: empty when `value` is a non-empty path that
+// stays inside the run's output directory, otherwise an error naming `name`.
+std::string CheckOutputName(const std::string& name, const std::string& value);
+
 // Everything `inspect` shows about a parameter.
 struct ParamSpec {
   std::string name;
