@@ -52,12 +52,10 @@ struct InFlight {
 struct Token {
   std::shared_ptr<InFlight> flight;
   bool is_message = false;
-  bool entered = false;
+  // Made past the limiter, so every token holds one place in it and counts as in flight.
   ~Token() {
-    if (entered) {
-      --flight->current;
-      if (is_message) ++flight->done;
-    }
+    --flight->current;
+    if (is_message) ++flight->done;
     if (flight->armed) flight->limiter->decrementer().try_put(tbb::flow::continue_msg());
   }
 };
@@ -138,7 +136,7 @@ class StageNode {
   }
 
   // An unconnected optional input: the gate does not wait for it.
-  void MarkUnconnected(int port) { ++unconnected_; (void)port; }
+  void MarkUnconnected() { ++unconnected_; }
 
   // The source's statistics: one call per message it emitted.
   void Count(const Work& w) {
@@ -399,7 +397,7 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
   for (const auto& n : spec.nodes) {
     const auto& inputs = nodes.at(n.id)->contract().info.inputs;
     for (std::size_t port = 0; port < inputs.size(); ++port) {
-      if (!n.inputs.count(inputs[port].name)) nodes.at(n.id)->MarkUnconnected(static_cast<int>(port));
+      if (!n.inputs.count(inputs[port].name)) nodes.at(n.id)->MarkUnconnected();
     }
   }
 
@@ -451,7 +449,6 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
     w.token = std::make_shared<Token>();
     w.token->flight = flight;
     w.token->is_message = w.kind == Kind::kMessage;
-    w.token->entered = true;
     const auto now = ++flight->current;
     auto peak = flight->peak.load();
     while (now > peak && !flight->peak.compare_exchange_weak(peak, now)) {}
