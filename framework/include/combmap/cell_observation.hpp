@@ -42,4 +42,18 @@ struct CellCrops {
   std::vector<cv::Mat> crops;  // CV_8UC1, one per detection, same order
 };
 
+// One descriptor per detection of a tile, in the order of that tile's Detections (describe
+// stage, METHOD §4.3). The map stage joins it with the detections by key.
+struct CellDescriptors {
+  MessageKey key;
+  std::vector<Descriptor> descriptors;
+};
+
+// The classifier's softmax per detection of a tile, in the order of that tile's Detections
+// (classify stage, METHOD §4.6).
+struct CellClasses {
+  MessageKey key;
+  std::vector<ClassProbabilities> probabilities;
+};
+
 }  // namespace combmap

@@ -3,6 +3,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -18,6 +19,11 @@ struct Cell {
   double radius_mm = 0;
   Descriptor descriptor{};
   Belief belief;
+  // What the belief says (class, confidence, entropy), kept current by whoever changes the
+  // belief, so that readers of a map (pictures, RViz, exports) need no filter.
+  BeliefSummary summary;
+  double first_observed_days = 0;
+  std::int64_t last_seen_scan = -1;  // id of the last scan that matched or created it
   double last_observed_days = 0;
   ObservationClass last_observed_class = ObservationClass::kOther;
   int observations = 0;
@@ -25,6 +31,8 @@ struct Cell {
   int matched_distances = 0;
   double matched_distance_mean = 0;
   double matched_distance_m2 = 0;
+  // Every position measurement merged into the cell (spatial map, METHOD §4.8).
+  std::vector<Eigen::Vector2f> measured_positions_mm;
 };
 
 struct CombMap {
@@ -32,6 +40,7 @@ struct CombMap {
   double time_days = 0;      // time of the last scan merged into it
   std::int64_t scans = 0;    // number of scans merged
   std::int64_t next_cell_id = 0;
+  std::vector<std::string> state_names;  // the filter's states, index = belief entry
   std::vector<Cell> cells;
   std::vector<std::pair<std::int64_t, std::int64_t>> edges;  // cell ids, a < b
 };
