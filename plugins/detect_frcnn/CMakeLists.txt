@@ -1,0 +1,17 @@
+combmap_add_plugin(detect_frcnn
+  SOURCES frcnn_model.cpp frcnn_detector.cpp plugin.cpp
+  LIBRARIES opencv_dnn opencv_imgproc yaml-cpp fmt::fmt
+  TESTS frcnn_test.cpp
+  TEST_LIBRARIES nlohmann_json::nlohmann_json opencv_imgcodecs combmap::sim)
+
+# One training iteration on a tiny exported dataset (training/frcnn/train.py), then export.py.
+if(COMBMAP_BUILD_TESTS)
+  add_test(NAME training.frcnn_smoke
+           COMMAND ${CMAKE_SOURCE_DIR}/training/frcnn/smoke_test.sh $<TARGET_FILE:combmap> ${CMAKE_CURRENT_BINARY_DIR}/smoke)
+endif()
+
+if(COMBMAP_BUILD_BENCH)
+  add_executable(combmap_bench_frcnn bench_frcnn.cpp)
+  target_link_libraries(combmap_bench_frcnn PRIVATE combmap_detect_frcnn_objects combmap::sim opencv_imgcodecs fmt::fmt)
+  target_compile_definitions(combmap_bench_frcnn PRIVATE COMBMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()

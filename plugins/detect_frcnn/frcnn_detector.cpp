@@ -1,0 +1,50 @@
+#include "frcnn_detector.hpp"
+
+#include "combmap/model_path.hpp"
+
+namespace combmap::detect_frcnn {
+
+std::vector<Detection> ToCells(const std::vector<RawDetection>& raw, double min_score, double nms_iou) {
+  std::vector<Detection> found;
+  found.reserve(raw.size());
+  for (const auto& r : raw) {
+    if (r.score < min_score) continue;
+    Detection d;
+    d.box_px = cv::Rect2d(r.box.x1, r.box.y1, r.box.x2 - r.box.x1, r.box.y2 - r.box.y1);
+    d.centre_px = Eigen::Vector2d(0.5 * (r.box.x1 + r.box.x2), 0.5 * (r.box.y1 + r.box.y2));
+    d.radius_px = 0.5 * std::max(d.box_px.width, d.box_px.height);
+    d.detection_class = r.label == 1 ? DetectionClass::kFullyVisible : DetectionClass::kPartiallyOccluded;
+    d.score = r.score;
+    found.push_back(d);
+  }
+  std::vector<Detection> kept;
+  for (int i : NonMaximumSuppression(found, nms_iou)) kept.push_back(found[i]);
+  return kept;
+}
+
+StageInfo FrcnnDetector::Info() {
+  return {.name = "detect_frcnn.onnx",
+          .summary = "open cells by a torchvision Faster R-CNN (two ONNX graphs + C++ glue)",
+          .yaml_example = "id: detect\nstage: detect_frcnn.onnx\ninputs: {tile: gantry/tile}\nparams: {model: cell_frcnn_r18.yaml}",
+          .inputs = {kTile},
+          .outputs = {kDetections}};
+}
+
+FrcnnDetector::FrcnnDetector(const Options& options, const StageContext& context)
+    : options_(options), model_(std::make_shared<FasterRcnn>(ResolveModelPath(context, options.model))) {
+  if (model_->settings().num_classes != 3)
+    throw std::runtime_error("detect_frcnn: " + options.model + " has num_classes = " +
+                             std::to_string(model_->settings().num_classes) +
+                             "; a cell detector needs 3 (background, fully visible, partially occluded)");
+}
+
+void FrcnnDetector::Process(const Inputs& in, Outputs& out) {
+  const Tile& tile = *in.Get(kTile);
+  Detections d;
+  d.key = tile.key();
+  d.scale_mm_per_px = tile.scale_mm_per_px;
+  d.cells = ToCells(model_->Detect(tile.image), options_.min_score, options_.nms_iou);
+  out.Emit(kDetections, std::move(d));
+}
+
+}  // namespace combmap::detect_frcnn

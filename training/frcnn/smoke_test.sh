@@ -1,0 +1,22 @@
+#!/bin/sh
+# ctest training.frcnn_smoke: one training iteration of train.py on a tiny simulated detection
+# dataset, then export.py on its checkpoint. Usage: smoke_test.sh COMBMAP_BINARY WORK_DIR
+set -e
+combmap="$1"
+work="$2"
+here="$(cd "$(dirname "$0")" && pwd)"
+if ! /usr/bin/python3 -c "import torch, torchvision, onnx, cv2" 2>/dev/null; then
+  echo "SKIPPED: /usr/bin/python3 lacks torch, torchvision, onnx or cv2 (Debian python3-torch, python3-torchvision, python3-onnx, python3-opencv)"
+  exit 0
+fi
+rm -rf "$work"
+"$combmap" dataset export --kind detection --out "$work/ds" --seed 3 \
+  --set season_days=2 --set days=1 --set image_width_px=320 --set image_height_px=240 --set tile_overlap=0.2 \
+  --set 'scan_region_side0_mm=[150,80,230,130]' --set max_tiles_per_scan=6 --set split=[0.5,0.25,0.25]
+/usr/bin/python3 "$here/train.py" --data "$work/ds/detection" --out "$work/run" --iterations 1 --batch 1 \
+  --max-images 2 --min-size 240 --max-size 320
+/usr/bin/python3 "$here/export.py" --weights "$work/run/checkpoint.pth" --out "$work/model/smoke"
+test -s "$work/model/smoke_backbone.onnx"
+test -s "$work/model/smoke_box_head.onnx"
+grep -q "min_size: 240" "$work/model/smoke.yaml"
+echo "frcnn training smoke test passed"
