@@ -5,10 +5,10 @@ set -euo pipefail
 
 packages=(
   # toolchain
-  build-essential cmake ninja-build pkg-config git
+  build-essential cmake ninja-build pkg-config git ccache
   # C++ libraries
   libopencv-dev libeigen3-dev libyaml-cpp-dev libboost-dev libboost-filesystem-dev
-  libtbb-dev libfmt-dev doctest-dev libcli11-dev nlohmann-json3-dev
+  libtbb-dev libfmt-dev doctest-dev libcli11-dev nlohmann-json3-dev libnanoflann-dev
   # ROS 1 (file-level bags, live publishing, RViz) — see ../shared/notes/ros1-on-debian.md
   librosbag-storage-dev libsensor-msgs-dev libgeometry-msgs-dev libvisualization-msgs-dev
   libstd-msgs-dev libcv-bridge-dev libroscpp-dev libtf2-msgs-dev

@@ -41,9 +41,11 @@ void PrintOutcome(const RunSummary& s) {
     return;
   }
   if (s.status == "interrupted") {
-    std::cerr << fmt::format("interrupted after {} tiles; outputs flushed to {}\n", s.messages_done, s.output_dir.string());
+    std::cerr << fmt::format("interrupted after {} tiles; outputs flushed to {} (continue with --resume)\n",
+                             s.messages_done, s.output_dir.string());
     return;
   }
+  if (s.resumed_after_scan) std::cout << fmt::format("resumed after scan {}\n", *s.resumed_after_scan);
   std::cout << fmt::format("done: {} tiles in {:.1f} s; outputs in {}\n", s.messages_done, s.wall_seconds,
                            s.output_dir.string());
   for (const auto& entry : fs::directory_iterator(s.output_dir)) {
@@ -55,6 +57,7 @@ struct RunArgs {
   PipelineArgs pipeline;
   std::string out;
   bool quiet = false;
+  bool resume = false;
 };
 
 struct CompareArgs {
@@ -131,12 +134,15 @@ void AddRunCommands(CLI::App& app, Command* run) {
   run_args->pipeline.AddTo(run_cmd);
   run_cmd->add_option("--out", run_args->out, "output directory (default out/<pipeline name>)");
   run_cmd->add_flag("--quiet,-q", run_args->quiet, "no progress lines");
+  run_cmd->add_flag("--resume", run_args->resume,
+                    "continue an interrupted run in --out after the last scan its map saved");
   run_cmd->callback([run, run_args] {
     *run = [run_args] {
       auto loaded = LoadPipeline(run_args->pipeline);
       RunOptions options;
       options.output_dir = run_args->out.empty() ? DefaultOutputDir(run_args->pipeline.file) : fs::path(run_args->out);
       options.quiet = run_args->quiet;
+      options.resume = run_args->resume;
       std::signal(SIGINT, OnInterrupt);
       const auto summary = RunPipeline(loaded.spec, *loaded.registry, options);
       PrintOutcome(summary);

@@ -317,6 +317,7 @@ void WriteRunSummaryJson(const RunSummary& s, const fs::path& file) {
   j["wall_seconds"] = s.wall_seconds;
   j["messages_done"] = s.messages_done;
   j["peak_in_flight"] = s.peak_in_flight;
+  if (s.resumed_after_scan) j["resumed_after_scan"] = *s.resumed_after_scan;
   if (s.error) {
     j["error"] = {{"node", s.error->node}, {"stage", s.error->stage}, {"key", s.error->key}, {"reason", s.error->reason}};
   }
@@ -401,6 +402,39 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
     }
   }
 
+  // Resume: the earliest scan every resumable stage has saved; nothing is skipped unless all
+  // of them have state to continue from.
+  std::optional<std::int64_t> resume_after;
+  if (options.resume) {
+    bool all_saved = true;
+    bool any_resumable = false;
+    for (const auto& id : order) {
+      StageBase* stage = nodes.at(id)->base();
+      if (!stage->Resumable()) continue;
+      any_resumable = true;
+      const auto saved = stage->CheckpointedScan();
+      if (!saved) {
+        all_saved = false;
+        break;
+      }
+      resume_after = resume_after ? std::min(*resume_after, *saved) : *saved;
+    }
+    if (!any_resumable || !all_saved) resume_after.reset();
+    if (resume_after) {
+      for (const auto& id : order) {
+        StageBase* stage = nodes.at(id)->base();
+        if (!stage->Resumable()) continue;
+        try {
+          stage->RestoreCheckpoint(*resume_after);
+        } catch (const std::exception& e) {
+          throw std::runtime_error(fmt::format("node '{}' cannot resume after scan {}: {}", id, *resume_after, e.what()));
+        }
+      }
+    }
+  }
+
+  if (resume_after) source->SkipThroughScan(*resume_after);
+
   StageNode* src = nodes.at(source_id).get();
   const StageContract& source_contract = src->contract();
   std::uint64_t seq = 0;
@@ -418,6 +452,12 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
     if (!StopRequested()) {
       try {
         more = source->Next(out);
+        // Resuming: what the saved state already holds is not replayed.
+        while (more && resume_after &&
+               (out.boundary() ? out.boundary()->scan_id : out.key().scan) <= *resume_after && !StopRequested()) {
+          out.Reset();
+          more = source->Next(out);
+        }
       } catch (const std::exception& e) {
         run.Fail({source_id, source_contract.info.name, "the message after " + out.key().ToString(), e.what()});
         fc.stop();
@@ -477,6 +517,7 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
 
   RunSummary summary;
   summary.output_dir = options.output_dir;
+  summary.resumed_after_scan = resume_after;
   summary.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   summary.messages_done = flight->done;
   summary.peak_in_flight = flight->peak;

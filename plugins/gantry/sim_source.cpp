@@ -36,6 +36,15 @@ SimulatedGantry::SimulatedGantry(const Options& options, const StageContext&)
   }
 }
 
+void SimulatedGantry::SkipThroughScan(std::int64_t scan_id) {
+  // Nothing is rendered before the first Next(), so skipped scans cost nothing.
+  std::erase_if(jobs_, [&](const Job& job) {
+    const bool skip = scans_[job.scan].scan_id <= scan_id;
+    if (skip && job.tile >= 0) --expected_;
+    return skip;
+  });
+}
+
 SimulatedGantry::~SimulatedGantry() {
   for (auto& [job, f] : ahead_) f.wait();
 }

@@ -38,6 +38,7 @@ class SimulatedGantry final : public Source {
   ~SimulatedGantry() override;
   bool Next(SourceOutputs& out) override;
   std::optional<std::int64_t> ExpectedMessages() const override { return expected_; }
+  void SkipThroughScan(std::int64_t scan_id) override;
 
  private:
   struct Job {

@@ -22,6 +22,7 @@ struct Cell {
   // What the belief says (class, confidence, entropy), kept current by whoever changes the
   // belief, so that readers of a map (pictures, RViz, exports) need no filter.
   BeliefSummary summary;
+  ClassProbabilities class_probabilities{};  // the belief summed per observation class
   double first_observed_days = 0;
   std::int64_t last_seen_scan = -1;  // id of the last scan that matched or created it
   double last_observed_days = 0;
@@ -39,6 +40,7 @@ struct CombMap {
   int side = 0;
   double time_days = 0;      // time of the last scan merged into it
   std::int64_t scans = 0;    // number of scans merged
+  std::int64_t last_scan_id = -1;  // id of the last scan merged (resume continues after it)
   std::int64_t next_cell_id = 0;
   std::vector<std::string> state_names;  // the filter's states, index = belief entry
   std::vector<Cell> cells;

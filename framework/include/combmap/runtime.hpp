@@ -30,6 +30,9 @@ struct RunOptions {
   std::ostream* progress = nullptr;  // default std::cerr
   double progress_interval_s = 1.0;
   bool write_files = true;   // effective pipeline + run summary into output_dir
+  // Continue an interrupted run in output_dir after the last scan every resumable stage saved
+  // (StageBase::CheckpointedScan); starts from the beginning when nothing was saved.
+  bool resume = false;
 };
 
 struct NodeSummary {
@@ -61,6 +64,7 @@ struct RunSummary {
   std::int64_t peak_in_flight = 0;
   std::vector<NodeSummary> nodes;
   std::filesystem::path output_dir;
+  std::optional<std::int64_t> resumed_after_scan;  // set when --resume found saved state
   const NodeSummary* FindNode(const std::string& id) const;
 };
 

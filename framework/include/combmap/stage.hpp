@@ -160,6 +160,13 @@ class COMBMAP_API StageBase {
  public:
   virtual ~StageBase();
   virtual void Close() {}
+  // `combmap run --resume`: a stage that keeps state across scans and saves it (the map) says
+  // after which scan its saved state ends (nullopt: nothing saved yet). The runtime continues
+  // after the earliest such scan of all resumable stages, calls RestoreCheckpoint with it, and
+  // drops the source's messages up to it. Stages that keep nothing across scans need neither.
+  virtual bool Resumable() const { return false; }
+  virtual std::optional<std::int64_t> CheckpointedScan() const { return std::nullopt; }
+  virtual void RestoreCheckpoint(std::int64_t scan_id) { (void)scan_id; }
 };
 
 // A transform or sink stage.
@@ -198,6 +205,10 @@ class COMBMAP_API Source : public StageBase {
   virtual bool Next(SourceOutputs& out) = 0;
   // Number of keys the source will emit, when known (for progress and ETA).
   virtual std::optional<std::int64_t> ExpectedMessages() const { return std::nullopt; }
+  // Resuming (see StageBase::Resumable): everything up to and including this scan is already
+  // in the saved state. A source that can skip it cheaply does; the runtime drops whatever of
+  // it is still emitted. Called once, before the first Next().
+  virtual void SkipThroughScan(std::int64_t scan_id) { (void)scan_id; }
 };
 
 }  // namespace combmap

@@ -1,0 +1,65 @@
+#pragma once
+// How good a comb map is against the simulator's ground truth (METHOD §3; docs/metrics.md,
+// "Map"): coverage of the cells that were ever visible, spurious cells, position error, class
+// accuracy of recently observed and of predicted cells, and count error per class.
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "combmap/map.hpp"
+#include "combmap/observation_class.hpp"
+
+namespace combmap::eval {
+
+// What the evaluation knows of one true cell at the map's time.
+struct TrueCellState {
+  std::int64_t cell_id = 0;
+  Eigen::Vector2d centre_mm{0, 0};
+  ObservationClass observation = ObservationClass::kOther;  // what a perfect classifier says now
+  bool ever_visible = false;  // open and in some tile's view up to now (a detector could see it)
+  bool in_view_now = false;   // in the view of the latest scan
+};
+
+struct MapMetricsOptions {
+  double match_distance_mm = 1.3;  // a map cell within this of a true cell (after alignment) is it
+  double recent_days = 2;          // "observed within the last 2 days"
+};
+
+struct MapMetrics {
+  double time_days = 0;
+  std::int64_t map_cells = 0;
+  std::int64_t ever_visible_cells = 0;
+  std::int64_t ever_visible_mapped = 0;
+  std::int64_t spurious_cells = 0;   // map cells matching no true cell
+  Eigen::Vector2d map_offset_mm{0, 0};  // map frame minus hive frame (the first scan's odometry error)
+  double median_error_mm = 0;
+  double p95_error_mm = 0;
+  std::int64_t recent_cells = 0, recent_correct = 0;        // observed within recent_days
+  std::int64_t predicted_cells = 0, predicted_correct = 0;  // not observed for longer
+  std::array<double, kNumObservationClasses> expected_count{};  // sum of the mapped cells' class probabilities
+  std::array<std::int64_t, kNumObservationClasses> true_count{};  // true cells in the latest scan's view
+  double coverage() const { return ever_visible_cells ? double(ever_visible_mapped) / ever_visible_cells : 0; }
+  double spurious_share() const { return map_cells ? double(spurious_cells) / map_cells : 0; }
+  double recent_accuracy() const { return recent_cells ? double(recent_correct) / recent_cells : 0; }
+  double predicted_accuracy() const { return predicted_cells ? double(predicted_correct) / predicted_cells : 0; }
+};
+
+// Aligns the map to the truth by the median offset of nearest pairs, matches cells one to one
+// (closest first, within match_distance_mm) and computes the figures.
+MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& truth, const MapMetricsOptions& options = {});
+
+// One CSV row per evaluation (header + lines) and a printable table.
+std::string MapMetricsCsvHeader();
+std::string MapMetricsCsvLine(const MapMetrics& m);
+std::string FormatMapMetrics(const MapMetrics& m);
+
+// The truth as a CSV file (id, x_mm, y_mm, class, ever_visible, in_view_now) so that any saved
+// map can be scored later (`combmap eval map`).
+void WriteTruthCsv(const std::filesystem::path& path, const std::vector<TrueCellState>& truth);
+std::vector<TrueCellState> ReadTruthCsv(const std::filesystem::path& path);
+
+}  // namespace combmap::eval

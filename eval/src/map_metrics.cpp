@@ -1,0 +1,197 @@
+#include "combmap/eval/map_metrics.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_map>
+
+namespace combmap::eval {
+namespace {
+
+// Cells bucketed on a square grid: neighbour queries without a tree.
+class Grid {
+ public:
+  Grid(const std::vector<TrueCellState>& truth, double cell_mm) : truth_(truth), cell_(cell_mm) {
+    for (std::size_t i = 0; i < truth.size(); ++i) buckets_[KeyOf(truth[i].centre_mm)].push_back(static_cast<int>(i));
+  }
+  template <class F>
+  void ForNear(const Eigen::Vector2d& p, F&& f) const {
+    const auto [bx, by] = Cell(p);
+    for (long dx = -1; dx <= 1; ++dx)
+      for (long dy = -1; dy <= 1; ++dy) {
+        auto it = buckets_.find(Pack(bx + dx, by + dy));
+        if (it == buckets_.end()) continue;
+        for (int i : it->second) f(i);
+      }
+  }
+
+ private:
+  std::pair<long, long> Cell(const Eigen::Vector2d& p) const {
+    return {static_cast<long>(std::floor(p.x() / cell_)), static_cast<long>(std::floor(p.y() / cell_))};
+  }
+  static std::int64_t Pack(long x, long y) { return (static_cast<std::int64_t>(x) << 32) ^ (y & 0xffffffff); }
+  std::int64_t KeyOf(const Eigen::Vector2d& p) const {
+    const auto [x, y] = Cell(p);
+    return Pack(x, y);
+  }
+  const std::vector<TrueCellState>& truth_;
+  double cell_;
+  std::unordered_map<std::int64_t, std::vector<int>> buckets_;
+};
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+}  // namespace
+
+MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& truth, const MapMetricsOptions& options) {
+  MapMetrics m;
+  m.time_days = map.time_days;
+  m.map_cells = static_cast<std::int64_t>(map.cells.size());
+  const double search = std::max(3.0, options.match_distance_mm);
+  const Grid grid(truth, search);
+  // 1. The map's global offset: median of each map cell's offset to its nearest true cell.
+  std::vector<double> dx, dy;
+  for (const Cell& c : map.cells) {
+    double best = search;
+    Eigen::Vector2d d{0, 0};
+    grid.ForNear(c.position_mm, [&](int i) {
+      const double dist = (c.position_mm - truth[i].centre_mm).norm();
+      if (dist < best) best = dist, d = c.position_mm - truth[i].centre_mm;
+    });
+    if (best < search) dx.push_back(d.x()), dy.push_back(d.y());
+  }
+  m.map_offset_mm = {Quantile(dx, 0.5), Quantile(dy, 0.5)};
+  // 2. One-to-one matching, closest pairs first.
+  struct Pair {
+    double d;
+    int map_cell, true_cell;
+  };
+  std::vector<Pair> pairs;
+  for (std::size_t c = 0; c < map.cells.size(); ++c) {
+    const Eigen::Vector2d p = map.cells[c].position_mm - m.map_offset_mm;
+    grid.ForNear(p, [&](int i) {
+      const double d = (p - truth[i].centre_mm).norm();
+      if (d <= options.match_distance_mm) pairs.push_back({d, static_cast<int>(c), i});
+    });
+  }
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
+  std::vector<int> true_of_map(map.cells.size(), -1), map_of_true(truth.size(), -1);
+  std::vector<double> errors;
+  for (const Pair& p : pairs) {
+    if (true_of_map[p.map_cell] >= 0 || map_of_true[p.true_cell] >= 0) continue;
+    true_of_map[p.map_cell] = p.true_cell;
+    map_of_true[p.true_cell] = p.map_cell;
+    errors.push_back(p.d);
+  }
+  m.median_error_mm = Quantile(errors, 0.5);
+  m.p95_error_mm = Quantile(errors, 0.95);
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (truth[i].ever_visible) {
+      ++m.ever_visible_cells;
+      m.ever_visible_mapped += map_of_true[i] >= 0;
+    }
+    if (truth[i].in_view_now) ++m.true_count[static_cast<int>(truth[i].observation)];
+  }
+  for (std::size_t c = 0; c < map.cells.size(); ++c) {
+    const Cell& cell = map.cells[c];
+    for (int k = 0; k < kNumObservationClasses; ++k) m.expected_count[k] += cell.class_probabilities[k];
+    if (true_of_map[c] < 0) {
+      ++m.spurious_cells;
+      continue;
+    }
+    const bool correct = cell.summary.predicted_class == truth[true_of_map[c]].observation;
+    if (map.time_days - cell.last_observed_days <= options.recent_days) {
+      ++m.recent_cells;
+      m.recent_correct += correct;
+    } else {
+      ++m.predicted_cells;
+      m.predicted_correct += correct;
+    }
+  }
+  return m;
+}
+
+std::string MapMetricsCsvHeader() {
+  std::string h =
+      "time_days,map_cells,ever_visible_cells,ever_visible_mapped,coverage,spurious_cells,spurious_share,"
+      "offset_x_mm,offset_y_mm,median_error_mm,p95_error_mm,recent_cells,recent_accuracy,predicted_cells,predicted_accuracy";
+  for (auto n : kObservationClassNames) h += fmt::format(",{0}_expected,{0}_true", n);
+  return h;
+}
+
+std::string MapMetricsCsvLine(const MapMetrics& m) {
+  std::string s = fmt::format("{:.4f},{},{},{},{:.4f},{},{:.4f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.4f},{},{:.4f}", m.time_days,
+                              m.map_cells, m.ever_visible_cells, m.ever_visible_mapped, m.coverage(), m.spurious_cells,
+                              m.spurious_share(), m.map_offset_mm.x(), m.map_offset_mm.y(), m.median_error_mm,
+                              m.p95_error_mm, m.recent_cells, m.recent_accuracy(), m.predicted_cells,
+                              m.predicted_accuracy());
+  for (int k = 0; k < kNumObservationClasses; ++k) s += fmt::format(",{:.1f},{}", m.expected_count[k], m.true_count[k]);
+  return s;
+}
+
+std::string FormatMapMetrics(const MapMetrics& m) {
+  std::string s = fmt::format("map at day {:.2f}: {} cells\n", m.time_days, m.map_cells);
+  s += fmt::format("  ever-visible cells mapped   {:>6.1f} %  ({} of {})\n", 100 * m.coverage(), m.ever_visible_mapped,
+                   m.ever_visible_cells);
+  s += fmt::format("  spurious cells              {:>6.1f} %  ({})\n", 100 * m.spurious_share(), m.spurious_cells);
+  s += fmt::format("  position error median / p95 {:>6.3f} / {:.3f} mm (map offset {:.2f}, {:.2f} mm)\n",
+                   m.median_error_mm, m.p95_error_mm, m.map_offset_mm.x(), m.map_offset_mm.y());
+  s += fmt::format("  class accuracy, seen <= 2 d {:>6.1f} %  ({} cells)\n", 100 * m.recent_accuracy(), m.recent_cells);
+  s += fmt::format("  class accuracy, predicted   {:>6.1f} %  ({} cells)\n", 100 * m.predicted_accuracy(), m.predicted_cells);
+  s += "  counts (map expectation vs true, latest scan's view):\n";
+  for (int k = 0; k < kNumObservationClasses; ++k)
+    s += fmt::format("    {:<13} {:>8.1f} {:>8}\n", kObservationClassNames[k], m.expected_count[k], m.true_count[k]);
+  return s;
+}
+
+void WriteTruthCsv(const std::filesystem::path& path, const std::vector<TrueCellState>& truth) {
+  std::ofstream out(path);
+  out << "cell_id,x_mm,y_mm,class,ever_visible,in_view_now\n";
+  for (const auto& t : truth)
+    out << fmt::format("{},{:.4f},{:.4f},{},{},{}\n", t.cell_id, t.centre_mm.x(), t.centre_mm.y(), ToString(t.observation),
+                       int(t.ever_visible), int(t.in_view_now));
+  if (!out) throw std::runtime_error(fmt::format("cannot write '{}'", path.string()));
+}
+
+std::vector<TrueCellState> ReadTruthCsv(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(fmt::format("cannot read ground truth '{}'", path.string()));
+  std::string line;
+  std::getline(in, line);
+  if (line != "cell_id,x_mm,y_mm,class,ever_visible,in_view_now")
+    throw std::runtime_error(fmt::format("'{}' is not a ground-truth file (header '{}')", path.string(), line));
+  std::vector<TrueCellState> out;
+  int n = 1;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    std::stringstream ss(line);
+    std::vector<std::string> f;
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    if (f.size() != 6) throw std::runtime_error(fmt::format("{}:{}: expected 6 fields, got {}", path.string(), n, f.size()));
+    TrueCellState t;
+    try {
+      t.cell_id = std::stoll(f[0]);
+      t.centre_mm = {std::stod(f[1]), std::stod(f[2])};
+      t.ever_visible = f[4] == "1";
+      t.in_view_now = f[5] == "1";
+    } catch (const std::exception&) {
+      throw std::runtime_error(fmt::format("{}:{}: malformed number", path.string(), n));
+    }
+    const auto c = ParseObservationClass(f[3]);
+    if (!c) throw std::runtime_error(fmt::format("{}:{}: unknown class '{}'", path.string(), n, f[3]));
+    t.observation = *c;
+    out.push_back(t);
+  }
+  return out;
+}
+
+}  // namespace combmap::eval

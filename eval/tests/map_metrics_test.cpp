@@ -1,0 +1,77 @@
+// Map metrics on hand-made maps with known answers.
+#include <doctest/doctest.h>
+
+#include "combmap/eval/map_metrics.hpp"
+
+using combmap::CombMap;
+using combmap::ObservationClass;
+using combmap::eval::EvaluateMap;
+using combmap::eval::TrueCellState;
+
+namespace {
+std::vector<TrueCellState> Lattice(int n) {
+  std::vector<TrueCellState> t;
+  for (int i = 0; i < n; ++i) {
+    TrueCellState s;
+    s.cell_id = i;
+    s.centre_mm = {5.4 * (i % 10), 5.4 * (i / 10)};
+    s.observation = i % 2 ? ObservationClass::kHoney : ObservationClass::kLarva;
+    s.ever_visible = i < n - 10;  // the last row was never visible
+    s.in_view_now = true;
+    t.push_back(s);
+  }
+  return t;
+}
+}  // namespace
+
+TEST_CASE("a shifted copy of the truth is fully covered, with the shift reported and zero error") {
+  const auto truth = Lattice(100);
+  CombMap map;
+  map.time_days = 10;
+  for (int i = 0; i < 90; ++i) {
+    combmap::Cell c;
+    c.id = i;
+    c.position_mm = truth[i].centre_mm + Eigen::Vector2d(2.0, -1.0);
+    c.summary.predicted_class = truth[i].observation;
+    c.class_probabilities[static_cast<int>(truth[i].observation)] = 1;
+    c.last_observed_days = i < 45 ? 9.5 : 5;  // half recent, half predicted
+    map.cells.push_back(c);
+  }
+  const auto m = EvaluateMap(map, truth);
+  CHECK(m.map_offset_mm.x() == doctest::Approx(2.0));
+  CHECK(m.map_offset_mm.y() == doctest::Approx(-1.0));
+  CHECK(m.ever_visible_cells == 90);
+  CHECK(m.coverage() == doctest::Approx(1.0));
+  CHECK(m.spurious_cells == 0);
+  CHECK(m.median_error_mm == doctest::Approx(0).epsilon(1e-9));
+  CHECK(m.recent_cells == 45);
+  CHECK(m.predicted_cells == 45);
+  CHECK(m.recent_accuracy() == doctest::Approx(1.0));
+  CHECK(m.expected_count[static_cast<int>(ObservationClass::kHoney)] == doctest::Approx(45));
+  CHECK(m.true_count[static_cast<int>(ObservationClass::kHoney)] == 50);
+}
+
+TEST_CASE("missing, spurious, duplicated and misplaced cells are counted as such") {
+  const auto truth = Lattice(20);
+  CombMap map;
+  for (int i = 0; i < 8; ++i) {  // 8 of the 10 ever-visible cells
+    combmap::Cell c;
+    c.id = i;
+    c.position_mm = truth[i].centre_mm + Eigen::Vector2d(i == 0 ? 0.5 : 0.0, 0);
+    c.summary.predicted_class = i < 4 ? truth[i].observation : ObservationClass::kEgg;
+    map.cells.push_back(c);
+  }
+  combmap::Cell dup;  // a second cell on cell 1: only one can be it
+  dup.position_mm = truth[1].centre_mm + Eigen::Vector2d(0.2, 0);
+  map.cells.push_back(dup);
+  combmap::Cell far;  // between cells, beyond the match distance
+  far.position_mm = {2.7, 2.7};
+  map.cells.push_back(far);
+  const auto m = EvaluateMap(map, truth);
+  CHECK(m.ever_visible_mapped == 8);
+  CHECK(m.coverage() == doctest::Approx(0.8));
+  CHECK(m.spurious_cells == 2);
+  CHECK(m.p95_error_mm == doctest::Approx(0.5));
+  CHECK(m.recent_cells == 8);
+  CHECK(m.recent_correct == 4);
+}

@@ -1,0 +1,75 @@
+#include "map_eval.hpp"
+
+#include <fmt/format.h>
+
+#include <fstream>
+
+namespace combmap::eval_stages {
+
+StageInfo MapEval::Info() {
+  return {.name = "eval.map",
+          .summary = "scores the map after every scan against the simulator's ground truth",
+          .yaml_example = R"(- id: score_map
+  stage: eval.map
+  inputs: {tile: gantry/tile, map: map/map})",
+          .inputs = {kTile, kMap},
+          .outputs = {},
+          .scan_ordered = true};
+}
+
+MapEval::MapEval(const Options& options, const StageContext& context) : options_(options), context_(context) {}
+
+void MapEval::Process(const Inputs& in, Outputs& out) {
+  (void)out;
+  if (const Tile* tile = in.Get(kTile)) {
+    if (!tile->ground_truth)
+      throw std::invalid_argument(fmt::format("{} has no ground truth: eval.map needs simulated tiles (gantry.sim)",
+                                              in.key().ToString()));
+    for (const CellTruth& c : tile->ground_truth->cells) {
+      auto& t = truth_[c.cell_id];
+      t.cell_id = c.cell_id;
+      t.centre_mm = c.centre_mm;
+      t.observation = c.observation();
+      t.ever_visible = t.ever_visible || c.visibility == CellVisibility::kFullyVisible ||
+                       c.visibility == CellVisibility::kPartiallyOccluded;
+      last_scan_in_view_[c.cell_id] = tile->scan_id;
+    }
+  }
+  if (const CombMap* map = in.Get(kMap)) {
+    eval::MapMetricsOptions o;
+    o.match_distance_mm = options_.match_distance_mm;
+    o.recent_days = options_.recent_days;
+    last_map_scan_ = map->last_scan_id;
+    rows_.push_back(eval::EvaluateMap(*map, TruthNow(map->last_scan_id), o));
+    std::ofstream csv(context_.output_dir / "map_metrics.csv");
+    csv << eval::MapMetricsCsvHeader() << "\n";
+    for (const auto& r : rows_) csv << eval::MapMetricsCsvLine(r) << "\n";
+    const auto& m = rows_.back();
+    auto* rec = context_.metrics;
+    rec->Set("coverage", 100 * m.coverage(), "%", "ever-visible cells that are in the map");
+    rec->Set("spurious", 100 * m.spurious_share(), "%", "map cells matching no true cell");
+    rec->Set("median_error_mm", m.median_error_mm, "mm", "median position error of matched cells");
+    rec->Set("p95_error_mm", m.p95_error_mm, "mm", "95th-percentile position error");
+    rec->Set("recent_accuracy", 100 * m.recent_accuracy(), "%", "class accuracy of cells observed in the last 2 days");
+    rec->Set("predicted_accuracy", 100 * m.predicted_accuracy(), "%", "class accuracy of cells not observed for longer");
+  }
+}
+
+std::vector<eval::TrueCellState> MapEval::TruthNow(std::int64_t scan_id) const {
+  std::vector<eval::TrueCellState> out;
+  out.reserve(truth_.size());
+  for (const auto& [id, t] : truth_) {
+    auto copy = t;
+    copy.in_view_now = last_scan_in_view_.at(id) == scan_id;
+    out.push_back(copy);
+  }
+  return out;
+}
+
+void MapEval::EndOfStream(Outputs& out) {
+  (void)out;
+  eval::WriteTruthCsv(context_.output_dir / "true_cells.csv", TruthNow(last_map_scan_));
+  if (!rows_.empty()) std::ofstream(context_.output_dir / "map_metrics.txt") << eval::FormatMapMetrics(rows_.back());
+}
+
+}  // namespace combmap::eval_stages

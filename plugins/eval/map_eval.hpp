@@ -1,0 +1,51 @@
+#pragma once
+// eval.map — scores the comb map after every scan against the simulator's ground truth
+// (docs/metrics.md, "Map"): share of the ever-visible cells that are mapped, spurious cells,
+// median and 95th-percentile position error (after removing the map's global offset), class
+// accuracy of cells observed within the last 2 days and of predicted ones, and the count per
+// class. Writes map_metrics.csv (one row per scan), map_metrics.txt (the last one) and
+// true_cells.csv (the truth, so saved maps can be scored with `combmap eval map`).
+//
+//   - id: score_map
+//     stage: eval.map
+//     inputs: {tile: gantry/tile, map: map/map}
+
+#include <map>
+#include <vector>
+
+#include "combmap/eval/map_metrics.hpp"
+#include "combmap/stage.hpp"
+
+namespace combmap::eval_stages {
+
+class MapEval final : public Stage {
+ public:
+  struct Options {
+    double match_distance_mm = 1.3;
+    double recent_days = 2;
+    template <class V> void VisitParams(V&& v) {
+      v("match_distance_mm", match_distance_mm,
+        Param().Unit("mm").Above(0).Max(10).Doc("a map cell this close to a true cell (after alignment) is that cell"));
+      v("recent_days", recent_days, Param().Unit("days").Min(0).Max(365).Doc("cells observed within this are 'recent'"));
+    }
+  };
+  static constexpr Input<Tile> kTile{"tile", "the source's tiles, with their ground truth", true};
+  static constexpr Input<CombMap> kMap{"map", "the map after each scan", true};
+  static StageInfo Info();
+
+  MapEval(const Options& options, const StageContext& context);
+  void Process(const Inputs& in, Outputs& out) override;
+  void EndOfStream(Outputs& out) override;
+
+ private:
+  std::vector<eval::TrueCellState> TruthNow(std::int64_t scan_id) const;
+
+  Options options_;
+  StageContext context_;
+  std::map<std::int64_t, eval::TrueCellState> truth_;
+  std::map<std::int64_t, std::int64_t> last_scan_in_view_;
+  std::vector<eval::MapMetrics> rows_;
+  std::int64_t last_map_scan_ = -1;
+};
+
+}  // namespace combmap::eval_stages

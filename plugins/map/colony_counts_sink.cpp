@@ -1,0 +1,146 @@
+#include "colony_counts_sink.hpp"
+
+#include <fmt/format.h>
+
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace combmap::map {
+
+namespace fs = std::filesystem;
+
+std::string ColonyCountsHeader() {
+  std::string h = "scan,time_days,mapped_cells,unmapped_cells";
+  for (auto name : kObservationClassNames) h += fmt::format(",{0}_mean,{0}_std", name);
+  h += ",forecast_days,forecast_time_days";
+  for (auto name : kObservationClassNames) h += fmt::format(",forecast_{0}_mean,forecast_{0}_std", name);
+  return h;
+}
+
+std::string ColonyCountsLine(const ColonyCountSink::Row& r) {
+  std::string s = fmt::format("{},{:.4f},{},{}", r.scan_id, r.now.time_days, r.now.mapped_cells, r.now.unmapped_cells);
+  for (int k = 0; k < kNumObservationClasses; ++k) s += fmt::format(",{:.2f},{:.2f}", r.now.mean[k], r.now.stddev[k]);
+  if (r.forecast) {
+    s += fmt::format(",{:g},{:.4f}", r.forecast_days, r.forecast->time_days);
+    for (int k = 0; k < kNumObservationClasses; ++k)
+      s += fmt::format(",{:.2f},{:.2f}", r.forecast->mean[k], r.forecast->stddev[k]);
+  } else {
+    s += ",,";
+    for (int k = 0; k < kNumObservationClasses; ++k) s += ",,";
+  }
+  return s;
+}
+
+std::vector<ColonyCountSink::Row> ReadColonyCounts(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(fmt::format("cannot read '{}'", path.string()));
+  std::string line;
+  std::getline(in, line);
+  if (line != ColonyCountsHeader())
+    throw std::runtime_error(fmt::format("'{}' is not a colony-count file of this version (header differs)", path.string()));
+  std::vector<ColonyCountSink::Row> rows;
+  int line_no = 1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty()) continue;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    while (f.size() < 6 + 4 * static_cast<std::size_t>(kNumObservationClasses)) f.emplace_back();
+    try {
+      ColonyCountSink::Row r;
+      r.scan_id = std::stoll(f[0]);
+      r.now.time_days = std::stod(f[1]);
+      r.now.mapped_cells = std::stoll(f[2]);
+      r.now.unmapped_cells = std::stoll(f[3]);
+      for (int k = 0; k < kNumObservationClasses; ++k) {
+        r.now.mean[k] = std::stod(f[4 + 2 * k]);
+        r.now.stddev[k] = std::stod(f[5 + 2 * k]);
+      }
+      const std::size_t fc = 4 + 2 * kNumObservationClasses;
+      if (!f[fc].empty()) {
+        r.forecast_days = std::stod(f[fc]);
+        ColonyCount c;
+        c.time_days = std::stod(f[fc + 1]);
+        for (int k = 0; k < kNumObservationClasses; ++k) {
+          c.mean[k] = std::stod(f[fc + 2 + 2 * k]);
+          c.stddev[k] = std::stod(f[fc + 3 + 2 * k]);
+        }
+        r.forecast = c;
+      }
+      rows.push_back(r);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(fmt::format("{}:{}: malformed row ({})", path.string(), line_no, e.what()));
+    }
+  }
+  return rows;
+}
+
+StageInfo ColonyCountSink::Info() {
+  return {.name = "map.counts",
+          .summary = "colony counts per class after every scan (mean and std over sampled combs), with forecast",
+          .yaml_example = R"(- id: counts
+  stage: map.counts
+  inputs: {map: map/map, forecast: map/forecast}
+  params: {samples: 5000})",
+          .inputs = {kMap, kForecast},
+          .outputs = {}};
+}
+
+ColonyCountSink::ColonyCountSink(const Options& options, const StageContext& context)
+    : options_(options), context_(context), path_(context.output_dir / options.file) {
+  CheckOutputName("file", options_.file);
+}
+
+void ColonyCountSink::Process(const Inputs& in, Outputs& out) {
+  (void)out;
+  const CombMap* map = in.Get(kMap);
+  Row row;
+  row.scan_id = map->last_scan_id;
+  auto options = options_.counts;
+  options.seed = static_cast<std::int64_t>((static_cast<std::uint64_t>(options.seed) ^
+                                           (static_cast<std::uint64_t>(map->last_scan_id) * 0x9E3779B97F4A7C15ULL)) >> 1);
+  row.now = EstimateColony(*map, options);
+  if (const CombMap* forecast = in.Get(kForecast)) {
+    row.forecast = EstimateColony(*forecast, options);
+    row.forecast_days = forecast->time_days - map->time_days;
+  }
+  rows_.push_back(row);
+  histogram_ = ObservationHistogram(*map);
+  Rewrite();
+}
+
+void ColonyCountSink::Rewrite() const {
+  const fs::path tmp = fs::path(path_).concat(".tmp");
+  {
+    std::ofstream out(tmp);
+    out << ColonyCountsHeader() << "\n";
+    for (const Row& r : rows_) out << ColonyCountsLine(r) << "\n";
+    if (!out) throw std::runtime_error(fmt::format("cannot write '{}'", tmp.string()));
+  }
+  fs::rename(tmp, path_);
+}
+
+void ColonyCountSink::EndOfStream(Outputs& out) {
+  (void)out;
+  std::ofstream h(context_.output_dir / "observations_per_cell.csv");
+  h << "observations,cells\n";
+  for (std::size_t k = 0; k < histogram_.size(); ++k) h << k << "," << histogram_[k] << "\n";
+  // PLOT-PENDING if (options_.plot) PlotCounts(rows_, histogram_, context_.output_dir);
+}
+
+std::optional<std::int64_t> ColonyCountSink::CheckpointedScan() const {
+  if (!fs::is_regular_file(path_)) return std::nullopt;
+  const auto rows = ReadColonyCounts(path_);
+  if (rows.empty()) return std::nullopt;
+  return rows.back().scan_id;
+}
+
+void ColonyCountSink::RestoreCheckpoint(std::int64_t scan_id) {
+  rows_ = ReadColonyCounts(path_);
+  std::erase_if(rows_, [&](const Row& r) { return r.scan_id > scan_id; });
+  Rewrite();
+}
+
+}  // namespace combmap::map

@@ -1,0 +1,553 @@
+#include "map_builder.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <map>
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+#include "combmap/detection.hpp"
+#include "combmap/registration/least_squares.hpp"
+
+namespace combmap::map {
+
+namespace {
+
+using registration::CellIndex;
+using registration::CellPoint;
+
+ObservationClass Argmax(const ClassProbabilities& p) {
+  return static_cast<ObservationClass>(std::max_element(p.begin(), p.end()) - p.begin());
+}
+
+void Normalise(Descriptor& d) {
+  double n = 0;
+  for (float x : d) n += double(x) * x;
+  n = std::sqrt(n);
+  if (n > 0)
+    for (float& x : d) x = static_cast<float>(x / n);
+}
+
+// Welford update of a running mean/M2 pair.
+void AddSample(int& n, double& mean, double& m2, double x) {
+  ++n;
+  const double delta = x - mean;
+  mean += delta / n;
+  m2 += delta * (x - mean);
+}
+
+cv::Rect2d BoxOf(const Cell& c) {
+  return {c.position_mm.x() - c.radius_mm, c.position_mm.y() - c.radius_mm, 2 * c.radius_mm, 2 * c.radius_mm};
+}
+
+// Registration seeds differ per tile so that results do not depend on processing order.
+std::int64_t SeedFor(std::int64_t seed, const MessageKey& key, std::uint64_t salt = 0) {
+  std::uint64_t h = static_cast<std::uint64_t>(seed) ^ 0x9E3779B97F4A7C15ULL;
+  for (std::uint64_t v : {static_cast<std::uint64_t>(key.scan), static_cast<std::uint64_t>(key.tile)}) {
+    h ^= v + 0x9E3779B97F4A7C15ULL + (h << 6) + (h >> 2);
+  }
+  h ^= salt * 0xBF58476D1CE4E5B9ULL;
+  return static_cast<std::int64_t>(h & 0x7FFFFFFFFFFFFFFFULL);  // seeds are non-negative
+}
+
+std::vector<CellPoint> PointsOf(const TileCells& tile, const Eigen::Vector2d& shift_mm) {
+  std::vector<CellPoint> points(tile.size());
+  for (std::size_t i = 0; i < tile.size(); ++i) {
+    points[i].position_mm = tile.centres_mm[i] + shift_mm;
+    points[i].descriptor = tile.descriptors.empty() ? nullptr : &tile.descriptors[i];
+    points[i].id = static_cast<std::int64_t>(i);
+  }
+  return points;
+}
+
+CellPoint PointOf(const Cell& c, std::int64_t id, bool with_descriptor) {
+  CellPoint p;
+  p.position_mm = c.position_mm;
+  p.descriptor = with_descriptor ? &c.descriptor : nullptr;
+  p.id = id;
+  p.matched_distances = c.matched_distances;
+  p.matched_distance_mean = c.matched_distance_mean;
+  p.matched_distance_m2 = c.matched_distance_m2;
+  return p;
+}
+
+// Union-find over member indices.
+struct DisjointSets {
+  explicit DisjointSets(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  std::size_t Find(std::size_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  }
+  void Join(std::size_t a, std::size_t b) { parent[Find(a)] = Find(b); }
+  std::vector<std::size_t> parent;
+};
+
+// Greedy NMS over cells: the better-observed cell (then the older one) wins. Returns the
+// indices (into `cells`) to remove.
+std::vector<std::size_t> OverlappingCells(const std::vector<Cell>& cells, const std::vector<std::size_t>& candidates,
+                                          double iou_threshold) {
+  std::vector<std::size_t> order = candidates;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    if (cells[a].observations != cells[b].observations) return cells[a].observations > cells[b].observations;
+    return cells[a].id < cells[b].id;
+  });
+  std::vector<char> removed(order.size(), 0);
+  std::vector<std::size_t> out;
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    if (removed[i]) continue;
+    const Cell& keep = cells[order[i]];
+    const cv::Rect2d kb = BoxOf(keep);
+    for (std::size_t j = i + 1; j < order.size(); ++j) {
+      if (removed[j]) continue;
+      const Cell& other = cells[order[j]];
+      const double reach = keep.radius_mm + other.radius_mm;
+      if ((keep.position_mm - other.position_mm).squaredNorm() >= reach * reach) continue;
+      if (IoU(kb, BoxOf(other)) > iou_threshold) {
+        removed[j] = 1;
+        out.push_back(order[j]);
+      }
+    }
+  }
+  return out;
+}
+
+void EraseIndices(std::vector<Cell>& cells, std::vector<std::size_t> indices) {
+  std::sort(indices.begin(), indices.end());
+  std::size_t next = 0, write = 0;
+  for (std::size_t read = 0; read < cells.size(); ++read) {
+    if (next < indices.size() && indices[next] == read) {
+      ++next;
+      continue;
+    }
+    if (write != read) cells[write] = std::move(cells[read]);
+    ++write;
+  }
+  cells.resize(write);
+}
+
+}  // namespace
+
+MapBuilder::MapBuilder(const MapOptions& options, int side) : options_(options), filter_(options.filter) {
+  initial_registration_ = options.registration;
+  initial_registration_.criterion = registration::ParseCriterion(options.initial_criterion);
+  update_registration_ = options.registration;
+  update_registration_.criterion = registration::ParseCriterion(options.update_criterion);
+  map_.side = side;
+  map_.state_names = filter::state_names(filter_.model().states());
+}
+
+void MapBuilder::Restore(CombMap map, const MapDiagnostics& diagnostics) {
+  if (map.state_names != map_.state_names)
+    throw std::invalid_argument(fmt::format(
+        "the saved map has {} filter states, this pipeline's filter has {}: resume with the options the map was built with",
+        map.state_names.size(), map_.state_names.size()));
+  map_ = std::move(map);
+  diagnostics_ = diagnostics;
+  initialised_ = true;
+  initial_scans_.clear();
+  initial_scan_ids_.clear();
+}
+
+Cell MapBuilder::CellFromMembers(std::vector<Member> members) {
+  std::sort(members.begin(), members.end(), [](const Member& a, const Member& b) { return a.time_days < b.time_days; });
+  Cell c;
+  c.id = map_.next_cell_id++;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d m2 = Eigen::Matrix2d::Zero();
+  Descriptor descriptor{};
+  bool has_descriptor = false;
+  int n = 0;
+  for (const Member& m : members) {
+    ++n;
+    const Eigen::Vector2d delta = m.position_mm - mean;
+    mean += delta / n;
+    m2 += delta * (m.position_mm - mean).transpose();
+    c.radius_mm += (m.radius_mm - c.radius_mm) / n;
+    if (m.descriptor) {
+      has_descriptor = true;
+      for (int k = 0; k < kDescriptorSize; ++k) descriptor[k] += (*m.descriptor)[k];
+    }
+    if (static_cast<int>(c.measured_positions_mm.size()) < options_.max_position_measurements)
+      c.measured_positions_mm.push_back(m.position_mm.cast<float>());
+  }
+  c.position_mm = mean;
+  c.position_covariance_mm2 = n > 1 ? Eigen::Matrix2d(m2 / (n - 1)) : Eigen::Matrix2d::Zero();
+  c.observations = n;
+  if (has_descriptor) {
+    Normalise(descriptor);
+    c.descriptor = descriptor;
+    // The members' distances to their mean start the cell's match history (w_hist).
+    for (const Member& m : members)
+      if (m.descriptor)
+        AddSample(c.matched_distances, c.matched_distance_mean, c.matched_distance_m2,
+                  CosineDistance(c.descriptor, *m.descriptor));
+  }
+  c.first_observed_days = members.front().time_days;
+  c.belief = filter_.InitialBelief(members.front().time_days);
+  for (const Member& m : members) {
+    if (m.probabilities) {
+      filter_.Observe(c.belief, m.time_days, *m.probabilities);
+      c.last_observed_class = Argmax(*m.probabilities);
+    }
+    c.last_observed_days = m.time_days;
+    c.last_seen_scan = std::max(c.last_seen_scan, m.scan_id);
+  }
+  Summarise(c);
+  return c;
+}
+
+void MapBuilder::Summarise(Cell& c) const {
+  c.summary = filter_.Summarize(c.belief);
+  c.class_probabilities = filter_.ClassProbabilities(c.belief);
+}
+
+void MapBuilder::MergeMeasurement(Cell& c, const TileCells& tile, std::size_t i, const Eigen::Vector2d& position_mm) {
+  const int n = ++c.observations;
+  const Eigen::Matrix2d m2_old = c.position_covariance_mm2 * std::max(0, n - 2);
+  const Eigen::Vector2d delta = position_mm - c.position_mm;
+  c.position_mm += delta / n;
+  const Eigen::Matrix2d m2 = m2_old + delta * (position_mm - c.position_mm).transpose();
+  c.position_covariance_mm2 = n > 1 ? Eigen::Matrix2d(m2 / (n - 1)) : Eigen::Matrix2d::Zero();
+  c.radius_mm += (tile.radii_mm[i] - c.radius_mm) / n;
+  if (!tile.descriptors.empty()) {
+    const Descriptor& d = tile.descriptors[i];
+    AddSample(c.matched_distances, c.matched_distance_mean, c.matched_distance_m2, CosineDistance(c.descriptor, d));
+    const float keep = static_cast<float>(options_.descriptor_memory);
+    for (int k = 0; k < kDescriptorSize; ++k) c.descriptor[k] = keep * c.descriptor[k] + (1 - keep) * d[k];
+    Normalise(c.descriptor);
+  }
+  if (!tile.probabilities.empty()) {
+    filter_.Observe(c.belief, tile.time_days, tile.probabilities[i]);
+    c.last_observed_class = Argmax(tile.probabilities[i]);
+  }
+  Summarise(c);
+  c.last_observed_days = tile.time_days;
+  c.last_seen_scan = tile.key.scan;
+  if (options_.max_position_measurements > 0) {
+    if (static_cast<int>(c.measured_positions_mm.size()) >= options_.max_position_measurements)
+      c.measured_positions_mm.erase(c.measured_positions_mm.begin());
+    c.measured_positions_mm.push_back(position_mm.cast<float>());
+  }
+}
+
+TileOutcome MapBuilder::AddTile(const TileCells& tile) {
+  TileOutcome out;
+  out.position_mm = tile.odometry_position_mm;
+  if (tile.radii_mm.size() != tile.size() || (!tile.descriptors.empty() && tile.descriptors.size() != tile.size()) ||
+      (!tile.probabilities.empty() && tile.probabilities.size() != tile.size()))
+    throw std::invalid_argument(fmt::format("tile {}: {} detections but {} radii, {} descriptors, {} class vectors",
+                                            tile.key.ToString(), tile.size(), tile.radii_mm.size(),
+                                            tile.descriptors.size(), tile.probabilities.size()));
+  if (!initialised_) {
+    if (initial_scan_ids_.empty() || initial_scan_ids_.back() != tile.key.scan) {
+      initial_scan_ids_.push_back(tile.key.scan);
+      initial_scans_.emplace_back();
+    }
+    initial_scans_.back().push_back(tile);
+    out.buffered = true;
+    return out;
+  }
+  if (tile.size() == 0) {
+    ++diagnostics_.tiles_without_detections;
+    out.no_detections = true;
+    return out;
+  }
+  // The map cells the tile can reach: its footprint grown by the search and weighting radii.
+  const double margin = options_.registration.g_threshold_mm + options_.registration.weight_neighbourhood_mm;
+  const Eigen::Vector2d half = tile.footprint_mm / 2 + Eigen::Vector2d::Constant(margin);
+  const bool visual = update_registration_.criterion != RegistrationCriterion::kSpatial;
+  if (visual && tile.descriptors.empty())
+    throw std::invalid_argument(fmt::format("tile {}: criterion '{}' needs descriptors; connect the describe stage or use update_criterion: spatial",
+                                            tile.key.ToString(), options_.update_criterion));
+  std::vector<CellPoint> fixed;
+  for (std::size_t c = 0; c < map_.cells.size(); ++c) {
+    const Eigen::Vector2d d = (map_.cells[c].position_mm - tile.odometry_position_mm).cwiseAbs();
+    if (d.x() <= half.x() && d.y() <= half.y()) fixed.push_back(PointOf(map_.cells[c], static_cast<std::int64_t>(c), visual));
+  }
+  if (fixed.empty()) {
+    ++diagnostics_.tiles_rejected;
+    diagnostics_.detections_rejected += static_cast<std::int64_t>(tile.size());
+    out.rejected = true;
+    return out;
+  }
+  const CellIndex index(std::move(fixed));
+  auto options = update_registration_;
+  options.seed = SeedFor(options_.registration.seed, tile.key);
+  out.registration = registration::RegisterCells(index, PointsOf(tile, Eigen::Vector2d::Zero()), options);
+  out.registration.moving = tile.key;
+  out.registration.fixed = MessageKey{-1, 0};
+  if (out.registration.rejected) {
+    ++diagnostics_.tiles_rejected;
+    diagnostics_.detections_rejected += static_cast<std::int64_t>(tile.size());
+    out.rejected = true;
+    return out;
+  }
+  out.registered = true;
+  ++diagnostics_.tiles_registered;
+  diagnostics_.detections_registered += static_cast<std::int64_t>(tile.size());
+  const Eigen::Vector2d t = out.registration.translation_mm;
+  out.position_mm = tile.odometry_position_mm + t;
+
+  // One detection per cell: when two detections take the same cell, the closer one wins and the
+  // other becomes a new cell (which NMS then settles).
+  std::vector<int> match_of_detection(tile.size(), -1);
+  std::map<std::int64_t, std::pair<double, int>> best_for_cell;
+  for (const Correspondence& p : out.registration.pairs) {
+    auto [it, inserted] = best_for_cell.try_emplace(p.fixed_id, p.distance_mm, p.moving_index);
+    if (!inserted && p.distance_mm < it->second.first) it->second = {p.distance_mm, p.moving_index};
+  }
+  for (const auto& [cell, best] : best_for_cell) match_of_detection[best.second] = static_cast<int>(cell);
+  for (std::size_t i = 0; i < tile.size(); ++i) {
+    const Eigen::Vector2d p = tile.centres_mm[i] + t;
+    if (match_of_detection[i] >= 0) {
+      MergeMeasurement(map_.cells[match_of_detection[i]], tile, i, p);
+      ++out.matched;
+    } else {
+      Member m{p, tile.radii_mm[i], tile.descriptors.empty() ? nullptr : &tile.descriptors[i],
+               tile.probabilities.empty() ? nullptr : &tile.probabilities[i], tile.time_days, tile.key.scan};
+      map_.cells.push_back(CellFromMembers({m}));
+      ++out.created;
+    }
+  }
+  diagnostics_.detections_matched += out.matched;
+  diagnostics_.cells_created += out.created;
+  out.excluded = SuppressOverlaps(out.position_mm, tile.footprint_mm / 2 + Eigen::Vector2d::Constant(margin));
+  return out;
+}
+
+int MapBuilder::SuppressOverlaps(const Eigen::Vector2d& centre_mm, const Eigen::Vector2d& half_extent_mm) {
+  std::vector<std::size_t> candidates;
+  for (std::size_t c = 0; c < map_.cells.size(); ++c) {
+    const Eigen::Vector2d d = (map_.cells[c].position_mm - centre_mm).cwiseAbs();
+    if (d.x() <= half_extent_mm.x() && d.y() <= half_extent_mm.y()) candidates.push_back(c);
+  }
+  const auto removed = OverlappingCells(map_.cells, candidates, options_.nms_iou);
+  EraseIndices(map_.cells, removed);
+  diagnostics_.cells_excluded += static_cast<std::int64_t>(removed.size());
+  return static_cast<int>(removed.size());
+}
+
+void MapBuilder::BuildInitialMap(std::vector<std::pair<MessageKey, Eigen::Vector2d>>* positions) {
+  // 1. Per tile index: register its images of all initial scans pairwise, solve their positions
+  //    with the first image anchored at its odometry, cluster the re-projected detections.
+  std::map<int, std::vector<const TileCells*>> by_index;
+  for (const auto& scan : initial_scans_)
+    for (const TileCells& t : scan) by_index[t.key.tile].push_back(&t);
+
+  struct TileMap {
+    std::vector<Cell> cells;
+    std::vector<std::vector<Member>> members;  // per cell
+    std::vector<std::pair<MessageKey, Eigen::Vector2d>> positions;
+  };
+  std::vector<TileMap> tile_maps;
+  const bool visual = initial_registration_.criterion != RegistrationCriterion::kSpatial;
+  for (auto& [tile_index, tiles] : by_index) {
+    const std::size_t k = tiles.size();
+    std::vector<Eigen::Vector2d> prior(k);
+    for (std::size_t a = 0; a < k; ++a) prior[a] = tiles[a]->odometry_position_mm;
+    std::vector<registration::TileOffset> offsets;
+    DisjointSets connected(k);
+    for (std::size_t a = 0; a < k; ++a) {
+      if (tiles[a]->size() == 0) continue;
+      if (visual && tiles[a]->descriptors.empty())
+        throw std::invalid_argument(fmt::format("tile {}: initial_criterion '{}' needs descriptors",
+                                                tiles[a]->key.ToString(), options_.initial_criterion));
+      const CellIndex fixed(PointsOf(*tiles[a], Eigen::Vector2d::Zero()));
+      for (std::size_t b = a + 1; b < k; ++b) {
+        if (tiles[b]->size() == 0) continue;
+        auto options = initial_registration_;
+        options.seed = SeedFor(options_.registration.seed, tiles[b]->key, a + 1);
+        const Correspondences r = registration::RegisterCells(fixed, PointsOf(*tiles[b], Eigen::Vector2d::Zero()), options);
+        ++diagnostics_.initial_pairs;
+        if (r.rejected || r.pairs.empty()) {
+          ++diagnostics_.initial_pairs_rejected;
+          continue;
+        }
+        offsets.push_back({static_cast<int>(a), static_cast<int>(b), prior[b] + r.translation_mm - prior[a], 1.0});
+        connected.Join(a, b);
+      }
+    }
+    const std::vector<Eigen::Vector2d> solved =
+        offsets.empty() ? prior : registration::SolveTilePositions(prior, offsets, 0);
+    TileMap tm;
+    std::vector<Member> members;
+    for (std::size_t a = 0; a < k; ++a) {
+      // Images not tied to the first one by any accepted pair keep no detections: their
+      // odometry alone may be off by two cells.
+      if (a > 0 && connected.Find(a) != connected.Find(0)) continue;
+      const TileCells& t = *tiles[a];
+      const Eigen::Vector2d shift = solved[a] - prior[a];
+      tm.positions.emplace_back(t.key, solved[a]);
+      for (std::size_t i = 0; i < t.size(); ++i)
+        members.push_back({t.centres_mm[i] + shift, t.radii_mm[i], t.descriptors.empty() ? nullptr : &t.descriptors[i],
+                           t.probabilities.empty() ? nullptr : &t.probabilities[i], t.time_days, t.key.scan});
+    }
+    // Cluster: detections within cluster_distance_mm are one cell (single linkage on a k-d tree).
+    std::vector<CellPoint> pts(members.size());
+    for (std::size_t i = 0; i < members.size(); ++i) {
+      pts[i].position_mm = members[i].position_mm;
+      pts[i].id = static_cast<std::int64_t>(i);
+    }
+    const CellIndex member_index(std::move(pts));
+    DisjointSets clusters(members.size());
+    for (std::size_t i = 0; i < members.size(); ++i)
+      for (int j : member_index.WithinRadius(members[i].position_mm, options_.cluster_distance_mm))
+        clusters.Join(i, static_cast<std::size_t>(j));
+    std::map<std::size_t, std::vector<Member>> grouped;
+    for (std::size_t i = 0; i < members.size(); ++i) grouped[clusters.Find(i)].push_back(members[i]);
+    for (auto& [root, group] : grouped) {
+      tm.cells.push_back(CellFromMembers(group));
+      tm.members.push_back(std::move(group));
+    }
+    std::vector<std::size_t> all(tm.cells.size());
+    std::iota(all.begin(), all.end(), 0);
+    auto removed = OverlappingCells(tm.cells, all, options_.nms_iou);
+    diagnostics_.cells_excluded += static_cast<std::int64_t>(removed.size());
+    std::sort(removed.begin(), removed.end(), std::greater<>());
+    for (std::size_t r : removed) {
+      tm.cells.erase(tm.cells.begin() + static_cast<std::ptrdiff_t>(r));
+      tm.members.erase(tm.members.begin() + static_cast<std::ptrdiff_t>(r));
+    }
+    tile_maps.push_back(std::move(tm));
+  }
+
+  // 2. Merge the tile maps: each is registered to the map built so far (which holds its already
+  //    merged neighbours); corresponding cells pool their detections, the rest are added.
+  std::vector<std::vector<Member>> merged_members;
+  std::vector<Cell> merged;
+  for (TileMap& tm : tile_maps) {
+    Eigen::Vector2d t = Eigen::Vector2d::Zero();
+    std::vector<int> match(tm.cells.size(), -1);
+    if (!merged.empty() && !tm.cells.empty()) {
+      std::vector<CellPoint> fixed;
+      for (std::size_t c = 0; c < merged.size(); ++c) fixed.push_back(PointOf(merged[c], static_cast<std::int64_t>(c), visual));
+      const CellIndex index(std::move(fixed));
+      std::vector<CellPoint> moving;
+      for (std::size_t c = 0; c < tm.cells.size(); ++c) moving.push_back(PointOf(tm.cells[c], static_cast<std::int64_t>(c), visual));
+      auto options = initial_registration_;
+      options.seed = SeedFor(options_.registration.seed, tm.positions.empty() ? MessageKey{} : tm.positions.front().first);
+      const Correspondences r = registration::RegisterCells(index, moving, options);
+      if (r.rejected) {
+        ++diagnostics_.initial_tile_maps_rejected;
+      } else {
+        t = r.translation_mm;
+        std::map<std::int64_t, std::pair<double, int>> best;
+        for (const Correspondence& p : r.pairs) {
+          auto [it, inserted] = best.try_emplace(p.fixed_id, p.distance_mm, p.moving_index);
+          if (!inserted && p.distance_mm < it->second.first) it->second = {p.distance_mm, p.moving_index};
+        }
+        for (const auto& [cell, b] : best) match[b.second] = static_cast<int>(cell);
+      }
+    }
+    for (auto& [key, p] : tm.positions) positions->emplace_back(key, p + t);
+    for (std::size_t c = 0; c < tm.cells.size(); ++c) {
+      for (Member& m : tm.members[c]) m.position_mm += t;
+      if (match[c] >= 0) {
+        auto& pool = merged_members[match[c]];
+        pool.insert(pool.end(), tm.members[c].begin(), tm.members[c].end());
+        const std::int64_t id = merged[match[c]].id;
+        merged[match[c]] = CellFromMembers(pool);
+        merged[match[c]].id = id;
+      } else {
+        merged_members.push_back(tm.members[c]);
+        merged.push_back(CellFromMembers(tm.members[c]));
+      }
+    }
+  }
+  std::vector<std::size_t> all(merged.size());
+  std::iota(all.begin(), all.end(), 0);
+  const auto removed = OverlappingCells(merged, all, options_.nms_iou);
+  diagnostics_.cells_excluded += static_cast<std::int64_t>(removed.size());
+  EraseIndices(merged, removed);
+  // Stable, dense ids for M_0 in position order (top-left first).
+  std::sort(merged.begin(), merged.end(), [](const Cell& a, const Cell& b) {
+    return std::make_pair(a.position_mm.y(), a.position_mm.x()) < std::make_pair(b.position_mm.y(), b.position_mm.x());
+  });
+  for (std::size_t i = 0; i < merged.size(); ++i) merged[i].id = static_cast<std::int64_t>(i);
+  map_.next_cell_id = static_cast<std::int64_t>(merged.size());
+  map_.cells = std::move(merged);
+  diagnostics_.cells_created += static_cast<std::int64_t>(map_.cells.size());
+  initialised_ = true;
+  initial_scans_.clear();
+  initial_scan_ids_.clear();
+}
+
+std::vector<std::pair<MessageKey, Eigen::Vector2d>> MapBuilder::EndScan(std::int64_t scan_id, double time_days) {
+  std::vector<std::pair<MessageKey, Eigen::Vector2d>> positions;
+  if (!initialised_) {
+    if (initial_scan_ids_.empty() || initial_scan_ids_.back() != scan_id) {  // a scan without tiles
+      initial_scan_ids_.push_back(scan_id);
+      initial_scans_.emplace_back();
+    }
+    if (static_cast<int>(initial_scans_.size()) < options_.initial_scans) return positions;
+    BuildInitialMap(&positions);
+  }
+  // Every belief advances to the scan's time, so unobserved cells show the filter's prediction.
+  for (Cell& c : map_.cells) {
+    const int days = filter::CellFilter::PredictionDays(c.belief, time_days);
+    if (days > 0) filter_.Predict(c.belief, days);
+    Summarise(c);
+  }
+  map_.time_days = time_days;
+  map_.last_scan_id = scan_id;
+  map_.scans += positions.empty() ? 1 : options_.initial_scans;
+  RefreshEdges();
+  return positions;
+}
+
+void MapBuilder::RefreshEdges() {
+  map_.edges.clear();
+  if (map_.cells.size() < 2) return;
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const Cell& c : map_.cells) {
+    x0 = std::min(x0, c.position_mm.x());
+    y0 = std::min(y0, c.position_mm.y());
+    x1 = std::max(x1, c.position_mm.x());
+    y1 = std::max(y1, c.position_mm.y());
+  }
+  cv::Subdiv2D subdiv(cv::Rect(static_cast<int>(std::floor(x0)) - 10, static_cast<int>(std::floor(y0)) - 10,
+                               static_cast<int>(std::ceil(x1 - x0)) + 21, static_cast<int>(std::ceil(y1 - y0)) + 21));
+  std::map<int, std::size_t> cell_of_vertex;
+  for (std::size_t i = 0; i < map_.cells.size(); ++i) {
+    const int v = subdiv.insert(cv::Point2f(static_cast<float>(map_.cells[i].position_mm.x()),
+                                            static_cast<float>(map_.cells[i].position_mm.y())));
+    cell_of_vertex.try_emplace(v, i);  // coincident points share a vertex: the first cell keeps it
+  }
+  std::vector<cv::Vec4f> unused;
+  std::vector<int> leading;
+  subdiv.getLeadingEdgeList(leading);
+  for (int e : leading) {
+    const int a = subdiv.edgeOrg(e), b = subdiv.edgeDst(e);
+    const auto ia = cell_of_vertex.find(a), ib = cell_of_vertex.find(b);
+    if (ia == cell_of_vertex.end() || ib == cell_of_vertex.end()) continue;  // the 4 outer vertices
+    const Cell& ca = map_.cells[ia->second];
+    const Cell& cb = map_.cells[ib->second];
+    const double limit = options_.edge_max_diameters * (ca.radius_mm + cb.radius_mm);  // mean diameter x factor
+    if ((ca.position_mm - cb.position_mm).norm() >= limit) continue;
+    map_.edges.emplace_back(std::min(ca.id, cb.id), std::max(ca.id, cb.id));
+  }
+  std::sort(map_.edges.begin(), map_.edges.end());
+  map_.edges.erase(std::unique(map_.edges.begin(), map_.edges.end()), map_.edges.end());
+}
+
+}  // namespace combmap::map
+
+namespace combmap::map {
+
+CombMap MapBuilder::Forecast(int days) const {
+  CombMap forecast = map_;
+  std::vector<Belief> beliefs;
+  beliefs.reserve(forecast.cells.size());
+  for (const Cell& c : forecast.cells) beliefs.push_back(c.belief);
+  if (days > 0 && !beliefs.empty()) filter_.PredictBatch(beliefs, days);
+  for (std::size_t i = 0; i < forecast.cells.size(); ++i) {
+    forecast.cells[i].belief = std::move(beliefs[i]);
+    Summarise(forecast.cells[i]);
+  }
+  forecast.time_days = map_.time_days + days;
+  return forecast;
+}
+
+}  // namespace combmap::map

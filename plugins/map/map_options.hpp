@@ -1,0 +1,58 @@
+#pragma once
+// Parameters of the comb map (METHOD §3, §4.4, §4.5): how the initial map is built, how later
+// scans update it, and the filter that keeps each cell's belief. One struct, shared by the
+// map.update stage and the tools that rebuild or inspect maps.
+
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include "cell_filter.hpp"
+#include "combmap/options.hpp"
+#include "combmap/registration/cell_registration.hpp"
+
+namespace combmap::map {
+
+struct MapOptions {
+  int initial_scans = 5;                 // N_initial: scans that build M_0 (METHOD §4)
+  std::string initial_criterion = "visual";
+  std::string update_criterion = "weighted_visual";
+  double cluster_distance_mm = 1.3;      // detections this close form one cell (L_threshold)
+  double nms_iou = 0.3;                  // cells overlapping more are merged, the better-seen kept
+  double descriptor_memory = 0.9;        // d <- m d + (1 - m) d_new
+  double edge_max_diameters = 1.5;       // Delaunay neighbours closer than this many diameters
+  int max_position_measurements = 1000;  // per cell, kept for the spatial map
+  std::string history_dir = "map";       // snapshots, relative to the run's output directory
+  int forecast_days = 5;                 // the `forecast` output: prediction only, this far ahead
+  registration::CellRegistrationOptions registration;
+  filter::FilterOptions filter;
+
+  template <class V>
+  void VisitParams(V&& v) {
+    v("initial_scans", initial_scans, Param().Min(1).Max(1000).Doc("scans that build the initial map M_0"));
+    v("initial_criterion", initial_criterion,
+      Param().OneOf({"spatial", "visual"}).Doc("criterion for the image pairs of the initial map"));
+    v("update_criterion", update_criterion,
+      Param().OneOf({"spatial", "visual", "weighted_visual"}).Doc("criterion for tile-to-map registration"));
+    v("cluster_distance_mm", cluster_distance_mm,
+      Param().Unit("mm").Above(0).Max(10).Doc("initial map: detections this close are one cell"));
+    v("nms_iou", nms_iou, Param().Min(0).Max(1).Doc("map cells overlapping more are merged"));
+    v("descriptor_memory", descriptor_memory,
+      Param().Min(0).Max(1).Doc("share of a cell's descriptor kept at each match (EMA)"));
+    v("edge_max_diameters", edge_max_diameters,
+      Param().Above(0).Max(10).Doc("Delaunay neighbours closer than this many cell diameters are edges"));
+    v("max_position_measurements", max_position_measurements,
+      Param().Min(0).Max(1000000).Doc("position measurements kept per cell for the spatial map"));
+    v("history_dir", history_dir, Param().Doc("map snapshots, relative to the run's output directory"));
+    v("forecast_days", forecast_days,
+      Param().Unit("days").Min(0).Max(365).Doc("the forecast output predicts the map this far ahead; 0: no forecast"));
+    // The registration's own `criterion` is replaced by the two above.
+    registration.VisitParams([&v](const char* name, auto& value, Param param) {
+      if (std::string_view(name) != "criterion") v(name, value, std::move(param));
+    });
+    filter.VisitParams(v);
+  }
+  bool IsValid(std::string* error) const { return filter.IsValid(error); }
+};
+
+}  // namespace combmap::map

@@ -1,0 +1,219 @@
+#include "map_update.hpp"
+
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "combmap/map_io.hpp"
+#include "combmap/model_path.hpp"
+
+namespace combmap::map {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path SnapshotPath(const fs::path& dir, std::int64_t scan_id) { return dir / fmt::format("scan_{:06d}.cmap", scan_id); }
+fs::path DiagnosticsPath(const fs::path& dir, std::int64_t scan_id) {
+  return dir / fmt::format("scan_{:06d}.diagnostics.json", scan_id);
+}
+
+void WriteTextAtomically(const fs::path& path, const std::string& text) {
+  const fs::path tmp = fs::path(path).concat(".tmp");
+  {
+    std::ofstream out(tmp);
+    out << text;
+    if (!out) throw std::runtime_error(fmt::format("cannot write '{}'", tmp.string()));
+  }
+  fs::rename(tmp, path);
+}
+
+#define COMBMAP_DIAGNOSTIC_FIELDS(X)                                                                  \
+  X(tiles_registered) X(tiles_rejected) X(tiles_without_detections) X(detections_registered)          \
+  X(detections_rejected) X(detections_matched) X(cells_created) X(cells_excluded) X(initial_pairs)   \
+  X(initial_pairs_rejected) X(initial_tile_maps_rejected)
+
+}  // namespace
+
+std::string DiagnosticsJson(const MapDiagnostics& d, const CombMap& map) {
+  nlohmann::json j;
+#define X(f) j[#f] = d.f;
+  COMBMAP_DIAGNOSTIC_FIELDS(X)
+#undef X
+  j["cells_in_map"] = map.cells.size();
+  j["scans_merged"] = map.scans;
+  j["last_scan_id"] = map.last_scan_id;
+  j["time_days"] = map.time_days;
+  return j.dump(2) + "\n";
+}
+
+MapDiagnostics DiagnosticsFromJson(const std::string& text) {
+  const auto j = nlohmann::json::parse(text);
+  MapDiagnostics d;
+#define X(f) d.f = j.at(#f).get<std::int64_t>();
+  COMBMAP_DIAGNOSTIC_FIELDS(X)
+#undef X
+  return d;
+}
+
+std::string DiagnosticsMarkdown(const MapDiagnostics& d, const CombMap& map) {
+  std::string s = "| | count |\n|---|---|\n";
+  auto row = [&](const char* name, std::int64_t v) { s += fmt::format("| {} | {} |\n", name, v); };
+  row("tiles registered", d.tiles_registered);
+  row("tiles rejected", d.tiles_rejected);
+  row("tiles rejected, no detections", d.tiles_without_detections);
+  row("detections registered", d.detections_registered);
+  row("detections rejected", d.detections_rejected);
+  row("detections matched to a cell", d.detections_matched);
+  row("cells created", d.cells_created);
+  row("cells excluded (NMS)", d.cells_excluded);
+  row("cells in the final map", static_cast<std::int64_t>(map.cells.size()));
+  row("initial map: image pairs", d.initial_pairs);
+  row("initial map: image pairs rejected", d.initial_pairs_rejected);
+  row("initial map: tile maps rejected", d.initial_tile_maps_rejected);
+  return s;
+}
+
+StageInfo MapUpdate::Info() {
+  return {.name = "map.update",
+          .summary = "builds the comb map from the first scans and updates it with every later tile",
+          .yaml_example = R"(- id: map
+  stage: map.update
+  inputs: {tile: gantry/tile, detections: detect/detections, descriptors: describe/descriptors, classes: classify/classes}
+  params: {initial_scans: 5, update_criterion: weighted_visual})",
+          .inputs = {kTile, kDetections, kDescriptors, kClasses},
+          .outputs = {kMap, kForecast, kRegisteredTile, kRegistration},
+          .scan_ordered = true};
+}
+
+MapUpdate::MapUpdate(const Options& options, const StageContext& context) : options_(options), context_(context) {
+  if (!options_.filter.confusion_matrix_path.empty())
+    options_.filter.confusion_matrix_path = ResolveModelPath(context, options_.filter.confusion_matrix_path).string();
+  builder_ = std::make_unique<MapBuilder>(options_, 0);
+}
+
+void MapUpdate::Process(const Inputs& in, Outputs& out) {
+  const auto tile = in.Share(kTile);
+  const Detections* detections = in.Get(kDetections);
+  const CellDescriptors* descriptors = in.Get(kDescriptors);
+  const CellClasses* classes = in.Get(kClasses);
+  if (side_ < 0) {
+    side_ = tile->side;
+    if (builder_->map().cells.empty() && !builder_->initialised()) builder_ = std::make_unique<MapBuilder>(options_, side_);
+  } else if (tile->side != side_) {
+    throw std::invalid_argument(fmt::format(
+        "map.update keeps the map of one side; {} is of side {} after tiles of side {} (give the source one side)",
+        in.key().ToString(), tile->side, side_));
+  }
+  TileCells cells;
+  cells.key = in.key();
+  cells.time_days = tile->time_days;
+  cells.odometry_position_mm = tile->camera_position_mm;
+  cells.footprint_mm = Eigen::Vector2d(tile->image.cols, tile->image.rows) * tile->scale_mm_per_px;
+  for (const Detection& d : detections->cells) {
+    cells.centres_mm.push_back(tile->PixelToHive_mm(d.centre_px));
+    cells.radii_mm.push_back(d.radius_px * tile->scale_mm_per_px);
+  }
+  if (descriptors) {
+    if (descriptors->descriptors.size() != detections->cells.size())
+      throw std::invalid_argument(fmt::format("{}: {} descriptors for {} detections", in.key().ToString(),
+                                              descriptors->descriptors.size(), detections->cells.size()));
+    cells.descriptors = descriptors->descriptors;
+  }
+  if (classes) {
+    if (classes->probabilities.size() != detections->cells.size())
+      throw std::invalid_argument(fmt::format("{}: {} class vectors for {} detections", in.key().ToString(),
+                                              classes->probabilities.size(), detections->cells.size()));
+    cells.probabilities = classes->probabilities;
+  }
+  const TileOutcome outcome = builder_->AddTile(cells);
+  if (outcome.buffered) {
+    if (!initial_tiles_.empty() && initial_tiles_.front()->scan_id != tile->scan_id) initial_tiles_.clear();
+    initial_tiles_.push_back(tile);
+    return;
+  }
+  Tile registered = *tile;
+  registered.camera_position_mm = outcome.position_mm;
+  out.Emit(kRegisteredTile, std::move(registered));
+  if (outcome.registered || outcome.rejected) out.Emit(kRegistration, outcome.registration);
+}
+
+void MapUpdate::EndOfScan(const ScanBoundary& scan, Outputs& out) {
+  if (side_ >= 0 && scan.side != side_) return;  // another side's scan passed through
+  const bool was_initialised = builder_->initialised();
+  const auto positions = builder_->EndScan(scan.scan_id, scan.time_days);
+  if (!builder_->initialised()) return;
+  if (!was_initialised) {
+    // M_0 exists now: the latest initial scan's tiles go out at their registered positions.
+    for (const auto& tile : initial_tiles_) {
+      for (const auto& [key, p] : positions) {
+        if (key != tile->key()) continue;
+        Tile registered = *tile;
+        registered.camera_position_mm = p;
+        out.Emit(kRegisteredTile, std::move(registered));
+      }
+    }
+    initial_tiles_.clear();
+  }
+  const CombMap& map = builder_->map();
+  const fs::path dir = context_.output_dir / options_.history_dir;
+  WriteMapFile(SnapshotPath(dir, scan.scan_id), map);
+  WriteTextAtomically(DiagnosticsPath(dir, scan.scan_id), DiagnosticsJson(builder_->diagnostics(), map));
+  WriteMapFile(dir / "latest.cmap", map);
+  out.Share(kMap, std::make_shared<const CombMap>(map));
+  if (options_.forecast_days > 0) out.Share(kForecast, std::make_shared<const CombMap>(builder_->Forecast(options_.forecast_days)));
+  const MapDiagnostics& d = builder_->diagnostics();
+  auto* m = context_.metrics;
+  m->Set("cells", static_cast<double>(map.cells.size()), "count", "cells in the map");
+  m->Set("tiles_registered", static_cast<double>(d.tiles_registered), "count", "tiles registered to the map");
+  m->Set("tiles_rejected", static_cast<double>(d.tiles_rejected), "count", "tiles whose registration was rejected");
+  m->Set("tiles_without_detections", static_cast<double>(d.tiles_without_detections), "count", "tiles with no detections");
+  m->Set("cells_excluded", static_cast<double>(d.cells_excluded), "count", "cells removed by NMS");
+}
+
+void MapUpdate::EndOfStream(Outputs& out) {
+  (void)out;
+  WriteDiagnostics();
+}
+
+void MapUpdate::Close() {}
+
+void MapUpdate::WriteDiagnostics() const {
+  const fs::path dir = context_.output_dir;
+  std::ofstream json(dir / "map_diagnostics.json");
+  json << DiagnosticsJson(builder_->diagnostics(), builder_->map());
+  std::ofstream md(dir / "map_diagnostics.md");
+  md << "# Map diagnostics (the thesis's Tab. 11)\n\n" << DiagnosticsMarkdown(builder_->diagnostics(), builder_->map());
+}
+
+std::optional<std::int64_t> MapUpdate::CheckpointedScan() const {
+  const fs::path latest = context_.output_dir / options_.history_dir / "latest.cmap";
+  if (!fs::is_regular_file(latest)) return std::nullopt;
+  return ReadMapFile(latest).last_scan_id;
+}
+
+void MapUpdate::RestoreCheckpoint(std::int64_t scan_id) {
+  const fs::path dir = context_.output_dir / options_.history_dir;
+  const fs::path snapshot = SnapshotPath(dir, scan_id);
+  if (!fs::is_regular_file(snapshot))
+    throw std::runtime_error(fmt::format("cannot resume after scan {}: '{}' is missing", scan_id, snapshot.string()));
+  CombMap map = ReadMapFile(snapshot);
+  std::ifstream in(DiagnosticsPath(dir, scan_id));
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (text.empty())
+    throw std::runtime_error(fmt::format("cannot resume after scan {}: '{}' is missing", scan_id,
+                                         DiagnosticsPath(dir, scan_id).string()));
+  side_ = map.side;
+  builder_ = std::make_unique<MapBuilder>(options_, side_);
+  builder_->Restore(std::move(map), DiagnosticsFromJson(text));
+  // Snapshots of scans after the resume point belong to the interrupted run.
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    std::int64_t id = 0;
+    if (std::sscanf(name.c_str(), "scan_%ld.", &id) == 1 && id > scan_id) fs::remove(e.path());
+  }
+  WriteMapFile(dir / "latest.cmap", builder_->map());
+}
+
+}  // namespace combmap::map

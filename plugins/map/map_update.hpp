@@ -1,0 +1,62 @@
+#pragma once
+// map.update — the comb map of one side, kept current scan after scan (METHOD §3, §4.4, §4.5).
+// The first `initial_scans` scans are buffered and build M_0; every later tile is registered to
+// the map (weighted visual criterion by default), its matched detections update their cells
+// (incremental means, descriptor EMA, the Bayes filter, counts, match history, covariance) and
+// the rest become new cells; NMS at IoU 0.3 then removes duplicates. After every scan all
+// beliefs advance to the scan's time, Delaunay edges are refreshed and the map is written
+// atomically to <output>/<history_dir>/scan_<n>.cmap and latest.cmap (`combmap map show`,
+// `combmap run --resume`).
+//
+//   - id: map
+//     stage: map.update
+//     inputs: {tile: gantry/tile, detections: detect/detections,
+//              descriptors: describe/descriptors, classes: classify/classes}
+//     params: {initial_scans: 5, update_criterion: weighted_visual,
+//              confusion_matrix_path: cell_classifier_confusion.csv}
+
+#include <memory>
+
+#include "combmap/stage.hpp"
+#include "map_builder.hpp"
+
+namespace combmap::map {
+
+class MapUpdate final : public Stage {
+ public:
+  using Options = MapOptions;
+  static constexpr Input<Tile> kTile{"tile", "the tile (odometry position, scale, image)"};
+  static constexpr Input<Detections> kDetections{"detections", "open cells found in the tile"};
+  static constexpr Input<CellDescriptors> kDescriptors{"descriptors", "a descriptor per detection (visual criteria)", true};
+  static constexpr Input<CellClasses> kClasses{"classes", "class probabilities per detection (the filter's measurements)", true};
+  static constexpr Output<CombMap> kMap{"map", "the map after each scan (keyed by the whole scan)"};
+  static constexpr Output<CombMap> kForecast{"forecast", "the map predicted forecast_days ahead (after each scan)"};
+  static constexpr Output<Tile> kRegisteredTile{"tile", "the tile at its registered camera position"};
+  static constexpr Output<Correspondences> kRegistration{"registration", "each tile's registration to the map"};
+  static StageInfo Info();
+
+  MapUpdate(const Options& options, const StageContext& context);
+  void Process(const Inputs& in, Outputs& out) override;
+  void EndOfScan(const ScanBoundary& scan, Outputs& out) override;
+  void EndOfStream(Outputs& out) override;
+  void Close() override;
+  bool Resumable() const override { return true; }
+  std::optional<std::int64_t> CheckpointedScan() const override;
+  void RestoreCheckpoint(std::int64_t scan_id) override;
+
+ private:
+  void WriteDiagnostics() const;
+
+  Options options_;
+  StageContext context_;
+  std::unique_ptr<MapBuilder> builder_;
+  int side_ = -1;
+  std::vector<std::shared_ptr<const Tile>> initial_tiles_;  // tiles of the latest buffered scan
+};
+
+// The map's Tab. 11 diagnostics as JSON and as a Markdown table.
+std::string DiagnosticsJson(const MapDiagnostics& d, const CombMap& map);
+std::string DiagnosticsMarkdown(const MapDiagnostics& d, const CombMap& map);
+MapDiagnostics DiagnosticsFromJson(const std::string& json);
+
+}  // namespace combmap::map

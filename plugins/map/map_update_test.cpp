@@ -1,0 +1,179 @@
+// map.update through the stage runner: what it emits, what it writes, and resuming.
+#include <doctest/doctest.h>
+
+#include <filesystem>
+#include <fmt/format.h>
+
+#include "combmap/map_io.hpp"
+#include "combmap/testing/conformance.hpp"
+#include "combmap/testing/stage_runner.hpp"
+#include "map_test_world.hpp"
+#include "map_update.hpp"
+
+using combmap::CellClasses;
+using combmap::CellDescriptors;
+using combmap::CombMap;
+using combmap::Detections;
+using combmap::Packet;
+using combmap::ScanBoundary;
+using combmap::Tile;
+using combmap::testing::StageRunner;
+
+namespace {
+
+constexpr double kScale = 0.05;  // mm per px: a 50 x 30 mm footprint is 1000 x 600 px
+
+// The stage's inputs for one synthetic tile.
+std::map<std::string, Packet> InputsOf(const combmap::map::TileCells& t, int side = 0) {
+  Tile tile;
+  tile.scan_id = t.key.scan;
+  tile.tile_index = t.key.tile;
+  tile.side = side;
+  tile.time_days = t.time_days;
+  tile.camera_position_mm = t.odometry_position_mm;
+  tile.scale_mm_per_px = kScale;
+  tile.image = cv::Mat(static_cast<int>(t.footprint_mm.y() / kScale), static_cast<int>(t.footprint_mm.x() / kScale), CV_8UC1,
+                       cv::Scalar(128));
+  Detections d;
+  d.key = t.key;
+  d.scale_mm_per_px = kScale;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    combmap::Detection det;
+    det.centre_px = tile.HiveToPixel_px(t.centres_mm[i]);
+    det.radius_px = t.radii_mm[i] / kScale;
+    det.box_px = {det.centre_px.x() - det.radius_px, det.centre_px.y() - det.radius_px, 2 * det.radius_px, 2 * det.radius_px};
+    d.cells.push_back(det);
+  }
+  return {{"tile", Packet::Make(tile)},
+          {"detections", Packet::Make(d)},
+          {"descriptors", Packet::Make(CellDescriptors{t.key, t.descriptors})},
+          {"classes", Packet::Make(CellClasses{t.key, t.probabilities})}};
+}
+
+struct Run {
+  std::vector<combmap::testing::Emitted> scan_ends;
+  int registered_tiles = 0;
+};
+
+Run Feed(StageRunner& runner, combmap::map::testing::World& w, int first, int count) {
+  Run r;
+  for (int s = first; s < first + count; ++s) {
+    for (const auto& t : w.Scan(s, s * 0.5)) {
+      const auto out = runner.Process(t.key, InputsOf(t));
+      r.registered_tiles += static_cast<int>(out.Count("tile"));
+    }
+    ScanBoundary b;
+    b.scan_id = s;
+    b.time_days = s * 0.5;
+    b.tiles_emitted = 9;
+    r.scan_ends.push_back(runner.EndOfScan(b));
+  }
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("map.update conforms") {
+  combmap::testing::ConformanceSpec spec;
+  spec.stage = "map.update";
+  spec.params_yaml = "{initial_scans: 1}";
+  spec.bad_params = {{"{initial_scans: 0}", "initial_scans"},
+                     {"{update_criterion: nearest}", "update_criterion"},
+                     {"{g_threshold_mm: -1}", "g_threshold_mm"},
+                     {"{descriptor_memory: 1.5}", "descriptor_memory"}};
+  spec.make_inputs = [](std::uint64_t seed) {
+    combmap::map::testing::World w;
+    w.rng.seed(seed);
+    std::vector<combmap::testing::InputSet> in;
+    for (const auto& t : w.Scan(0, 0)) {
+      combmap::testing::InputSet set;
+      for (auto& [port, packet] : InputsOf(t)) set[port] = {packet};
+      in.push_back(set);
+    }
+    return in;
+  };
+  COMBMAP_CHECK_CONFORMANCE(spec);
+}
+
+TEST_CASE("map.counts conforms") {
+  combmap::testing::ConformanceSpec spec;
+  spec.stage = "map.counts";
+  spec.params_yaml = "{samples: 100, plot: false}";
+  spec.bad_params = {{"{samples: 0}", "samples"}, {"{cell_pitch_mm: 0}", "cell_pitch_mm"}, {"{file: ../x.csv}", "file"}};
+  spec.make_inputs = [](std::uint64_t seed) {
+    CombMap m;
+    m.last_scan_id = static_cast<std::int64_t>(seed % 5);
+    for (int i = 0; i < 20; ++i) {
+      combmap::Cell c;
+      c.class_probabilities[i % 7] = 1;
+      m.cells.push_back(c);
+    }
+    return std::vector<combmap::testing::InputSet>{{{"map", {Packet::Make(m)}}}};
+  };
+  COMBMAP_CHECK_CONFORMANCE(spec);
+}
+
+TEST_CASE("map.update emits the map after each scan once M_0 exists, and writes its history") {
+  combmap::map::testing::World w;
+  w.odometry_error_mm = 2.0;
+  StageRunner runner("map.update", "{initial_scans: 2, forecast_days: 3}");
+  const Run r = Feed(runner, w, 0, 4);
+  CHECK(r.scan_ends[0].Count("map") == 0);  // still buffering
+  REQUIRE(r.scan_ends[1].Count("map") == 1);
+  CHECK(r.scan_ends[1].Count("tile") == 9);  // the last initial scan's tiles, registered
+  CHECK(r.registered_tiles == 2 * 9);        // later tiles go out one by one
+  const CombMap* m = r.scan_ends[3].Get<CombMap>("map");
+  const CombMap* f = r.scan_ends[3].Get<CombMap>("forecast");
+  REQUIRE(m);
+  REQUIRE(f);
+  CHECK(f->time_days == doctest::Approx(m->time_days + 3));
+  CHECK(m->cells.size() > 100);
+  const auto dir = runner.output_dir() / "map";
+  for (int s = 1; s <= 3; ++s) CHECK(std::filesystem::exists(dir / fmt::format("scan_{:06d}.cmap", s)));
+  const CombMap latest = combmap::ReadMapFile(dir / "latest.cmap");
+  CHECK(latest.cells.size() == m->cells.size());
+  CHECK(latest.last_scan_id == 3);
+  CHECK(combmap::FindMapSnapshot(dir, 1.0) == dir / "scan_000002.cmap");
+  runner.EndOfStream();
+  CHECK(std::filesystem::exists(runner.output_dir() / "map_diagnostics.md"));
+}
+
+TEST_CASE("map.update resumes from its last snapshot and ends with the uninterrupted map") {
+  combmap::testing::TempDir straight_dir, resumed_dir;
+  combmap::map::testing::World w1, w2;
+  {
+    StageRunner straight("map.update", "{initial_scans: 2}", {}, straight_dir.path());
+    Feed(straight, w1, 0, 5);
+    straight.Close();
+  }
+  {
+    StageRunner interrupted("map.update", "{initial_scans: 2}", {}, resumed_dir.path());
+    Feed(interrupted, w2, 0, 3);
+    // The "crash" comes half-way through scan 3: some tiles were merged, the scan never ended.
+    auto tiles = w2.Scan(3, 1.5);
+    for (int j = 0; j < 4; ++j) interrupted.Process(tiles[j].key, InputsOf(tiles[j]));
+  }
+  combmap::map::testing::World w3;  // replays the same scans from the start
+  StageRunner resumed("map.update", "{initial_scans: 2}", {}, resumed_dir.path());
+  auto& stage = resumed.stage();
+  REQUIRE(stage.Resumable());
+  REQUIRE(stage.CheckpointedScan() == std::optional<std::int64_t>(2));
+  stage.RestoreCheckpoint(2);
+  for (int s = 0; s < 3; ++s) w3.Scan(s, s * 0.5);  // the source skips what the map holds
+  Feed(resumed, w3, 3, 2);
+  const CombMap a = combmap::ReadMapFile(straight_dir.path() / "map" / "latest.cmap");
+  const CombMap b = combmap::ReadMapFile(resumed_dir.path() / "map" / "latest.cmap");
+  REQUIRE(a.cells.size() == b.cells.size());
+  for (std::size_t i = 0; i < a.cells.size(); ++i) {
+    CHECK(a.cells[i].id == b.cells[i].id);
+    CHECK(a.cells[i].position_mm == b.cells[i].position_mm);
+  }
+}
+
+TEST_CASE("map.update refuses tiles of a second side") {
+  combmap::map::testing::World w;
+  StageRunner runner("map.update", "{initial_scans: 2}");
+  const auto tiles = w.Scan(0, 0);
+  runner.Process(tiles[0].key, InputsOf(tiles[0], 0));
+  CHECK_THROWS_WITH(runner.Process(tiles[1].key, InputsOf(tiles[1], 1)), doctest::Contains("one side"));
+}
