@@ -1,0 +1,261 @@
+#include "yolo_detector.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iterator>
+#include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
+
+#include "combmap/model_path.hpp"
+#include "combmap/tile.hpp"
+
+namespace combmap::detect_yolo {
+
+namespace {
+constexpr int kStride = 32;         // the coarsest YOLOv5 head: inputs are multiples of it
+constexpr double kLetterboxGrey = 114;
+constexpr double kEdgeMarginPx = 2;  // a box this close to an inner window edge is cut by it
+}  // namespace
+
+bool YoloOptions::IsValid(std::string* error) const {
+  if (input_width_px % kStride != 0 || input_height_px % kStride != 0) {
+    *error = fmt::format("input_width_px = {} and input_height_px = {} must be multiples of {} (YOLOv5's largest stride)",
+                         input_width_px, input_height_px, kStride);
+    return false;
+  }
+  if (working_scale_mm_per_px > 0 &&
+      window_overlap_mm / working_scale_mm_per_px >= std::min(input_width_px, input_height_px) / 2.0) {
+    *error = fmt::format(
+        "window_overlap_mm = {} is {:.0f} px at working_scale_mm_per_px = {}: must be below half the smaller input side ({} px)",
+        window_overlap_mm, window_overlap_mm / working_scale_mm_per_px, working_scale_mm_per_px,
+        std::min(input_width_px, input_height_px) / 2);
+    return false;
+  }
+  return true;
+}
+
+std::vector<Window> PlanWindows(cv::Size image, cv::Size input, int overlap_px) {
+  // Along one axis: start positions and window length.
+  const auto axis = [overlap_px](int length, int in) {
+    std::vector<int> starts;
+    if (length <= in) return std::pair(std::vector<int>{0}, length);
+    const int n = static_cast<int>(std::ceil(static_cast<double>(length - overlap_px) / (in - overlap_px)));
+    for (int k = 0; k < n; ++k) starts.push_back(static_cast<int>(std::lround(static_cast<double>(k) * (length - in) / (n - 1))));
+    return std::pair(starts, in);
+  };
+  const auto [xs, w] = axis(image.width, input.width);
+  const auto [ys, h] = axis(image.height, input.height);
+  std::vector<Window> windows;
+  for (std::size_t j = 0; j < ys.size(); ++j) {
+    for (std::size_t i = 0; i < xs.size(); ++i) {
+      Window win;
+      win.rect = cv::Rect(xs[i], ys[j], w, h);
+      win.offset = cv::Point((input.width - w) / 2, (input.height - h) / 2);
+      win.left_neighbour = i > 0;
+      win.right_neighbour = i + 1 < xs.size();
+      win.top_neighbour = j > 0;
+      win.bottom_neighbour = j + 1 < ys.size();
+      windows.push_back(win);
+    }
+  }
+  return windows;
+}
+
+// Networks made from one model file. OpenCV's Net is not safe for concurrent forward passes, so
+// every caller borrows one (a new one is made when all are busy) and gives it back.
+class YoloCellDetector::NetPool {
+ public:
+  explicit NetPool(const std::filesystem::path& file) : file_(file) {
+    std::ifstream in(file, std::ios::binary);
+    if (!in) throw std::runtime_error(fmt::format("detect_yolo: cannot read model file '{}'", file.string()));
+    bytes_.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  cv::dnn::Net Make() const {
+    try {
+      cv::dnn::Net net = cv::dnn::readNetFromONNX(bytes_.data(), bytes_.size());
+      if (net.empty()) throw std::runtime_error("no network");
+      return net;
+    } catch (const cv::Exception& e) {
+      throw std::runtime_error(
+          fmt::format("detect_yolo: '{}' is not an ONNX model OpenCV DNN can load (export at opset 12): {}", file_.string(), e.what()));
+    }
+  }
+  cv::dnn::Net Borrow() {
+    {
+      std::lock_guard lock(mutex_);
+      if (!free_.empty()) {
+        cv::dnn::Net net = free_.back();
+        free_.pop_back();
+        return net;
+      }
+    }
+    return Make();
+  }
+  void GiveBack(cv::dnn::Net net) {
+    std::lock_guard lock(mutex_);
+    free_.push_back(std::move(net));
+  }
+
+ private:
+  std::filesystem::path file_;
+  std::vector<char> bytes_;
+  std::mutex mutex_;
+  std::vector<cv::dnn::Net> free_;
+};
+
+namespace {
+
+// The output in YOLOv5 export layout, [1, N, 5 + nc], as N rows; throws naming the model if not.
+cv::Mat ExportOutput(cv::dnn::Net& net, const cv::Mat& blob, const std::string& model, const YoloOptions& o) {
+  std::vector<cv::Mat> outs;
+  try {
+    net.setInput(blob);
+    net.forward(outs, net.getUnconnectedOutLayersNames());
+  } catch (const cv::Exception& e) {
+    throw std::runtime_error(fmt::format(
+        "detect_yolo: '{}' failed on a 1x3x{}x{} input (is input_width_px/input_height_px the size it was exported at?): {}",
+        model, o.input_height_px, o.input_width_px, e.what()));
+  }
+  std::string shapes;
+  for (const auto& m : outs) {
+    std::vector<std::string> dims;
+    for (int d = 0; d < m.dims; ++d) dims.push_back(std::to_string(m.size[d]));
+    shapes += fmt::format("{}[{}]", shapes.empty() ? "" : ", ", fmt::join(dims, ", "));
+    if (m.dims != 3 || m.size[0] != 1) continue;
+    if (m.size[2] < 6) continue;
+    if (m.size[2] != 5 + o.num_classes) {
+      throw std::runtime_error(fmt::format("detect_yolo: '{}' has {} classes (output rows of {} = 5 + nc), num_classes = {} expected",
+                                           model, m.size[2] - 5, m.size[2], o.num_classes));
+    }
+    return cv::Mat(m.size[1], m.size[2], CV_32F, const_cast<float*>(m.ptr<float>()));
+  }
+  throw std::runtime_error(fmt::format(
+      "detect_yolo: '{}' outputs {}, not the YOLOv5 export layout [1, N, 5 + nc] (nc = {}): export with ultralytics' export.py",
+      model, shapes, o.num_classes));
+}
+
+}  // namespace
+
+YoloCellDetector::YoloCellDetector(const std::filesystem::path& model_file, const YoloOptions& options)
+    : model_file_(model_file), options_(options), nets_(std::make_unique<NetPool>(model_file)) {
+  // Load and run once now, so a wrong model fails when the pipeline is built, not on a tile.
+  cv::dnn::Net net = nets_->Make();
+  const cv::Mat blob(std::vector<int>{1, 3, options_.input_height_px, options_.input_width_px}, CV_32F, cv::Scalar(0.5));
+  const cv::Mat rows = ExportOutput(net, blob, model_file_.string(), options_);
+  // Three anchors at strides 8, 16, 32 (or 8..64 for a P6 model): N says the size it was made for.
+  const auto cells = [&](std::initializer_list<int> strides) {
+    int n = 0;
+    for (int s : strides) n += 3 * (options_.input_height_px / s) * (options_.input_width_px / s);
+    return n;
+  };
+  if (rows.rows != cells({8, 16, 32}) && rows.rows != cells({8, 16, 32, 64})) {
+    throw std::runtime_error(fmt::format(
+        "detect_yolo: '{}' gives N = {} rows, which matches no 3-anchor YOLOv5 head at {}x{}: set input_width_px and "
+        "input_height_px to the size it was exported at (--imgsz H W)",
+        model_file_.string(), rows.rows, options_.input_width_px, options_.input_height_px));
+  }
+  nets_->GiveBack(net);
+}
+
+YoloCellDetector::~YoloCellDetector() = default;
+
+double YoloCellDetector::ResampleFactor(cv::Size image, double scale_mm_per_px) const {
+  if (options_.working_scale_mm_per_px > 0) return scale_mm_per_px / options_.working_scale_mm_per_px;
+  return std::min(static_cast<double>(options_.input_width_px) / image.width,
+                  static_cast<double>(options_.input_height_px) / image.height);
+}
+
+void YoloCellDetector::DetectWindow(cv::dnn::Net& net, const cv::Mat& resampled, const Window& w, double factor,
+                                    std::vector<Detection>& found) const {
+  const YoloOptions& o = options_;
+  cv::Mat input(o.input_height_px, o.input_width_px, CV_8UC1, cv::Scalar(kLetterboxGrey));
+  resampled(w.rect).copyTo(input(cv::Rect(w.offset, w.rect.size())));
+  cv::Mat rgb;
+  cv::cvtColor(input, rgb, cv::COLOR_GRAY2BGR);  // grey in all three channels: RGB = BGR
+  const cv::Mat blob = cv::dnn::blobFromImage(rgb, 1.0 / 255.0);
+  const cv::Mat rows = ExportOutput(net, blob, model_file_.string(), o);
+  const double x_lo = w.rect.x + (w.left_neighbour ? kEdgeMarginPx : -1e9);
+  const double y_lo = w.rect.y + (w.top_neighbour ? kEdgeMarginPx : -1e9);
+  const double x_hi = w.rect.br().x - (w.right_neighbour ? kEdgeMarginPx : -1e9);
+  const double y_hi = w.rect.br().y - (w.bottom_neighbour ? kEdgeMarginPx : -1e9);
+  const cv::Rect2d image_rect(0, 0, resampled.cols, resampled.rows);
+  for (int r = 0; r < rows.rows; ++r) {
+    const float* p = rows.ptr<float>(r);
+    if (p[4] < o.confidence_threshold) continue;  // score <= objectness
+    const float* best = std::max_element(p + 5, p + 5 + o.num_classes);
+    const float score = p[4] * *best;
+    if (score < o.confidence_threshold) continue;
+    // input px -> resampled px, clipped to the image (letterbox grey is no comb)
+    const double cx = p[0] - w.offset.x + w.rect.x, cy = p[1] - w.offset.y + w.rect.y;
+    const cv::Rect2d box = cv::Rect2d(cx - p[2] / 2, cy - p[3] / 2, p[2], p[3]) & image_rect;
+    if (box.width <= 0 || box.height <= 0) continue;
+    if (box.x < x_lo || box.y < y_lo || box.br().x > x_hi || box.br().y > y_hi) continue;
+    Detection d;
+    d.box_px = cv::Rect2d(box.x / factor, box.y / factor, box.width / factor, box.height / factor);
+    d.score = score;
+    d.detection_class = best - (p + 5) == 0 ? DetectionClass::kFullyVisible : DetectionClass::kPartiallyOccluded;
+    // A cell the image border cuts has a clipped box: its larger side is still the diameter, and
+    // the centre lies one radius from the uncut edge.
+    d.radius_px = std::max(d.box_px.width, d.box_px.height) / 2;
+    double ux = d.box_px.x + d.box_px.width / 2, uy = d.box_px.y + d.box_px.height / 2;
+    if (d.box_px.width < d.box_px.height) ux = box.x <= 1 ? d.box_px.br().x - d.radius_px : box.br().x >= resampled.cols - 1 ? d.box_px.x + d.radius_px : ux;
+    if (d.box_px.height < d.box_px.width) uy = box.y <= 1 ? d.box_px.br().y - d.radius_px : box.br().y >= resampled.rows - 1 ? d.box_px.y + d.radius_px : uy;
+    d.centre_px = Eigen::Vector2d(ux, uy);
+    found.push_back(d);
+  }
+}
+
+std::vector<Detection> YoloCellDetector::Detect(const cv::Mat& image, double scale_mm_per_px) const {
+  if (image.empty()) return {};
+  if (image.type() != CV_8UC1) throw std::invalid_argument("detect_yolo: expected an 8-bit grayscale image");
+  const double factor = ResampleFactor(image.size(), scale_mm_per_px);
+  cv::Mat resampled;
+  if (std::abs(factor - 1.0) > 1e-6) {
+    cv::resize(image, resampled, cv::Size(), factor, factor, factor < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  } else {
+    resampled = image;
+  }
+  const cv::Size input(options_.input_width_px, options_.input_height_px);
+  const int overlap_px = options_.working_scale_mm_per_px > 0
+                             ? static_cast<int>(std::ceil(options_.window_overlap_mm / options_.working_scale_mm_per_px))
+                             : 0;
+  std::vector<Detection> found;
+  cv::dnn::Net net = nets_->Borrow();
+  try {
+    for (const Window& w : PlanWindows(resampled.size(), input, overlap_px)) DetectWindow(net, resampled, w, factor, found);
+  } catch (...) {
+    nets_->GiveBack(net);
+    throw;
+  }
+  nets_->GiveBack(net);
+  std::vector<Detection> kept;
+  for (int i : NonMaximumSuppression(found, options_.nms_iou)) kept.push_back(found[i]);
+  return kept;
+}
+
+StageInfo YoloDetector::Info() {
+  return {.name = "detect_yolo.onnx",
+          .summary = "open cells by a YOLOv5-style ONNX model (OpenCV DNN), fully visible or partially occluded",
+          .yaml_example = "id: detect\nstage: detect_yolo.onnx\ninputs: {tile: gantry/tile}\n"
+                          "params: {model: cell_yolo.onnx, working_scale_mm_per_px: 0.1675, confidence_threshold: 0.1}",
+          .inputs = {kTile},
+          .outputs = {kDetections}};
+}
+
+YoloDetector::YoloDetector(const Options& options, const StageContext& context)
+    : detector_(ResolveModelPath(context, options.model), options) {}
+
+void YoloDetector::Process(const Inputs& in, Outputs& out) {
+  const Tile& tile = *in.Get(kTile);
+  Detections d;
+  d.key = tile.key();
+  d.scale_mm_per_px = tile.scale_mm_per_px;
+  d.cells = detector_.Detect(tile.image, tile.scale_mm_per_px);
+  out.Emit(kDetections, std::move(d));
+}
+
+}  // namespace combmap::detect_yolo

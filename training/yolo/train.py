@@ -1,0 +1,391 @@
+#!/usr/bin/python3
+"""Trains the reduced YOLOv5-style cell detector (model.py) from scratch on the simulator's COCO
+detection dataset (`combmap dataset export --kind detection`, docs/datasets.md), then exports it
+to ONNX in ultralytics' YOLOv5 export layout (opset 12, fp32, cached grid) and checks that
+OpenCV DNN gives what torch gives. See README.md beside this file for the commands.
+
+Images are resampled by --image-scale (INTER_AREA, as the C++ stage does), so a 1920 x 1080 tile
+at 67 um/px becomes 768 x 432 and a cell ~32 px across. Training samples are random crops
+(--crop-px) with scale jitter; every time a sample is drawn it gets fresh METHOD §4.1
+augmentations: brightness, contrast, gamma, defocus (Gaussian blur), horizontal and vertical
+flips. The loss is YOLOv5's: CIoU box loss, objectness BCE with the IoU as target, class BCE,
+targets assigned to anchors by width/height ratio (< --anchor-t) in the cell of the centre and
+its two nearest neighbours.
+"""
+
+import argparse
+import json
+import math
+import os
+import random
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from torch import nn
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from model import CellYolo  # noqa: E402
+
+
+# ------------------------------------------------------------------------------------- data
+def load_split(dataset_dir, split, image_scale):
+    """Images (uint8, resampled) and per-image targets [class 0/1, x1, y1, x2, y2] in their px."""
+    path = Path(dataset_dir) / "annotations" / f"{split}.json"
+    if not path.exists():
+        raise SystemExit(f"error: {path}: no such file (export with: combmap dataset export --kind detection)")
+    coco = json.loads(path.read_text())
+    boxes = {img["id"]: [] for img in coco["images"]}
+    for a in coco["annotations"]:
+        x, y, w, h = a["bbox"]
+        boxes[a["image_id"]].append([a["category_id"] - 1, x, y, x + w, y + h])
+    images, targets = [], []
+    for img in coco["images"]:
+        file = Path(dataset_dir) / img["file_name"]
+        im = cv2.imread(str(file), cv2.IMREAD_GRAYSCALE)
+        if im is None:
+            raise SystemExit(f"error: {file}: cannot read the image")
+        if image_scale != 1:
+            im = cv2.resize(im, None, fx=image_scale, fy=image_scale,
+                            interpolation=cv2.INTER_AREA if image_scale < 1 else cv2.INTER_LINEAR)
+        t = np.array(boxes[img["id"]], dtype=np.float32).reshape(-1, 5)
+        t[:, 1:] *= image_scale
+        images.append(im)
+        targets.append(t)
+    return images, targets
+
+
+def augment(im, rng):
+    """METHOD §4.1 photometric augmentations, drawn afresh for every use of an image."""
+    im = im.astype(np.float32) / 255.0
+    if rng.random() < 0.8:  # defocus
+        sigma = rng.uniform(0.3, 1.6)
+        im = cv2.GaussianBlur(im, (0, 0), sigma)
+    gamma = math.exp(rng.uniform(-0.4, 0.4))
+    im = np.clip(im, 0, 1) ** gamma
+    contrast = rng.uniform(0.6, 1.4)
+    brightness = rng.uniform(-0.15, 0.15)
+    im = (im - im.mean()) * contrast + im.mean() + brightness
+    return np.clip(im, 0, 1)
+
+
+def sample(images, targets, crop, rng, jitter=0.15, partial_tolerance_px=0.5):
+    """A random crop (crop x crop after scale jitter) with its boxes; cells the crop edge cuts
+    become 'partially occluded', as the simulator labels cells the image border cuts."""
+    i = rng.randrange(len(images))
+    im, t = images[i], targets[i]
+    s = rng.uniform(1 - jitter, 1 + jitter)  # output px per source px
+    src = min(int(round(crop / s)), im.shape[0], im.shape[1])
+    s = crop / src
+    x0 = rng.randrange(im.shape[1] - src + 1)
+    y0 = rng.randrange(im.shape[0] - src + 1)
+    patch = cv2.resize(im[y0:y0 + src, x0:x0 + src], (crop, crop),
+                       interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)
+    b = t.copy()
+    b[:, [1, 3]] = (b[:, [1, 3]] - x0) * s
+    b[:, [2, 4]] = (b[:, [2, 4]] - y0) * s
+    cx, cy = (b[:, 1] + b[:, 3]) / 2, (b[:, 2] + b[:, 4]) / 2
+    b = b[(cx >= 0) & (cy >= 0) & (cx < crop) & (cy < crop)]
+    cut = ((b[:, 1] < -partial_tolerance_px) | (b[:, 2] < -partial_tolerance_px) |
+           (b[:, 3] > crop + partial_tolerance_px) | (b[:, 4] > crop + partial_tolerance_px))
+    b[cut, 0] = 1
+    b[:, 1:] = np.clip(b[:, 1:], 0, crop)
+    patch = augment(patch, rng)
+    if rng.random() < 0.5:
+        patch = patch[:, ::-1]
+        b[:, [1, 3]] = crop - b[:, [3, 1]]
+    if rng.random() < 0.5:
+        patch = patch[::-1, :]
+        b[:, [2, 4]] = crop - b[:, [4, 2]]
+    return np.ascontiguousarray(patch), b
+
+
+def make_batch(images, targets, crop, batch, rng):
+    ims, rows = [], []
+    for k in range(batch):
+        p, b = sample(images, targets, crop, rng)
+        ims.append(p)
+        for r in b:  # [image, class, cx, cy, w, h] normalised, as ultralytics' loss takes them
+            rows.append([k, r[0], (r[1] + r[3]) / 2 / crop, (r[2] + r[4]) / 2 / crop, (r[3] - r[1]) / crop,
+                         (r[4] - r[2]) / crop])
+    x = torch.from_numpy(np.stack(ims)).unsqueeze(1).expand(-1, 3, -1, -1).contiguous()
+    return x, torch.tensor(rows, dtype=torch.float32).reshape(-1, 6)
+
+
+# ------------------------------------------------------------------------------------- loss
+def bbox_ciou(b1, b2, eps=1e-7):
+    """CIoU of boxes given as (cx, cy, w, h), row by row."""
+    b1_x1, b1_x2 = b1[:, 0] - b1[:, 2] / 2, b1[:, 0] + b1[:, 2] / 2
+    b1_y1, b1_y2 = b1[:, 1] - b1[:, 3] / 2, b1[:, 1] + b1[:, 3] / 2
+    b2_x1, b2_x2 = b2[:, 0] - b2[:, 2] / 2, b2[:, 0] + b2[:, 2] / 2
+    b2_y1, b2_y2 = b2[:, 1] - b2[:, 3] / 2, b2[:, 1] + b2[:, 3] / 2
+    w1, h1, w2, h2 = b1[:, 2], b1[:, 3] + eps, b2[:, 2], b2[:, 3] + eps
+    inter = (torch.min(b1_x2, b2_x2) - torch.max(b1_x1, b2_x1)).clamp(0) * \
+            (torch.min(b1_y2, b2_y2) - torch.max(b1_y1, b2_y1)).clamp(0)
+    union = w1 * h1 + w2 * h2 - inter + eps
+    iou = inter / union
+    cw = torch.max(b1_x2, b2_x2) - torch.min(b1_x1, b2_x1)
+    ch = torch.max(b1_y2, b2_y2) - torch.min(b1_y1, b2_y1)
+    c2 = cw ** 2 + ch ** 2 + eps
+    rho2 = ((b2[:, 0] - b1[:, 0]) ** 2 + (b2[:, 1] - b1[:, 1]) ** 2)
+    v = (4 / math.pi ** 2) * torch.pow(torch.atan(w2 / h2) - torch.atan(w1 / h1), 2)
+    with torch.no_grad():
+        alpha = v / (v - iou + (1 + eps))
+    return iou - (rho2 / c2 + v * alpha)
+
+
+class YoloLoss:
+    def __init__(self, detect, image_px, anchor_t=4.0, box=0.05, obj=1.0, cls=0.3):
+        self.det = detect
+        self.anchor_t = anchor_t
+        nl = detect.nl
+        self.box, self.cls = box * 3 / nl, cls * 3 / nl
+        self.obj = obj * (image_px / 640) ** 2 * 3 / nl
+        self.balance = [4.0, 1.0, 0.4]
+        self.bce = nn.BCEWithLogitsLoss()
+
+    def build_targets(self, p, targets):
+        det = self.det
+        na, nt = det.na, targets.shape[0]
+        tcls, tbox, indices, anch = [], [], [], []
+        gain = torch.ones(7)
+        ai = torch.arange(na, dtype=torch.float32).view(na, 1).repeat(1, nt)
+        targets = torch.cat((targets.repeat(na, 1, 1), ai[..., None]), 2)
+        g = 0.5
+        off = torch.tensor([[0, 0], [1, 0], [0, 1], [-1, 0], [0, -1]], dtype=torch.float32) * g
+        for i in range(det.nl):
+            anchors, shape = det.anchors[i], p[i].shape
+            gain[2:6] = torch.tensor(shape, dtype=torch.float32)[[3, 2, 3, 2]]
+            t = targets * gain
+            if nt:
+                r = t[..., 4:6] / anchors[:, None]
+                t = t[torch.max(r, 1 / r).max(2)[0] < self.anchor_t]
+                gxy = t[:, 2:4]
+                gxi = gain[[2, 3]] - gxy
+                j, k = ((gxy % 1 < g) & (gxy > 1)).T
+                l, m = ((gxi % 1 < g) & (gxi > 1)).T
+                j = torch.stack((torch.ones_like(j), j, k, l, m))
+                t = t.repeat((5, 1, 1))[j]
+                offsets = (torch.zeros_like(gxy)[None] + off[:, None])[j]
+            else:
+                t = targets[0]
+                offsets = 0
+            bc, gxy, gwh, a = t[:, 0:2], t[:, 2:4], t[:, 4:6], t[:, 6]
+            a, (b, c) = a.long(), bc.long().T
+            gij = (gxy - offsets).long()
+            gi, gj = gij.T
+            gi, gj = gi.clamp(0, shape[3] - 1), gj.clamp(0, shape[2] - 1)
+            indices.append((b, a, gj, gi))
+            tbox.append(torch.cat((gxy - torch.stack((gi, gj), 1), gwh), 1))
+            anch.append(anchors[a])
+            tcls.append(c)
+        return tcls, tbox, indices, anch
+
+    def __call__(self, p, targets):
+        lcls, lbox, lobj = torch.zeros(1), torch.zeros(1), torch.zeros(1)
+        tcls, tbox, indices, anchors = self.build_targets(p, targets)
+        for i, pi in enumerate(p):
+            b, a, gj, gi = indices[i]
+            tobj = torch.zeros(pi.shape[:4])
+            n = b.shape[0]
+            if n:
+                ps = pi[b, a, gj, gi]
+                pxy = ps[:, 0:2].sigmoid() * 2 - 0.5
+                pwh = (ps[:, 2:4].sigmoid() * 2) ** 2 * anchors[i]
+                iou = bbox_ciou(torch.cat((pxy, pwh), 1), tbox[i])
+                lbox += (1.0 - iou).mean()
+                tobj[b, a, gj, gi] = iou.detach().clamp(0).to(tobj.dtype)
+                t = torch.zeros_like(ps[:, 5:])
+                t[range(n), tcls[i]] = 1.0
+                lcls += self.bce(ps[:, 5:], t)
+            lobj += self.bce(pi[..., 4], tobj) * self.balance[i]
+        bs = p[0].shape[0]
+        loss = lbox * self.box + lobj * self.obj + lcls * self.cls
+        return loss * bs, torch.cat((lbox, lobj, lcls)).detach()
+
+
+# ------------------------------------------------------------------------------------- export
+def export_onnx(model, path, height_px, width_px):
+    model = model.eval()
+    model.detect.export_grid(height_px, width_px)
+    dummy = torch.zeros(1, 3, height_px, width_px)
+    torch.onnx.export(model, dummy, str(path), opset_version=12, input_names=["images"], output_names=["output0"],
+                      do_constant_folding=True)
+    model.eval()  # export restores the module's mode; keep eval
+    model.detect.export = False
+    inline_identities(path)
+
+
+def inline_identities(path):
+    """torch de-duplicates equal initialisers into Identity nodes, which OpenCV 4.6 cannot read:
+    give each Identity's output a copy of its initialiser instead."""
+    import onnx
+    m = onnx.load(str(path))
+    inits = {t.name: t for t in m.graph.initializer}
+    keep = []
+    for node in m.graph.node:
+        if node.op_type == "Identity" and node.input[0] in inits:
+            t = onnx.TensorProto()
+            t.CopyFrom(inits[node.input[0]])
+            t.name = node.output[0]
+            m.graph.initializer.append(t)
+        else:
+            keep.append(node)
+    del m.graph.node[:]
+    m.graph.node.extend(keep)
+    onnx.save(m, str(path))
+
+
+def check_opencv(model, onnx_path, height_px, width_px, images, log):
+    """Runs OpenCV DNN and torch on real tiles; returns the largest difference of the outputs."""
+    net = cv2.dnn.readNetFromONNX(str(onnx_path))
+    worst = 0.0
+    model.eval()
+    for im in images[:3]:
+        pad = np.full((height_px, width_px), 114, np.uint8)
+        h, w = min(im.shape[0], height_px), min(im.shape[1], width_px)
+        pad[:h, :w] = im[:h, :w]
+        x = np.repeat(pad[None, None].astype(np.float32) / 255.0, 3, axis=1)
+        net.setInput(x)
+        ocv = net.forward()
+        with torch.no_grad():
+            ref = model.detect.decode(model(torch.from_numpy(x))).numpy()
+        if ocv.shape != ref.shape:
+            raise SystemExit(f"error: OpenCV output {ocv.shape} != torch {ref.shape}")
+        worst = max(worst, float(np.abs(ocv - ref).max()))
+    log(f"OpenCV DNN vs torch on {min(3, len(images))} tiles: max |diff| {worst:.2e} (boxes px, scores)")
+    return worst
+
+
+# ------------------------------------------------------------------------------------- main
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", required=True, help="the detection/ folder of a dataset export")
+    ap.add_argument("--out", required=True, help="where the ONNX, the weights and the log go")
+    ap.add_argument("--name", default="cell_yolo")
+    ap.add_argument("--image-scale", type=float, default=0.4, help="resample the dataset images by this factor")
+    ap.add_argument("--crop-px", type=int, default=256)
+    ap.add_argument("--batch", type=int, default=8)
+    ap.add_argument("--iterations", type=int, default=1500)
+    ap.add_argument("--lr", type=float, default=2e-3)
+    ap.add_argument("--width", type=float, default=0.125)
+    ap.add_argument("--depth", type=float, default=0.33)
+    ap.add_argument("--export-size", default="448x768", help="ONNX input HxW (multiples of 32)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--init", default="", help="start from these weights (a .pt train.py wrote) instead of from scratch")
+    ap.add_argument("--export-from", default="",
+                    help="skip training: export these weights (a .pt train.py wrote) at --export-size and check them")
+    ap.add_argument("--max-minutes", type=float, default=0,
+                    help="wall-time budget (0 = none): the schedule anneals by it and training stops when it is spent")
+    args = ap.parse_args()
+
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.set_num_threads(args.threads)
+    cv2.setNumThreads(1)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log_file = open(out / f"{args.name}_train.log", "a")
+
+    def log(msg):
+        line = f"[{time.strftime('%H:%M:%S')}] {msg}"
+        print(line, flush=True)
+        log_file.write(line + "\n")
+        log_file.flush()
+
+    log(f"args: {vars(args)}")
+    images, targets = load_split(args.data, "train", args.image_scale)
+    log(f"train: {len(images)} images {images[0].shape[1]}x{images[0].shape[0]}, "
+        f"{sum(len(t) for t in targets)} boxes")
+
+    if args.export_from:
+        ck = torch.load(args.export_from, map_location="cpu")
+        final = CellYolo(nc=ck["nc"], width=ck["width"], depth=ck["depth"])
+        final.load_state_dict(ck["state_dict"])
+        export_and_check(final, args, out, images, log)
+        return
+
+    model = CellYolo(nc=2, width=args.width, depth=args.depth)
+    prior = 0  # iterations the initial weights had
+    if args.init:
+        ck = torch.load(args.init, map_location="cpu")
+        model = CellYolo(nc=ck["nc"], width=ck["width"], depth=ck["depth"])
+        model.load_state_dict(ck["state_dict"])
+        prior = ck["iterations"]
+        log(f"initialised from {args.init} ({prior} iterations)")
+    log(f"parameters: {sum(p.numel() for p in model.parameters()) / 1e6:.2f} M")
+    decay, no_decay = [], []
+    for name, p in model.named_parameters():
+        (no_decay if p.ndim <= 1 else decay).append(p)
+    opt = torch.optim.AdamW([{"params": decay, "weight_decay": 5e-4}, {"params": no_decay, "weight_decay": 0}],
+                            lr=args.lr, betas=(0.937, 0.999))
+    # The learning rate follows progress = the larger of the iteration share and the wall-time
+    # share (--max-minutes), so a run cut short by the time limit still anneals fully.
+    warmup = 0.05
+    base_lrs = [g["lr"] for g in opt.param_groups]
+
+    def set_lr(progress):
+        f = progress / warmup if progress < warmup else \
+            0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * (progress - warmup) / (1 - warmup)))
+        for g, lr in zip(opt.param_groups, base_lrs):
+            g["lr"] = lr * f
+        return lr * f
+
+    ema = torch.optim.swa_utils.AveragedModel(
+        model, avg_fn=lambda avg, cur, n: avg + (cur - avg) * (1 - 0.999 * (1 - math.exp(-n / 200))))
+    loss_fn = YoloLoss(model.detect, args.crop_px)
+    rng = random.Random(args.seed)
+    start = time.time()
+    done = 0
+    running = None
+    for it in range(args.iterations):
+        elapsed = time.time() - start
+        progress = it / args.iterations
+        if args.max_minutes:
+            progress = max(progress, elapsed / (args.max_minutes * 60))
+        if progress >= 1:
+            log(f"stopped at iteration {done}: --max-minutes {args.max_minutes} reached")
+            break
+        lr = set_lr(progress)
+        model.train()
+        x, t = make_batch(images, targets, args.crop_px, args.batch, rng)
+        loss, parts = loss_fn(model(x), t)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+        opt.step()
+        ema.update_parameters(model)
+        done = it + 1
+        running = parts if running is None else 0.95 * running + 0.05 * parts
+        if it % 20 == 0 or done == args.iterations:
+            log(f"it {done}/{args.iterations} loss box {running[0]:.4f} obj {running[1]:.4f} cls {running[2]:.4f} "
+                f"targets {len(t)} lr {lr:.2e} {(time.time() - start) / done:.2f} s/it")
+    log(f"trained {done} iterations in {(time.time() - start) / 60:.1f} min")
+
+    final = ema.module
+    # EMA keeps BatchNorm buffers of its own copy only at creation: take the live ones
+    for b_ema, b in zip(final.buffers(), model.buffers()):
+        b_ema.copy_(b)
+    torch.save({"state_dict": final.state_dict(), "width": args.width, "depth": args.depth, "nc": 2,
+                "iterations": prior + done, "seed": args.seed, "image_scale": args.image_scale},
+               out / f"{args.name}.pt")
+    export_and_check(final, args, out, images, log)
+
+
+def export_and_check(final, args, out, images, log):
+    h, w = (int(v) for v in args.export_size.lower().split("x"))
+    onnx_path = out / f"{args.name}.onnx"
+    export_onnx(final, onnx_path, h, w)
+    log(f"exported {onnx_path} ({onnx_path.stat().st_size / 1e6:.1f} MB), input 1x3x{h}x{w}")
+    worst = check_opencv(final, onnx_path, h, w, images, log)
+    if worst > 0.05:
+        raise SystemExit(f"error: OpenCV DNN differs from torch by {worst}")
+
+
+if __name__ == "__main__":
+    main()
