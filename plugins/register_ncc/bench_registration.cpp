@@ -7,12 +7,16 @@
 // < 50 ms); the least squares over a 90-tile scan. Accuracy: the thesis's Tab. 6/7 layout (mean
 // +- std of |error| in x and y, px) under the 2023 and the fixed odometry profile, over N scans
 // (default 2) of side 0; goal: NCC + least squares halves the odometry error under 2023.
+// Times are medians of wall-clock and of process CPU time: on a machine shared with other jobs
+// the wall clock grows with the load, the CPU time does not.
 
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <opencv2/core/utility.hpp>
 #include <random>
 #include <string>
@@ -34,16 +38,30 @@ combmap::sim::SimulatorOptions Options(const std::string& profile) {
   return o;
 }
 
+double CpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
+}
+
+struct Timing {
+  double wall_ms = 0;  // median
+  double cpu_ms = 0;   // median CPU time of the process (all threads): what a shared machine's load does not inflate
+};
+
 template <class F>
-double MedianMs(int repeats, F&& f) {
-  std::vector<double> ms;
+Timing Median(int repeats, F&& f) {
+  std::vector<double> wall, cpu;
   for (int i = 0; i < repeats; ++i) {
     const auto start = Clock::now();
+    const double cpu_start = CpuMs();
     f(i);
-    ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+    cpu.push_back(CpuMs() - cpu_start);
+    wall.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
   }
-  std::sort(ms.begin(), ms.end());
-  return ms[ms.size() / 2];
+  std::sort(wall.begin(), wall.end());
+  std::sort(cpu.begin(), cpu.end());
+  return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
 }
 
 }  // namespace
@@ -76,23 +94,27 @@ int main(int argc, char** argv) {
     const int threads = cv::getNumThreads();
     for (int t : {1, threads}) {
       cv::setNumThreads(t);
-      const double ncc = MedianMs(repeats, [&](int i) {
+      const Timing ncc = Median(repeats, [&](int i) {
         const auto& [a, b] = tiles[i % tiles.size()];
         RegisterTilesNcc(a, b, {});
       });
-      const double sift = MedianMs(static_cast<int>(tiles.size()), [&](int i) {
+      const Timing sift = Median(static_cast<int>(tiles.size()), [&](int i) {
         const auto& [a, b] = tiles[i % tiles.size()];
         RegisterTilesSift(a, b, {});
       });
-      fmt::print("  OpenCV threads {}: NCC {:6.1f} ms (goal < 50 ms)   SIFT {:6.1f} ms\n", t, ncc, sift);
+      fmt::print("  OpenCV threads {}: NCC {:6.1f} ms wall, {:6.1f} ms CPU (goal < 50 ms)   SIFT {:6.1f} ms wall, {:6.1f} ms CPU\n",
+                 t, ncc.wall_ms, ncc.cpu_ms, sift.wall_ms, sift.cpu_ms);
     }
-    cv::setNumThreads(threads);
+    cv::setNumThreads(1);
     NccOptions full;
     full.working_scale = 1;
-    fmt::print("  NCC at full resolution only (working_scale 1): {:.1f} ms\n", MedianMs(static_cast<int>(tiles.size()), [&](int i) {
-                 const auto& [a, b] = tiles[i % tiles.size()];
-                 RegisterTilesNcc(a, b, full);
-               }));
+    const Timing reference = Median(static_cast<int>(tiles.size()), [&](int i) {
+      const auto& [a, b] = tiles[i % tiles.size()];
+      RegisterTilesNcc(a, b, full);
+    });
+    fmt::print("  NCC at full resolution only (working_scale 1), 1 thread: {:.1f} ms wall, {:.1f} ms CPU\n", reference.wall_ms,
+               reference.cpu_ms);
+    cv::setNumThreads(threads);
 
     std::mt19937 rng(1);
     std::normal_distribution<double> noise(0, 0.05);
@@ -107,7 +129,8 @@ int main(int argc, char** argv) {
         if (r + 1 < 9) offsets.push_back({.a = i, .b = i + 10, .offset_mm = {noise(rng), 19.5 + noise(rng)}});
       }
     fmt::print("  least squares, 90 tiles / {} pairs: {:.3f} ms\n\n", offsets.size(),
-               MedianMs(50, [&](int) { SolveTilePositions(prior, offsets); }));
+               Median(50, [&](int) { SolveTilePositions(prior, offsets); }).wall_ms);
+    std::fflush(stdout);
   }
 
   // ---- Tab. 6/7
@@ -133,5 +156,6 @@ int main(int argc, char** argv) {
                  lsq.y.mean_px / odo.y.mean_px);
     }
     fmt::print("\n");
+    std::fflush(stdout);
   }
 }

@@ -87,12 +87,25 @@ TEST_CASE("NCC without the coarse pass finds the same integer peak as with it") 
   CHECK((a.translation_mm - b.translation_mm).norm() < 1e-9);
 }
 
-TEST_CASE("NCC whose true shift lies outside the window reports the window's edge") {
+TEST_CASE("NCC and SIFT whose true shift lies outside the window report the edge and are invalid by default") {
   const Tile t0 = Render("fixed", 0);
   const Tile m = WithRelativeError(t0, Render("fixed", 1), {2.5, 0});
   const auto r = RegisterTilesNcc(t0, m, {});  // window 1.3 mm < 2.5 mm
   CHECK(r.at_window_edge);
+  CHECK_FALSE(r.valid);
   CHECK(std::abs(r.translation_mm.x()) <= 1.3 + 0.067);
+  NccOptions keep;
+  keep.reject_window_edge = false;
+  const auto kept = RegisterTilesNcc(t0, m, keep);
+  CHECK(kept.at_window_edge);
+  CHECK(kept.valid);
+  CHECK_FALSE(RegisterTilesSift(t0, m, {}).valid);
+  // A wider window finds it.
+  NccOptions wide;
+  wide.search_window_mm = 3.5;
+  const auto found = RegisterTilesNcc(t0, m, wide);
+  REQUIRE(found.valid);
+  CHECK(Error_px(t0, m, found.translation_mm).norm() < 1.0);
 }
 
 TEST_CASE("NCC and SIFT: tiles that do not overlap, or have no image, are not registered") {
