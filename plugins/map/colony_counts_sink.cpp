@@ -1,4 +1,5 @@
 #include "colony_counts_sink.hpp"
+#include "counts_plot.hpp"
 
 #include <fmt/format.h>
 
@@ -89,9 +90,7 @@ StageInfo ColonyCountSink::Info() {
 }
 
 ColonyCountSink::ColonyCountSink(const Options& options, const StageContext& context)
-    : options_(options), context_(context), path_(context.output_dir / options.file) {
-  CheckOutputName("file", options_.file);
-}
+    : options_(options), context_(context), path_(context.output_dir / options.file) {}
 
 void ColonyCountSink::Process(const Inputs& in, Outputs& out) {
   (void)out;
@@ -127,7 +126,7 @@ void ColonyCountSink::EndOfStream(Outputs& out) {
   std::ofstream h(context_.output_dir / "observations_per_cell.csv");
   h << "observations,cells\n";
   for (std::size_t k = 0; k < histogram_.size(); ++k) h << k << "," << histogram_[k] << "\n";
-  // PLOT-PENDING if (options_.plot) PlotCounts(rows_, histogram_, context_.output_dir);
+  if (options_.plot) PlotCounts(rows_, histogram_, context_.output_dir);
 }
 
 std::optional<std::int64_t> ColonyCountSink::CheckpointedScan() const {

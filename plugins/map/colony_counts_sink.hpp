@@ -30,6 +30,10 @@ struct ColonyCountSinkOptions {
     v("file", file, Param().Doc("CSV in the output directory, one row per scan"));
     v("plot", plot, Param().Doc("also draw the counts and the observation histogram as PNG at the end"));
   }
+  bool IsValid(std::string* error) const {
+    *error = CheckOutputName("file", file);
+    return error->empty();
+  }
 };
 
 class ColonyCountSink final : public Stage {

@@ -65,7 +65,7 @@ TEST_CASE("observation histogram counts cells per number of observations") {
 TEST_CASE("map.counts writes one row per scan and resumes by truncating later rows") {
   combmap::testing::TempDir dir;
   {
-    combmap::testing::StageRunner runner("map.counts", "{samples: 50, plot: false}", {}, dir.path());
+    combmap::testing::StageRunner runner("map.counts", "{samples: 50}", {}, dir.path());
     for (int s = 0; s < 3; ++s) {
       CombMap m = CertainMap(10, combmap::ObservationClass::kHoney);
       m.last_scan_id = s;
@@ -74,6 +74,8 @@ TEST_CASE("map.counts writes one row per scan and resumes by truncating later ro
     }
     runner.EndOfStream();
   }
+  CHECK(std::filesystem::file_size(dir.path() / "colony_counts.png") > 1000);
+  CHECK(std::filesystem::file_size(dir.path() / "observations_per_cell.png") > 1000);
   auto rows = combmap::map::ReadColonyCounts(dir.path() / "colony_counts.csv");
   REQUIRE(rows.size() == 3);
   CHECK(rows[2].now.time_days == 2);

@@ -509,19 +509,18 @@ void MapBuilder::RefreshEdges() {
   }
   cv::Subdiv2D subdiv(cv::Rect(static_cast<int>(std::floor(x0)) - 10, static_cast<int>(std::floor(y0)) - 10,
                                static_cast<int>(std::ceil(x1 - x0)) + 21, static_cast<int>(std::ceil(y1 - y0)) + 21));
-  std::map<int, std::size_t> cell_of_vertex;
+  // Edges come back as coordinates: the exact floats inserted identify the cells (coincident
+  // cells share a vertex, the first keeps it).
+  std::map<std::pair<float, float>, std::size_t> cell_at;
   for (std::size_t i = 0; i < map_.cells.size(); ++i) {
-    const int v = subdiv.insert(cv::Point2f(static_cast<float>(map_.cells[i].position_mm.x()),
-                                            static_cast<float>(map_.cells[i].position_mm.y())));
-    cell_of_vertex.try_emplace(v, i);  // coincident points share a vertex: the first cell keeps it
+    const cv::Point2f p(static_cast<float>(map_.cells[i].position_mm.x()), static_cast<float>(map_.cells[i].position_mm.y()));
+    if (cell_at.try_emplace({p.x, p.y}, i).second) subdiv.insert(p);
   }
-  std::vector<cv::Vec4f> unused;
-  std::vector<int> leading;
-  subdiv.getLeadingEdgeList(leading);
-  for (int e : leading) {
-    const int a = subdiv.edgeOrg(e), b = subdiv.edgeDst(e);
-    const auto ia = cell_of_vertex.find(a), ib = cell_of_vertex.find(b);
-    if (ia == cell_of_vertex.end() || ib == cell_of_vertex.end()) continue;  // the 4 outer vertices
+  std::vector<cv::Vec4f> edges;
+  subdiv.getEdgeList(edges);
+  for (const cv::Vec4f& e : edges) {
+    const auto ia = cell_at.find({e[0], e[1]}), ib = cell_at.find({e[2], e[3]});
+    if (ia == cell_at.end() || ib == cell_at.end()) continue;  // an edge to the outer virtual vertices
     const Cell& ca = map_.cells[ia->second];
     const Cell& cb = map_.cells[ib->second];
     const double limit = options_.edge_max_diameters * (ca.radius_mm + cb.radius_mm);  // mean diameter x factor

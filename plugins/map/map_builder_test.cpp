@@ -125,34 +125,37 @@ TEST_CASE("an unmatched detection becomes a new cell; overlapping cells are merg
 TEST_CASE("an egg seen once is predicted as larva on day 5 and capped brood on day 10") {
   World w;
   w.odometry_error_mm = 1.0;
-  for (auto& c : w.cells) c.content = ObservationClass::kOther;
-  MapOptions o = TestOptions();
-  MapBuilder b(o);
-  RunScans(b, w, 0, 3);  // days 0, 0.5, 1
-  // Day 1: one cell is seen as an egg; afterwards it is never detected again (capped, say).
   const auto in_view = w.CellsInView();
   const int egg = in_view[in_view.size() / 2];
+  const Eigen::Vector2d egg_centre = w.cells[egg].centre_mm;
+  w.cells[egg].hidden = true;  // under a bee while the initial map is built
+  MapBuilder b(TestOptions());
+  RunScans(b, w, 0, 3);  // days 0, 0.5, 1
+  // Day 1.2: the cell is seen, as an egg; afterwards it is never detected again.
+  w.cells[egg].hidden = false;
   w.cells[egg].content = ObservationClass::kEgg;
   for (const auto& t : w.Scan(3, 1.2)) b.AddTile(t);
   b.EndScan(3, 1.2);
-  const Eigen::Vector2d egg_centre = w.cells[egg].centre_mm;
-  w.cells.erase(w.cells.begin() + egg);
-  auto cell_near = [&](const CombMap& m) {
+  w.cells[egg].hidden = true;
+  auto egg_cell = [&](const CombMap& m) {
     const auto match = MatchToTruth(w, m);
     const combmap::Cell* best = nullptr;
     for (const auto& c : m.cells)
       if (!best || (c.position_mm - match.offset_mm - egg_centre).norm() < (best->position_mm - match.offset_mm - egg_centre).norm())
         best = &c;
+    REQUIRE(best);
+    CHECK((best->position_mm - match.offset_mm - egg_centre).norm() < 0.5);
+    CHECK(best->observations == 1);
     return best;
   };
-  RunScans(b, w, 4, 1);  // day 2
-  for (const auto& t : w.Scan(5, 5.2)) b.AddTile(t);
-  b.EndScan(5, 5.2);
-  CHECK(cell_near(b.map())->summary.predicted_class == ObservationClass::kLarva);
-  for (const auto& t : w.Scan(6, 10.2)) b.AddTile(t);
-  b.EndScan(6, 10.2);
-  CHECK(cell_near(b.map())->summary.predicted_class == ObservationClass::kCappedBrood);
-  CHECK(cell_near(b.map())->last_observed_class == ObservationClass::kEgg);
+  CHECK(egg_cell(b.map())->summary.predicted_class == ObservationClass::kEgg);
+  for (const auto& t : w.Scan(4, 5.2)) b.AddTile(t);
+  b.EndScan(4, 5.2);
+  CHECK(egg_cell(b.map())->summary.predicted_class == ObservationClass::kLarva);
+  for (const auto& t : w.Scan(5, 10.2)) b.AddTile(t);
+  b.EndScan(5, 10.2);
+  CHECK(egg_cell(b.map())->summary.predicted_class == ObservationClass::kCappedBrood);
+  CHECK(egg_cell(b.map())->last_observed_class == ObservationClass::kEgg);
 }
 
 TEST_CASE("neighbour edges join Delaunay neighbours closer than 1.5 diameters") {

@@ -52,7 +52,10 @@ struct MapOptions {
     });
     filter.VisitParams(v);
   }
-  bool IsValid(std::string* error) const { return filter.IsValid(error); }
+  bool IsValid(std::string* error) const {
+    *error = CheckOutputName("history_dir", history_dir);
+    return error->empty() && filter.IsValid(error);
+  }
 };
 
 }  // namespace combmap::map

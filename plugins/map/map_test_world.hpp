@@ -19,6 +19,7 @@ struct TrueCell {
   double radius_mm = 2.4;
   Descriptor descriptor{};
   ObservationClass content = ObservationClass::kOther;
+  bool hidden = false;  // under a bee: never detected
 };
 
 struct World {
@@ -75,7 +76,7 @@ struct World {
       for (const TrueCell& c : cells) {
         const Eigen::Vector2d d = (c.centre_mm - tile_centres_mm[j]).cwiseAbs();
         if (d.x() > footprint_mm.x() / 2 - c.radius_mm || d.y() > footprint_mm.y() / 2 - c.radius_mm) continue;
-        if (unit(rng) < miss_rate) continue;
+        if (unit(rng) < miss_rate || c.hidden) continue;
         // Where the detection lands in the hive frame when the tile is placed by odometry.
         t.centres_mm.push_back(c.centre_mm + error + Eigen::Vector2d(jitter(rng), jitter(rng)));
         t.radii_mm.push_back(c.radius_mm + jitter(rng));
