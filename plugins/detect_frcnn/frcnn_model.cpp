@@ -62,8 +62,9 @@ std::vector<int> BatchedNms(const std::vector<BoxF>& boxes, const std::vector<fl
       s.push_back(scores[i]);
     }
     std::vector<int> kept;
-    // Probabilities are >= 0; NMSBoxes drops scores not above the threshold, so pass a negative one.
-    cv::dnn::NMSBoxes(rects, s, -1.0f, static_cast<float>(iou), kept);
+    // NMSBoxes keeps scores above its (non-negative) threshold: only a probability that
+    // underflowed to exactly 0 (a logit below -100) is lost, which torchvision would keep last.
+    cv::dnn::NMSBoxes(rects, s, 0.0f, static_cast<float>(iou), kept);
     for (int k : kept) keep.push_back(m[k]);
   }
   std::stable_sort(keep.begin(), keep.end(), [&](int a, int b) { return scores[a] > scores[b]; });

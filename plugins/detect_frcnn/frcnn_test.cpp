@@ -118,7 +118,8 @@ TEST_CASE("detect_frcnn.onnx emits torchvision's detections after class-agnostic
 
 TEST_CASE("detect_frcnn resizes as torchvision: float32 scale, floor") {
   CHECK(ResizedSize({400, 300}, 240, 400) == cv::Size(320, 240));
-  CHECK(ResizedSize({1920, 1080}, 378, 672) == cv::Size(672, 378));
+  // 378 / 1080 = 0.35 is 0.34999999 in float32: torchvision makes 671 x 377 of a 1920 x 1080 tile.
+  CHECK(ResizedSize({1920, 1080}, 378, 672) == cv::Size(671, 377));
   CHECK(ResizedSize({1920, 1080}, 800, 1333) == cv::Size(1333, 749));  // the long side binds
 }
 

@@ -111,6 +111,7 @@ def main(argv=None):
     p.add_argument("--max-images", type=int, default=0, help="use only the first n training images (smoke tests)")
     p.add_argument("--max-minutes", type=float, default=0,
                    help="wall-clock budget: the schedule runs on max(iteration share, time share) and stops at 1 (0 = off)")
+    p.add_argument("--device", default="cpu", help="cpu, or cuda for the full-size recipe")
     p.add_argument("--threads", type=int, default=2)
     args = p.parse_args(argv)
 
@@ -152,7 +153,7 @@ def main(argv=None):
     # again, only normalise and batch.
     model.transform.resize = lambda image, target: (image, target)
     model.roi_heads.fg_bg_sampler.batch_size_per_image = 256
-    model.train()
+    model.to(args.device).train()
     params = [q for q in model.parameters() if q.requires_grad]
     say(f"model: {sum(q.numel() for q in params) / 1e6:.2f} M parameters, config {json.dumps(config)}")
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=1e-4)
@@ -182,8 +183,8 @@ def main(argv=None):
             img, boxes, labels = samples[order.pop()]
             img, boxes, labels = random_crop(img.astype(np.float32), boxes, labels, args.crop, rng)
             img, boxes = augment(img, boxes, rng)
-            images.append(torch.from_numpy(img)[None].expand(3, -1, -1))
-            targets.append({"boxes": torch.from_numpy(boxes), "labels": torch.from_numpy(labels)})
+            images.append(torch.from_numpy(img)[None].expand(3, -1, -1).to(args.device))
+            targets.append({"boxes": torch.from_numpy(boxes).to(args.device), "labels": torch.from_numpy(labels).to(args.device)})
         for g in opt.param_groups:
             g["lr"] = lr_at(it)
         losses = model(images, targets)
@@ -199,8 +200,8 @@ def main(argv=None):
             say(f"it {it} loss {loss.item():.4f} " + " ".join(f"{k} {v.item():.4f}" for k, v in losses.items())
                 + f" lr {lr_at(it):.2e} {el / (it + 1):.2f} s/it elapsed {el / 60:.1f} min")
         if (it + 1) % 20 == 0:
-            torch.save({"state_dict": model.state_dict(), "config": config, "iteration": it + 1}, out / "checkpoint.pth")
-    torch.save({"state_dict": model.state_dict(), "config": config, "iteration": it + 1}, out / "checkpoint.pth")
+            torch.save({"state_dict": {k: v.cpu() for k, v in model.state_dict().items()}, "config": config, "iteration": it + 1}, out / "checkpoint.pth")
+    torch.save({"state_dict": {k: v.cpu() for k, v in model.state_dict().items()}, "config": config, "iteration": it + 1}, out / "checkpoint.pth")
     say(f"done: {it + 1} iterations in {(time.time() - t_train) / 60:.1f} min (total {(time.time() - t0) / 60:.1f} min)")
 
 
