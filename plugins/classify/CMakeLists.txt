@@ -1,0 +1,26 @@
+combmap_add_plugin(classify
+  SOURCES cell_classifier.cpp xresnet_stage.cpp plugin.cpp
+  LIBRARIES opencv_dnn opencv_imgproc combmap::sim fmt::fmt yaml-cpp
+  TESTS classify_test.cpp
+  TEST_LIBRARIES combmap::sim)
+if(TARGET combmap_test_plugin_classify)
+  target_compile_definitions(combmap_test_plugin_classify PRIVATE
+                             COMBMAP_CLASSIFY_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}/testdata"
+                             COMBMAP_CLASSIFY_MODEL="${CMAKE_SOURCE_DIR}/models/cell_classifier.onnx")
+endif()
+
+if(COMBMAP_BUILD_BENCH)
+  add_executable(combmap_bench_classify bench_classify.cpp)
+  target_link_libraries(combmap_bench_classify PRIVATE combmap_classify_objects fmt::fmt)
+  target_compile_definitions(combmap_bench_classify PRIVATE
+                             COMBMAP_CLASSIFY_MODEL="${CMAKE_SOURCE_DIR}/models/cell_classifier.onnx"
+                             COMBMAP_CLASSIFY_TORCH_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/bench_torch.py")
+endif()
+
+# One training iteration on a tiny simulated dataset, export, OpenCV DNN check and the confusion
+# matrix read back by the filter (training/classifier/smoke_test.sh); skipped without torch.
+if(COMBMAP_BUILD_TESTS)
+  add_test(NAME training.classifier_smoke
+           COMMAND ${CMAKE_SOURCE_DIR}/training/classifier/smoke_test.sh $<TARGET_FILE:combmap> ${CMAKE_CURRENT_BINARY_DIR}/smoke)
+  set_tests_properties(training.classifier_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+endif()

@@ -1,0 +1,62 @@
+#pragma once
+// The cell content classifier (METHOD §4.6) without a pipeline: an ONNX net run through OpenCV
+// DNN, with the description that came with it (a YAML sidecar written by
+// training/classifier/train.py next to the .onnx: input size, normalisation, class order).
+// Used by the classify.xresnet stage, `combmap eval classification` and the benchmark, so that
+// all three crop, normalise and batch the same way.
+//
+//   combmap::classify::CellClassifier net("models/cell_classifier.onnx");   // reads .yaml beside it
+//   std::vector<cv::Mat> crops = net.CropDetections(tile.image, detections, tile.scale_mm_per_px, 10.6);
+//   std::vector<combmap::ClassProbabilities> p = net.Classify(crops, /*batch_size=*/64);
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <opencv2/dnn.hpp>
+
+#include "combmap/cell_observation.hpp"
+#include "combmap/detection.hpp"
+
+namespace combmap::classify {
+
+// What the sidecar says about the net.
+struct ModelCard {
+  int input_size_px = 128;
+  double crop_mm = 10.6;  // crop side the net was trained on (informational; the stage's param decides)
+  double mean = 0;        // pixel v in [0, 255] enters the net as (v / 255 - mean) / std
+  double std = 1;
+  std::vector<std::string> classes;  // must be kObservationClassNames, in that order
+};
+
+// Reads and validates the sidecar; std::runtime_error naming the file and the key.
+ModelCard ReadModelCard(const std::filesystem::path& yaml_path);
+// The sidecar of a model: the same path with extension .yaml.
+std::filesystem::path SidecarPath(const std::filesystem::path& onnx_path);
+
+class CellClassifier {
+ public:
+  // Loads the net and its sidecar, then runs one dummy batch to check that the net takes
+  // [N, 1, size, size] and returns [N, 7]; std::runtime_error naming the file otherwise.
+  explicit CellClassifier(const std::filesystem::path& onnx_path);
+
+  const ModelCard& card() const { return card_; }
+  const std::filesystem::path& path() const { return path_; }
+
+  // One crop per detection: the square of crop_mm around its centre (black outside the image),
+  // resized to the net's input size as the dataset export does (sim::CropSquare).
+  std::vector<cv::Mat> CropDetections(const cv::Mat& image, const std::vector<Detection>& detections,
+                                      double scale_mm_per_px, double crop_mm) const;
+
+  // Softmax per crop (CV_8UC1, input_size_px square), in order, batch_size crops per forward.
+  std::vector<ClassProbabilities> Classify(const std::vector<cv::Mat>& crops, int batch_size);
+
+ private:
+  std::vector<ClassProbabilities> Forward(const std::vector<cv::Mat>& crops, std::size_t begin, std::size_t end);
+
+  std::filesystem::path path_;
+  ModelCard card_;
+  cv::dnn::Net net_;
+};
+
+}  // namespace combmap::classify

@@ -1,0 +1,5 @@
+// The temporal Bayes filter plugin (METHOD §4.7); the filter itself is the combmap::filter library.
+#include "combmap/plugin.hpp"
+#include "forecast_stage.hpp"
+
+COMBMAP_PLUGIN("filter_bayes", "1.0", COMBMAP_STAGE(combmap::filter_bayes::Forecast));
