@@ -894,4 +894,8 @@ ExportSummary ExportDatasets(const ExportOptions& options, const std::vector<Dat
   return e.Run();
 }
 
+cv::Mat CropSquare(const cv::Mat& image, const Eigen::Vector2d& centre_px, double side_px, int out_px) {
+  return Crop(image, centre_px, side_px, out_px);
+}
+
 }  // namespace combmap::sim

@@ -5,6 +5,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include <string>
 #include <string_view>
 #include <vector>
+#include <opencv2/core/mat.hpp>
 
 #include "combmap/diagnostics.hpp"
 #include "combmap/options.hpp"
@@ -115,5 +117,10 @@ struct ExportSummary {
 // I/O errors. Same options -> identical files, whatever `threads`.
 ExportSummary ExportDatasets(const ExportOptions& options, const std::vector<DatasetKind>& kinds,
                              const std::filesystem::path& out_dir, const std::string& command);
+
+// The classification and triplet crop: the square of side_px around centre_px (black outside
+// the image), resized to out_px x out_px (area interpolation when shrinking). The classify stage
+// crops detections with it, so that it sees what the classifier was trained on.
+cv::Mat CropSquare(const cv::Mat& image, const Eigen::Vector2d& centre_px, double side_px, int out_px);
 
 }  // namespace combmap::sim
