@@ -1,0 +1,34 @@
+# The viewer (METHOD §4.8): a picture library that `combmap render` also uses, the sinks
+# viewer.pictures and viewer.rviz, and the ROS 1 marker code in ros/ (C++17).
+add_library(combmap_viewer SHARED map_canvas.cpp map_pictures.cpp spatial_view.cpp semantic_view.cpp debug_view.cpp
+            scan_mosaic.cpp rviz_markers.cpp)
+add_library(combmap::viewer ALIAS combmap_viewer)
+target_include_directories(combmap_viewer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(combmap_viewer PUBLIC combmap::framework opencv_imgproc opencv_imgcodecs
+                      PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
+
+set(viewer_libraries combmap::viewer fmt::fmt)
+if(COMBMAP_HAVE_ROS)
+  add_subdirectory(ros)
+endif()
+if(TARGET combmap_viewer_ros)
+  list(APPEND viewer_libraries combmap_viewer_ros)
+endif()
+combmap_add_plugin(viewer
+  SOURCES pictures_sink.cpp rviz_sink.cpp ros_unavailable.cpp plugin.cpp
+  LIBRARIES ${viewer_libraries}
+  TESTS pictures_test.cpp rviz_test.cpp)
+
+if(COMBMAP_BUILD_TESTS)
+  # roscore, Xvfb and RViz: its own executable, since roscpp allows one master per process.
+  add_executable(combmap_test_viewer_rviz rviz_live_test.cpp)
+  target_link_libraries(combmap_test_viewer_rviz PRIVATE combmap_viewer_objects combmap::testkit)
+  add_dependencies(combmap_test_viewer_rviz combmap_plugin_viewer)
+  target_compile_definitions(combmap_test_viewer_rviz PRIVATE COMBMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_test(NAME plugin.viewer.rviz COMMAND combmap_test_viewer_rviz WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(plugin.viewer.rviz PROPERTIES ENVIRONMENT "COMBMAP_PLUGIN_PATH=" TIMEOUT 120)
+endif()
+if(COMBMAP_BUILD_BENCH)
+  add_executable(combmap_bench_viewer bench_render_map.cpp)
+  target_link_libraries(combmap_bench_viewer PRIVATE combmap::viewer fmt::fmt)
+endif()

@@ -1,0 +1,67 @@
+#pragma once
+// viewer.pictures — a sink: draws the map pictures of METHOD §4.8 (map_pictures.hpp) into the
+// run's output directory, after every scan (`<view>_scan_<NNNNNN>.png`, NNNNNN = scans merged, as
+// in the map history) or once at the end (`<view>.png`). For the debug view it keeps the latest
+// scan's tiles, downscaled to the picture's resolution, and stitches them; the stitched scan is
+// also saved as mosaic.png (+ mosaic.json) so `combmap render --mosaic` can redraw it.
+//
+//   - id: pictures
+//     stage: viewer.pictures
+//     inputs: {map: map/map, tile: map/tile}
+//     params: {views: [spatial, semantic, debug], write: each_scan, px_per_mm: 10}
+//
+// Both inputs are optional so that tiles (keyed by tile) and maps (keyed by scan) each reach the
+// stage on their own keys; without `map` nothing is drawn, without `tile` the debug view has no
+// scan images under the map.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "combmap/stage.hpp"
+#include "map_pictures.hpp"
+#include "picture_options.hpp"
+#include "scan_mosaic.hpp"
+
+namespace combmap::viewer {
+
+class MapPictures final : public Stage {
+ public:
+  struct Options {
+    std::string dir = "pictures";
+    std::vector<std::string> views = {"spatial", "semantic", "debug"};
+    std::string write = "each_scan";
+    bool save_mosaic = true;
+    PictureOptions picture;
+    template <class V> void VisitParams(V&& v) {
+      v("dir", dir, Param().Doc("folder for the pictures, relative to the run's output directory"));
+      v("views", views, Param().OneOf({"spatial", "semantic", "debug"}).Doc("which pictures to draw"));
+      v("write", write, Param().OneOf({"each_scan", "end"}).Doc("draw after every scan's map, or only the last map at the end"));
+      v("save_mosaic", save_mosaic, Param().Doc("also save the latest stitched scan as mosaic.png + mosaic.json (debug view)"));
+      picture.VisitParams(v);
+    }
+    bool IsValid(std::string* error) const;
+  };
+  static constexpr Input<CombMap> kMap{"map", "the map after each scan (keyed by scan)", true};
+  static constexpr Input<Tile> kTile{"tile", "the scan's tiles at their registered positions (debug view)", true};
+  static StageInfo Info();
+
+  MapPictures(const Options& options, const StageContext& context);
+  void Process(const Inputs& in, Outputs& out) override;
+  void EndOfStream(Outputs& out) override;
+
+ private:
+  void Draw(const CombMap& map, std::int64_t scan_id, const std::string& suffix);
+
+  Options options_;
+  StageContext context_;
+  std::vector<View> views_;
+  bool debug_ = false;
+  MosaicBuilder tiles_;
+  ScanMosaic mosaic_;  // of the latest map's scan
+  std::shared_ptr<const CombMap> latest_;
+  std::int64_t latest_scan_ = -1;
+  std::int64_t pictures_ = 0;
+};
+
+}  // namespace combmap::viewer

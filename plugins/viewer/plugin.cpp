@@ -1,0 +1,6 @@
+// What the user sees: map pictures and RViz markers.
+#include "combmap/plugin.hpp"
+#include "pictures_sink.hpp"
+#include "rviz_sink.hpp"
+
+COMBMAP_PLUGIN("viewer", "1.0", COMBMAP_STAGE(combmap::viewer::MapPictures), COMBMAP_STAGE(combmap::viewer::RvizMarkers));

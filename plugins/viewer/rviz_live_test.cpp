@@ -1,0 +1,257 @@
+// Live markers and RViz end to end (issue 8): a roscore on a free port, viewer.rviz publishing to
+// it, and — where RViz and Xvfb are installed — the shipped config/combmap.rviz on a virtual
+// display playing the bag viewer.rviz wrote, checked by a subscriber (the MarkerArray with the
+// expected count) and by a screenshot (the class colours on screen). Its own executable: roscpp
+// holds one node with one master per process. Skipped, saying why, where a tool is missing.
+#define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN
+#include <doctest/doctest.h>
+
+#include <netinet/in.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <thread>
+
+#include "class_colours.hpp"
+#include "combmap/testing/conformance.hpp"
+#include "ros/marker_io.hpp"
+#include "test_maps.hpp"
+
+extern char** environ;
+
+namespace fs = std::filesystem;
+using combmap::CombMap;
+using combmap::MessageKey;
+using combmap::Packet;
+using combmap::testing::StageRunner;
+using combmap::testing::TempDir;
+using namespace combmap::viewer;
+using namespace std::chrono_literals;
+
+namespace {
+
+int UnusedPort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+bool OnPath(const std::string& program) {
+  if (program.find('/') != std::string::npos) return access(program.c_str(), X_OK) == 0;
+  std::stringstream path(std::getenv("PATH") ? std::getenv("PATH") : "");
+  for (std::string dir; std::getline(path, dir, ':');) {
+    if (!dir.empty() && access((fs::path(dir) / program).c_str(), X_OK) == 0) return true;
+  }
+  return false;
+}
+
+// A child process, stopped by its pid (SIGTERM, then SIGKILL) when it goes out of scope.
+class Child {
+ public:
+  Child(std::vector<std::string> argv, const std::map<std::string, std::string>& env, const fs::path& log) : name_(argv[0]) {
+    std::map<std::string, std::string> all;
+    for (char** e = environ; *e; ++e) {
+      const std::string kv = *e;
+      const auto eq = kv.find('=');
+      if (eq != std::string::npos) all[kv.substr(0, eq)] = kv.substr(eq + 1);
+    }
+    for (const auto& [k, v] : env) all[k] = v;
+    std::vector<std::string> env_text;
+    for (const auto& [k, v] : all) env_text.push_back(k + "=" + v);
+    std::vector<char*> envp, args;
+    for (auto& s : env_text) envp.push_back(s.data());
+    envp.push_back(nullptr);
+    for (auto& s : argv) args.push_back(s.data());
+    args.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    const int rc = posix_spawnp(&pid_, args[0], &actions, nullptr, args.data(), envp.data());
+    posix_spawn_file_actions_destroy(&actions);
+    if (rc != 0) throw std::runtime_error("cannot start " + name_ + ": " + std::strerror(rc));
+  }
+  ~Child() { Stop(); }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+
+  bool Running() {
+    if (pid_ <= 0) return false;
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) == pid_) pid_ = -1;
+    return pid_ > 0;
+  }
+  void Stop() {
+    if (!Running()) return;
+    kill(pid_, SIGTERM);
+    for (int i = 0; i < 100; ++i) {
+      std::this_thread::sleep_for(50ms);
+      if (!Running()) return;
+    }
+    kill(pid_, SIGKILL);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+  }
+
+ private:
+  std::string name_;
+  pid_t pid_ = -1;
+};
+
+// One roscore for this process (roscpp cannot switch masters), logging into a temporary ROS_HOME.
+struct Master {
+  TempDir home;
+  std::string uri;
+  std::unique_ptr<Child> roscore;
+  std::map<std::string, std::string> env;
+  std::string why_not;
+
+  Master() {
+    if (!combmap::viewer::ros1::Available()) {
+      why_not = "combmap was built without ROS 1";
+      return;
+    }
+    if (!OnPath("roscore")) {
+      why_not = "roscore is not installed (python3-roslaunch)";
+      return;
+    }
+    const int port = UnusedPort();
+    uri = "http://127.0.0.1:" + std::to_string(port);
+    env = {{"ROS_MASTER_URI", uri}, {"ROS_HOME", home.path().string()}, {"ROS_IP", "127.0.0.1"}};
+    roscore = std::make_unique<Child>(std::vector<std::string>{"roscore", "-p", std::to_string(port)}, env,
+                                      home.path() / "roscore.log");
+    std::string why;
+    for (int i = 0; i < 300 && !ros1::MasterReachable(uri, 0.2, &why); ++i) std::this_thread::sleep_for(50ms);
+    if (!ros1::MasterReachable(uri, 1, &why)) why_not = "roscore did not come up at " + uri + ": " + why;
+  }
+};
+
+Master& TheMaster() {
+  static Master m;
+  return m;
+}
+
+// The e2e map: 800 cells over the middle of the comb, every class.
+CombMap ShowMap() { return testing::LatticeMap(800, 40, {110, 60}, 5); }
+
+// Pixels of the screenshot whose colour is a class colour as RViz shades it: same hue direction,
+// brightness between 45 % and 110 % of the table's.
+int PixelsOfClass(const cv::Mat& shot, combmap::ObservationClass c) {
+  const Rgb rgb = ClassColour(c);
+  const cv::Vec3d ref(rgb.b, rgb.g, rgb.r);
+  const double ref_norm = cv::norm(ref);
+  int n = 0;
+  for (int y = 0; y < shot.rows; ++y) {
+    const cv::Vec3b* row = shot.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < shot.cols; ++x) {
+      const cv::Vec3d p(row[x][0], row[x][1], row[x][2]);
+      const double pn = cv::norm(p);
+      if (pn < 0.45 * ref_norm || pn > 1.1 * ref_norm + 10) continue;
+      if (p.dot(ref) / (pn * ref_norm) > 0.995) ++n;
+    }
+  }
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("viewer.rviz publishes the map live; a subscriber receives the whole MarkerArray") {
+  Master& master = TheMaster();
+  if (!master.why_not.empty()) {
+    MESSAGE("skipped: " << master.why_not);
+    return;
+  }
+  const CombMap map = testing::FixedMap();
+  TempDir dir;
+  std::ostringstream log;
+  auto* old = std::cerr.rdbuf(log.rdbuf());
+  StageRunner sink("viewer.rviz", "{bag: '', topic: /combmap/live, master_uri: '" + master.uri + "'}", {}, dir.path());
+  std::cerr.rdbuf(old);
+  CHECK(log.str().find("publishing markers live on /combmap/live") != std::string::npos);
+  sink.Process({0, MessageKey::kWholeScan}, std::map<std::string, Packet>{{"map", Packet::Make(map)}});
+  const auto received = ros1::WaitForMarkerArray(master.uri, "/combmap/live", 10);
+  REQUIRE(received.has_value());
+  CHECK(received->markers.size() == 1 + 2 * map.cells.size() + 1);
+  CHECK(received->frame_id == "hive");
+  sink.Close();
+}
+
+TEST_CASE("RViz with the shipped config shows the played bag: class colours on screen, full MarkerArray") {
+  Master& master = TheMaster();
+  if (!master.why_not.empty()) {
+    MESSAGE("skipped: " << master.why_not);
+    return;
+  }
+  for (const char* tool : {"rviz", "Xvfb", "import", "/usr/lib/rosbag/play"}) {
+    if (!OnPath(tool)) {
+      MESSAGE("skipped: " << tool << " is not installed (scripts/install-deps.sh installs rviz, xvfb, imagemagick, rosbag)");
+      return;
+    }
+  }
+  const fs::path config = fs::path(COMBMAP_SOURCE_DIR) / "config" / "combmap.rviz";
+  REQUIRE(fs::exists(config));
+  TempDir dir;
+  const CombMap map = ShowMap();
+  {
+    StageRunner sink("viewer.rviz", "{publish_live: false}", {}, dir.path());
+    sink.Process({0, MessageKey::kWholeScan}, std::map<std::string, Packet>{{"map", Packet::Make(map)}});
+    sink.Close();
+  }
+  int display = 90;
+  while (fs::exists("/tmp/.X11-unix/X" + std::to_string(display)) || fs::exists("/tmp/.X" + std::to_string(display) + "-lock"))
+    ++display;
+  const std::string d = ":" + std::to_string(display);
+  Child xvfb({"Xvfb", d, "-screen", "0", "1280x800x24", "-nolisten", "tcp"}, {}, dir.path() / "xvfb.log");
+  for (int i = 0; i < 100 && !fs::exists("/tmp/.X11-unix/X" + std::to_string(display)); ++i) std::this_thread::sleep_for(50ms);
+  auto env = master.env;
+  env["DISPLAY"] = d;
+  Child rviz({"rviz", "-d", config.string()}, env, dir.path() / "rviz.log");
+  Child play({"/usr/lib/rosbag/play", "--keep-alive", (dir.path() / "markers.bag").string()}, env, dir.path() / "play.log");
+
+  const auto received = ros1::WaitForMarkerArray(master.uri, "/combmap/markers", 20);
+  REQUIRE_MESSAGE(received.has_value(), "no MarkerArray on /combmap/markers from the played bag");
+  CHECK(received->markers.size() == 1 + 2 * map.cells.size() + 1);
+
+  // RViz on llvmpipe shows markers a few seconds after it starts: look until every class shows.
+  const fs::path shot = dir.path() / "rviz.png";
+  std::map<int, int> pixels;
+  int classes_seen = 0;
+  for (int attempt = 0; attempt < 30 && classes_seen < combmap::kNumObservationClasses; ++attempt) {
+    std::this_thread::sleep_for(1s);
+    REQUIRE_MESSAGE(rviz.Running(), "RViz exited; see " << (dir.path() / "rviz.log").string());
+    const std::string cmd = "import -display " + d + " -window root " + shot.string() + " 2>/dev/null";
+    if (std::system(cmd.c_str()) != 0) continue;
+    const cv::Mat img = cv::imread(shot.string(), cv::IMREAD_COLOR);
+    if (img.empty()) continue;
+    classes_seen = 0;
+    for (int k = 0; k < combmap::kNumObservationClasses; ++k) {
+      pixels[k] = PixelsOfClass(img, static_cast<combmap::ObservationClass>(k));
+      classes_seen += pixels[k] >= 200;
+    }
+  }
+  if (const char* keep = std::getenv("COMBMAP_KEEP_SCREENSHOT")) fs::copy_file(shot, keep, fs::copy_options::overwrite_existing);
+  for (int k = 0; k < combmap::kNumObservationClasses; ++k) {
+    CAPTURE(combmap::ToString(static_cast<combmap::ObservationClass>(k)));
+    CHECK(pixels[k] >= 200);
+  }
+  play.Stop();
+  rviz.Stop();
+  xvfb.Stop();
+}
