@@ -36,13 +36,13 @@ struct RegisterArgs {
   std::vector<std::string> plugin_path;
 };
 
+// An empty image when the file is missing or not an image (the caller reports it).
 Tile ReadTile(const std::string& file, int index, double scale_mm_per_px, const Eigen::Vector2d& position_mm) {
   Tile t;
   t.tile_index = index;
   t.scale_mm_per_px = scale_mm_per_px;
   t.camera_position_mm = position_mm;
-  t.image = cv::imread(file, cv::IMREAD_GRAYSCALE);
-  if (t.image.empty()) throw std::invalid_argument(file + ": cannot read the image (missing, or not an image)");
+  if (fs::is_regular_file(file)) t.image = cv::imread(file, cv::IMREAD_GRAYSCALE);
   return t;
 }
 
@@ -157,6 +157,12 @@ int Register(const RegisterArgs& args) {
   const double scale = args.scale_um_per_px / 1000.0;
   const Tile fixed = ReadTile(args.fixed, 0, scale, {0, 0});
   const Tile moving = ReadTile(args.moving, 1, scale, {args.prior_mm[0], args.prior_mm[1]});
+  for (const auto* t : {&fixed, &moving}) {
+    if (t->image.empty()) {
+      std::cerr << "error: " << (t == &fixed ? args.fixed : args.moving) << ": cannot read the image (missing, or not an image)\n";
+      return kExitInvalid;
+    }
+  }
 
   nlohmann::json out;
   out["method"] = args.method;
