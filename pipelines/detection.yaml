@@ -18,3 +18,4 @@ nodes:
 variants:
   detect:
     equalize_gaussian: {params: {contrast: equalize, denoise: gaussian}}
+    frcnn: {stage: detect_frcnn.onnx, params: {model: cell_frcnn_r18.yaml}}

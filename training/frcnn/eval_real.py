@@ -5,7 +5,7 @@ when its centre lies within one marked radius of a marked cell centre ("on the l
 right-and-open when that cell is open (dark interior; open/capped from the marked cells' mean
 interior grey, split by Otsu). Recall of the open cells is printed too.
 
-The images (~54 px cell spacing) are scaled to the simulated tiles' 67 um/px (~80 px spacing)
+The images (~54 px cell spacing) are scaled to the simulated tiles' 67 um/px (~79 px spacing)
 and cut into overlapping 1920 x 1080 windows, so the detector sees what it saw in training;
 each window goes through `combmap detect` (the C++ stage).
 
@@ -21,7 +21,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-SIM_SPACING_PX = 80.6  # 5.4 mm cell spacing at 0.067 mm/px
+SIM_SPACING_PX = 5.3 / 0.067  # the simulator's worker-cell spacing (5.3 mm) at 67 um/px
 
 
 def main():
