@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdlib>
 #include <filesystem>
 
@@ -31,21 +32,24 @@ int main(int argc, char** argv) {
              PictureOptions{}.px_per_mm, PictureOptions{}.max_image_px);
   fmt::print("stitching 90 tiles of 1920x1080 (downscaling as they arrive, then blending): {:.2f} s, mosaic {}x{}\n", mosaic_s,
              mosaic.image.cols, mosaic.image.rows);
-  fmt::print("{:<10} {:>12} {:>12} {:>12} {:>14}\n", "view", "draw [s]", "png [s]", "total [s]", "picture");
+  // Wall time depends on what else the machine runs; process CPU time (all threads) does not.
+  fmt::print("{:<10} {:>10} {:>12} {:>10} {:>12} {:>14}\n", "view", "draw [s]", "draw cpu [s]", "png [s]", "total [s]", "picture");
   for (View v : {View::kSpatial, View::kSemantic, View::kDebug}) {
-    double draw = 1e9, write = 1e9;
+    double draw = 1e9, write = 1e9, draw_cpu = 1e9;
     cv::Mat picture;
     for (int r = 0; r < repeats; ++r) {
       const auto a = Clock::now();
+      const std::clock_t cpu = std::clock();
       picture = Render(v, map, &mosaic, 8, PictureOptions{});
+      draw_cpu = std::min(draw_cpu, static_cast<double>(std::clock() - cpu) / CLOCKS_PER_SEC);
       const auto b = Clock::now();
       WritePng(dir / fmt::format("{}.png", ToString(v)), picture);
       const auto c = Clock::now();
       draw = std::min(draw, std::chrono::duration<double>(b - a).count());
       write = std::min(write, std::chrono::duration<double>(c - b).count());
     }
-    fmt::print("{:<10} {:>12.3f} {:>12.3f} {:>12.3f} {:>9}x{:<5}\n", ToString(v), draw, write, draw + write, picture.cols,
-               picture.rows);
+    fmt::print("{:<10} {:>10.3f} {:>12.3f} {:>10.3f} {:>12.3f} {:>9}x{:<5}\n", ToString(v), draw, draw_cpu, write, draw + write,
+               picture.cols, picture.rows);
   }
   std::filesystem::remove_all(dir);
   return 0;

@@ -41,24 +41,26 @@ cv::Mat RenderDebug(const CombMap& map, const ScanMosaic* mosaic, std::int64_t s
   }
   MapCanvas canvas(box, options, kWhite);
   if (have_mosaic) DrawMosaic(canvas, *mosaic);
-  cv::Mat& img = canvas.image();
   constexpr int s = MapCanvas::kShift;
   const double ppm = canvas.px_per_mm();
-  LabelPainter labels(FontScaleForHeight(0.45 * MedianRadius_mm(map) * ppm));
+  const double font_scale = FontScaleForHeight(0.45 * MedianRadius_mm(map) * ppm);
 
   int seen = 0;
-  for (const Cell& c : map.cells) {
-    const bool seen_now = c.last_seen_scan == scan_id;
-    seen += seen_now;
-    if (!canvas.Visible(c.position_mm, c.radius_mm)) continue;
-    const double r_px = c.radius_mm * ppm;
-    const int thickness = seen_now ? std::max(2, static_cast<int>(std::lround(0.2 * r_px))) : 1;
-    cv::circle(img, canvas.ToFixed(c.position_mm), canvas.ToFixedLength(c.radius_mm) - (thickness << s) / 2,
-               ClassColourBgr(c.summary.predicted_class), thickness, cv::LINE_AA, s);
-    if (2 * r_px >= options.label_min_cell_px) {
-      labels.Draw(img, std::to_string(c.observations), canvas.ToPx(c.position_mm), kWhite, kBlack);
+  for (const Cell& c : map.cells) seen += c.last_seen_scan == scan_id;
+  DrawInBands(canvas, [&](MapCanvas& band) {
+    cv::Mat& img = band.image();
+    LabelPainter labels(font_scale);
+    for (const Cell& c : map.cells) {
+      if (!band.Visible(c.position_mm, c.radius_mm)) continue;
+      const double r_px = c.radius_mm * ppm;
+      const int thickness = c.last_seen_scan == scan_id ? std::max(2, static_cast<int>(std::lround(0.2 * r_px))) : 1;
+      cv::circle(img, band.ToFixed(c.position_mm), band.ToFixedLength(c.radius_mm) - (thickness << s) / 2,
+                 ClassColourBgr(c.summary.predicted_class), thickness, cv::LINE_AA, s);
+      if (2 * r_px >= options.label_min_cell_px) {
+        labels.Draw(img, std::to_string(c.observations), band.ToPx(c.position_mm), kWhite, kBlack);
+      }
     }
-  }
+  });
 
   Legend legend;
   legend.title = MapTitle("debug view", map);

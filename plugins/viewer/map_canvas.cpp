@@ -84,6 +84,25 @@ bool MapCanvas::Visible(const Eigen::Vector2d& p_mm, double radius_mm) const {
   return px.x + r >= 0 && px.y + r >= 0 && px.x - r < image_.cols && px.y - r < image_.rows;
 }
 
+MapCanvas MapCanvas::Band(int y0, int y1) const {
+  MapCanvas band;
+  band.px_per_mm_ = px_per_mm_;
+  band.origin_mm_ = origin_mm_ + Eigen::Vector2d(0, y0 / px_per_mm_);
+  band.image_ = image_.rowRange(y0, y1);
+  return band;
+}
+
+void DrawInBands(MapCanvas& canvas, const std::function<void(MapCanvas& band)>& draw) {
+  const int rows = canvas.image().rows;
+  const int bands = std::clamp(rows / 64, 1, 4 * std::max(1, cv::getNumThreads()));
+  cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& r) {
+    for (int b = r.start; b < r.end; ++b) {
+      MapCanvas band = canvas.Band(rows * b / bands, rows * (b + 1) / bands);
+      draw(band);
+    }
+  });
+}
+
 LabelPainter::LabelPainter(double font_scale, int thickness) : font_scale_(font_scale), thickness_(thickness) {
   int baseline = 0;
   line_height_ = cv::getTextSize("0", cv::FONT_HERSHEY_SIMPLEX, font_scale_, thickness_, &baseline).height;

@@ -50,11 +50,20 @@ class MapCanvas {
   // False when a disc of radius_mm at p_mm lies wholly outside the picture.
   bool Visible(const Eigen::Vector2d& p_mm, double radius_mm) const;
 
+  // The same mapping restricted to image rows [y0, y1); shares the pixels.
+  MapCanvas Band(int y0, int y1) const;
+
  private:
-  double px_per_mm_;
-  Eigen::Vector2d origin_mm_;
+  MapCanvas() = default;
+  double px_per_mm_ = 1;
+  Eigen::Vector2d origin_mm_{0, 0};
   cv::Mat image_;
 };
+
+// Calls draw(band) for horizontal bands of the canvas in parallel (a map's cells are independent;
+// 20,000 of them are the benchmark). `draw` draws every cell that is Visible() in its band, with
+// its own LabelPainter: a band is drawn by one thread.
+void DrawInBands(MapCanvas& canvas, const std::function<void(MapCanvas& band)>& draw);
 
 // Text drawn centred on a point with a contrasting halo. Each distinct string is rasterised once
 // (a map has thousands of cells but few distinct labels: "LS 3", "E 1.2", "7").

@@ -10,7 +10,7 @@ namespace combmap::viewer {
 
 struct PictureOptions {
   double px_per_mm = 10;           // a 5.3 mm cell is 53 px across: room for its LS and E labels
-  int max_image_px = 6000;         // longest side of the map area; px_per_mm shrinks to fit
+  int max_image_px = 4500;         // longest side: a whole 420 mm side at 10 px/mm; larger maps get coarser
   double margin_mm = 4;            // around the cells (and the stitched scan)
   double forecast_after_days = 1;  // semantic view: cells unseen this long are marked as forecasts
   double label_min_cell_px = 28;   // per-cell text only where a cell is this wide or wider

@@ -44,7 +44,8 @@ void MosaicBuilder::Add(const Tile& tile) {
   const cv::Size small(std::max(1, static_cast<int>(std::lround(grey.cols * f))),
                        std::max(1, static_cast<int>(std::lround(grey.rows * f))));
   if (small == grey.size()) p.image = grey.clone();
-  else cv::resize(grey, p.image, small, 0, 0, f < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  // Area averaging only for strong reductions; down to half size bilinear is as smooth and ~10x faster.
+  else cv::resize(grey, p.image, small, 0, 0, f < 0.5 ? cv::INTER_AREA : cv::INTER_LINEAR);
   tiles_.push_back(std::move(p));
   scan_id_ = tile.scan_id;
 }

@@ -32,41 +32,43 @@ void Hatch(cv::Mat& img, cv::Point2d c, double r, const cv::Scalar& colour) {
 
 cv::Mat RenderSemantic(const CombMap& map, const PictureOptions& options) {
   MapCanvas canvas(ExtentOf(map), options, cv::Scalar(255, 255, 255));
-  cv::Mat& img = canvas.image();
   constexpr int s = MapCanvas::kShift;
   const double ppm = canvas.px_per_mm();
-  const double median_r_px = MedianRadius_mm(map) * ppm;
-  LabelPainter labels(FontScaleForHeight(0.26 * median_r_px));
+  const double font_scale = FontScaleForHeight(0.26 * MedianRadius_mm(map) * ppm);
 
-  for (const Cell& c : map.cells) {
-    if (!canvas.Visible(c.position_mm, c.radius_mm)) continue;
-    const cv::Point centre = canvas.ToFixed(c.position_mm);
-    const double r_px = c.radius_mm * ppm;
-    const Rgb fill = ClassColour(c.summary.predicted_class);
-    cv::circle(img, centre, canvas.ToFixedLength(kFill * c.radius_mm), ClassColourBgr(c.summary.predicted_class),
-               cv::FILLED, cv::LINE_AA, s);
-    // Edge ring: from the fill out to the cell radius.
-    const double ring_mm = (1 - kFill) * c.radius_mm;
-    cv::circle(img, centre, canvas.ToFixedLength(kFill * c.radius_mm + 0.5 * ring_mm), ClassColourBgr(c.last_observed_class),
-               std::max(1, static_cast<int>(std::lround(ring_mm * ppm))), cv::LINE_AA, s);
-    const double ls_days = std::max(0.0, map.time_days - c.last_observed_days);
-    const cv::Scalar ink = IsLight(fill) ? kBlack : kWhite;
-    if (ls_days >= options.forecast_after_days) Hatch(img, canvas.ToPx(c.position_mm), kFill * r_px, ink);
-    // Confidence: a black arc clockwise from the top, on the border between fill and edge.
-    const double confidence = std::clamp(static_cast<double>(c.summary.confidence), 0.0, 1.0);
-    if (confidence > 0) {
-      const int r_arc = canvas.ToFixedLength(kFill * c.radius_mm);
-      cv::ellipse(img, centre, cv::Size(r_arc, r_arc), -90, 0, 360 * confidence, kBlack,
-                  std::max(1, static_cast<int>(std::lround(0.1 * r_px))), cv::LINE_AA, s);
+  DrawInBands(canvas, [&](MapCanvas& band) {
+    cv::Mat& img = band.image();
+    LabelPainter labels(font_scale);
+    for (const Cell& c : map.cells) {
+      if (!band.Visible(c.position_mm, c.radius_mm)) continue;
+      const cv::Point centre = band.ToFixed(c.position_mm);
+      const double r_px = c.radius_mm * ppm;
+      const Rgb fill = ClassColour(c.summary.predicted_class);
+      cv::circle(img, centre, band.ToFixedLength(kFill * c.radius_mm), ClassColourBgr(c.summary.predicted_class),
+                 cv::FILLED, cv::LINE_AA, s);
+      // Edge ring: from the fill out to the cell radius.
+      const double ring_mm = (1 - kFill) * c.radius_mm;
+      cv::circle(img, centre, band.ToFixedLength(kFill * c.radius_mm + 0.5 * ring_mm), ClassColourBgr(c.last_observed_class),
+                 std::max(1, static_cast<int>(std::lround(ring_mm * ppm))), cv::LINE_AA, s);
+      const double ls_days = std::max(0.0, map.time_days - c.last_observed_days);
+      const cv::Scalar ink = IsLight(fill) ? kBlack : kWhite;
+      if (ls_days >= options.forecast_after_days) Hatch(img, band.ToPx(c.position_mm), kFill * r_px, ink);
+      // Confidence: a black arc clockwise from the top, on the border between fill and edge.
+      const double confidence = std::clamp(static_cast<double>(c.summary.confidence), 0.0, 1.0);
+      if (confidence > 0) {
+        const int r_arc = band.ToFixedLength(kFill * c.radius_mm);
+        cv::ellipse(img, centre, cv::Size(r_arc, r_arc), -90, 0, 360 * confidence, kBlack,
+                    std::max(1, static_cast<int>(std::lround(0.1 * r_px))), cv::LINE_AA, s);
+      }
+      if (2 * r_px >= options.label_min_cell_px && r_px > 0) {
+        const cv::Point2d p = band.ToPx(c.position_mm);
+        const double dy = 0.62 * labels.line_height() + 1;
+        const cv::Scalar halo = IsLight(fill) ? kWhite : kBlack;
+        labels.Draw(img, fmt::format("LS {}", static_cast<long long>(std::floor(ls_days))), p - cv::Point2d(0, dy), ink, halo);
+        labels.Draw(img, fmt::format("E {:.1f}", c.summary.entropy_nats), p + cv::Point2d(0, dy), ink, halo);
+      }
     }
-    if (2 * r_px >= options.label_min_cell_px && r_px > 0) {
-      const cv::Point2d p = canvas.ToPx(c.position_mm);
-      const double dy = 0.62 * labels.line_height() + 1;
-      const cv::Scalar halo = IsLight(fill) ? kWhite : kBlack;
-      labels.Draw(img, fmt::format("LS {}", static_cast<long long>(std::floor(ls_days))), p - cv::Point2d(0, dy), ink, halo);
-      labels.Draw(img, fmt::format("E {:.1f}", c.summary.entropy_nats), p + cv::Point2d(0, dy), ink, halo);
-    }
-  }
+  });
 
   Legend legend;
   legend.title = MapTitle("semantic map", map);

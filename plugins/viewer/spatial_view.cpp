@@ -24,46 +24,49 @@ void DrawCross(cv::Mat& img, cv::Point c, int half, const cv::Scalar& colour, in
 
 cv::Mat RenderSpatial(const CombMap& map, const PictureOptions& options) {
   MapCanvas canvas(ExtentOf(map), options, cv::Scalar(255, 255, 255));
-  cv::Mat& img = canvas.image();
   constexpr int s = MapCanvas::kShift;
 
   std::unordered_map<std::int64_t, std::size_t> index;
   index.reserve(map.cells.size());
   for (std::size_t i = 0; i < map.cells.size(); ++i) index[map.cells[i].id] = i;
-  for (const auto& [a, b] : map.edges) {
-    auto ia = index.find(a), ib = index.find(b);
-    if (ia == index.end() || ib == index.end()) continue;
-    cv::line(img, canvas.ToFixed(map.cells[ia->second].position_mm), canvas.ToFixed(map.cells[ib->second].position_mm),
-             kEdge, 1, cv::LINE_AA, s);
-  }
-
   const int dot = std::max(1 << s, canvas.ToFixedLength(0.15));
   const int cross = std::max(2 << s, canvas.ToFixedLength(0.45));
-  for (const Cell& c : map.cells) {
-    if (!canvas.Visible(c.position_mm, c.radius_mm)) continue;
-    const cv::Point centre = canvas.ToFixed(c.position_mm);
-    cv::circle(img, centre, canvas.ToFixedLength(c.radius_mm), kOutline, 1, cv::LINE_AA, s);
-  }
-  for (const Cell& c : map.cells) {
-    if (!canvas.Visible(c.position_mm, c.radius_mm)) continue;
-    const cv::Point centre = canvas.ToFixed(c.position_mm);
-    // 3 sigma along the covariance's principal axes; a cell measured once has none.
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(c.position_covariance_mm2);
-    const Eigen::Vector2d lambda = eig.eigenvalues().cwiseMax(0);
-    if (eig.info() == Eigen::Success && lambda.maxCoeff() > 0 && std::isfinite(lambda.maxCoeff())) {
-      const Eigen::Vector2d major = eig.eigenvectors().col(1);
-      const double angle_deg = std::atan2(major.y(), major.x()) * 180.0 / M_PI;
-      const cv::Size axes(std::max(1, canvas.ToFixedLength(3 * std::sqrt(lambda(1)))),
-                          std::max(1, canvas.ToFixedLength(3 * std::sqrt(lambda(0)))));
-      cv::ellipse(img, centre, axes, angle_deg, 0, 360, kEllipse, 1, cv::LINE_AA, s);
+
+  DrawInBands(canvas, [&](MapCanvas& band) {
+    cv::Mat& img = band.image();
+    for (const auto& [a, b] : map.edges) {
+      auto ia = index.find(a), ib = index.find(b);
+      if (ia == index.end() || ib == index.end()) continue;
+      const Cell& ca = map.cells[ia->second];
+      const Cell& cb = map.cells[ib->second];
+      if (!band.Visible(ca.position_mm, ca.radius_mm) && !band.Visible(cb.position_mm, cb.radius_mm)) continue;
+      cv::line(img, band.ToFixed(ca.position_mm), band.ToFixed(cb.position_mm), kEdge, 1, cv::LINE_AA, s);
     }
-    DrawCross(img, centre, cross, kEstimate, s);
-  }
-  // The raw measurements last, on top: they are the data everything else is estimated from.
-  for (const Cell& c : map.cells) {
-    if (!canvas.Visible(c.position_mm, c.radius_mm)) continue;
-    for (const auto& m : c.measured_positions_mm) cv::circle(img, canvas.ToFixed(m), dot, kMeasurement, cv::FILLED, cv::LINE_AA, s);
-  }
+    for (const Cell& c : map.cells) {
+      if (!band.Visible(c.position_mm, c.radius_mm)) continue;
+      cv::circle(img, band.ToFixed(c.position_mm), band.ToFixedLength(c.radius_mm), kOutline, 1, cv::LINE_AA, s);
+    }
+    for (const Cell& c : map.cells) {
+      if (!band.Visible(c.position_mm, c.radius_mm)) continue;
+      const cv::Point centre = band.ToFixed(c.position_mm);
+      // 3 sigma along the covariance's principal axes; a cell measured once has none.
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(c.position_covariance_mm2);
+      const Eigen::Vector2d lambda = eig.eigenvalues().cwiseMax(0);
+      if (eig.info() == Eigen::Success && lambda.maxCoeff() > 0 && std::isfinite(lambda.maxCoeff())) {
+        const Eigen::Vector2d major = eig.eigenvectors().col(1);
+        const double angle_deg = std::atan2(major.y(), major.x()) * 180.0 / M_PI;
+        const cv::Size axes(std::max(1, band.ToFixedLength(3 * std::sqrt(lambda(1)))),
+                            std::max(1, band.ToFixedLength(3 * std::sqrt(lambda(0)))));
+        cv::ellipse(img, centre, axes, angle_deg, 0, 360, kEllipse, 1, cv::LINE_AA, s);
+      }
+      DrawCross(img, centre, cross, kEstimate, s);
+    }
+    // The raw measurements last, on top: they are the data everything else is estimated from.
+    for (const Cell& c : map.cells) {
+      if (!band.Visible(c.position_mm, c.radius_mm + 1)) continue;
+      for (const auto& m : c.measured_positions_mm) cv::circle(img, band.ToFixed(m), dot, kMeasurement, cv::FILLED, cv::LINE_AA, s);
+    }
+  });
 
   Legend legend;
   legend.title = MapTitle("spatial map", map);
