@@ -100,6 +100,9 @@ TEST_CASE("filter_bayes.forecast reads the filter params and the confusion matri
   }
   CHECK(threw);
 
+  // A relative path is looked up like a model: the shipped classifier's matrix in models/.
+  CHECK_NOTHROW(combmap::testing::StageRunner("filter_bayes.forecast", "{confusion_matrix_path: cell_classifier_confusion.csv}"));
+
   combmap::testing::StageRunner runner("filter_bayes.forecast", "{forecast_days: 4, egg_days: 3}");
   const filter::CellFilter f{filter::FilterOptions{}};
   const auto out = runner.Process({5, combmap::MessageKey::kWholeScan}, {{"map", combmap::Packet::Make(ThreeCellMap(f))}});
