@@ -119,3 +119,47 @@ TEST_CASE("every shipped pipeline validates, variants included") {
   }
   CHECK(n >= 5);
 }
+
+TEST_CASE("combmap register finds the shift between two crops of one texture and refuses a missing image") {
+  // Two 400 x 300 crops of one smoothed random texture, the second 57 px right and 23 px down;
+  // the prior is off by (+8, -5) px, inside the default 1.3 mm window at 67 um/px.
+  combmap::testing::TempDir dir;
+  std::vector<unsigned char> texture(700 * 400);
+  unsigned state = 12345;
+  for (auto& v : texture) v = static_cast<unsigned char>((state = state * 1103515245u + 12345u) >> 24);
+  auto write_crop = [&](const std::filesystem::path& file, int x0, int y0) {
+    std::ofstream out(file, std::ios::binary);
+    out << "P5\n400 300\n255\n";
+    for (int y = y0; y < y0 + 300; ++y)
+      for (int x = x0; x < x0 + 400; ++x) {
+        // A 3 x 3 box blur keeps the correlation peak a few pixels wide, like a real image.
+        int sum = 0;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) sum += texture[(y + dy) * 700 + x + dx];
+        out.put(static_cast<char>(sum / 9));
+      }
+  };
+  write_crop(dir.path() / "a.pgm", 10, 10);
+  write_crop(dir.path() / "b.pgm", 67, 33);
+  const double s = 0.067;
+  const auto r = RunCli("register " + (dir.path() / "a.pgm").string() + " " + (dir.path() / "b.pgm").string() +
+                        " --method ncc --scale 67 --prior " + std::to_string((57 + 8) * s) + "," + std::to_string((23 - 5) * s) +
+                        " --overlay " + (dir.path() / "aligned.png").string());
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  const auto number_after = [&](const std::string& key, int index) {
+    auto at = r.output.find("\"" + key + "\"");
+    REQUIRE(at != std::string::npos);
+    at = r.output.find('[', at);
+    for (int i = 0; i < index; ++i) at = r.output.find(',', at + 1);
+    return std::stod(r.output.substr(at + 1));
+  };
+  CHECK(number_after("translation_px", 0) == doctest::Approx(-8).epsilon(0.05));
+  CHECK(number_after("translation_px", 1) == doctest::Approx(5).epsilon(0.05));
+  CHECK(r.output.find("\"rejected\": false") != std::string::npos);
+  CHECK(std::filesystem::exists(dir.path() / "aligned.png"));
+  const auto missing = RunCli("register " + (dir.path() / "nope.png").string() + " " + (dir.path() / "b.pgm").string() +
+                              " --scale 67 --prior 1,2");
+  CHECK(missing.exit_code == 2);
+  CHECK(missing.output.find("nope.png: cannot read the image") != std::string::npos);
+}
