@@ -5,4 +5,7 @@ if(COMBMAP_BUILD_TESTS)
   add_dependencies(combmap_bench_runtime combmap_plugin_testing)
 endif()
 add_executable(combmap_bench_detectors detector_bench.cpp)
-target_link_libraries(combmap_bench_detectors PRIVATE combmap_detect_cht_objects combmap::sim fmt::fmt)
+target_link_libraries(combmap_bench_detectors PRIVATE combmap_detect_cht_objects combmap_detect_yolo_objects opencv_imgcodecs
+                      combmap::sim fmt::fmt)
+# the PyTorch timing scripts it spawns live in the source tree
+target_compile_definitions(combmap_bench_detectors PRIVATE COMBMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

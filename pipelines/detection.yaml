@@ -19,3 +19,5 @@ variants:
   detect:
     equalize_gaussian: {params: {contrast: equalize, denoise: gaussian}}
     frcnn: {stage: detect_frcnn.onnx, params: {model: cell_frcnn_r18.yaml}}
+    # docs/detectors.md; OpenCV DNN already uses both cores for one tile
+    yolo: {stage: detect_yolo.onnx, concurrency: 1, params: {model: cell_yolo.onnx, confidence_threshold: 0.05}}
