@@ -131,7 +131,7 @@ cv::Mat ExportOutput(cv::dnn::Net& net, const cv::Mat& blob, const std::string& 
       throw std::runtime_error(fmt::format("detect_yolo: '{}' has {} classes (output rows of {} = 5 + nc), num_classes = {} expected",
                                            model, m.size[2] - 5, m.size[2], o.num_classes));
     }
-    return cv::Mat(m.size[1], m.size[2], CV_32F, const_cast<float*>(m.ptr<float>()));
+    return m.reshape(1, {m.size[1], m.size[2]});  // shares (and keeps alive) the forward's buffer
   }
   throw std::runtime_error(fmt::format(
       "detect_yolo: '{}' outputs {}, not the YOLOv5 export layout [1, N, 5 + nc] (nc = {}): export with ultralytics' export.py",
