@@ -48,6 +48,7 @@ int Render(const RenderArgs& args) {
     throw std::invalid_argument(fmt::format("--view {}: use spatial, semantic, debug or all", args.view));
   }
 
+  if (!fs::exists(args.map)) throw std::runtime_error(fmt::format("map '{}': no such file or directory", args.map));
   const fs::path snapshot = FindMapSnapshot(args.map, args.at_days);
   const CombMap map = ReadMapFile(snapshot);
   viewer::ScanMosaic mosaic;
@@ -74,7 +75,8 @@ void AddRenderCommand(CLI::App& app, Command* run) {
   cmd->add_option("map", args->map, "a map file (.cmap) or a run's map history directory")->required();
   cmd->add_option("--at", args->at_days, "history: the map as it was at this day (the newest snapshot not after it)");
   cmd->add_option("--out", args->out, "directory for <view>.png (default: pictures)");
-  cmd->add_option("--view", args->view, "spatial, semantic, debug or all (default: all)");
+  cmd->add_option("--view", args->view, "spatial, semantic, debug or all (default: all)")
+      ->check(CLI::IsMember({"spatial", "semantic", "debug", "all"}));
   cmd->add_option("--mosaic", args->mosaic,
                   "debug view: a stitched scan saved by viewer.pictures (mosaic.png, with mosaic.json beside it)");
   cmd->add_option("--scan", args->scan, "debug view: the scan whose sightings are marked (default: the mosaic's or the latest)");

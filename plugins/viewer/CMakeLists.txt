@@ -19,6 +19,10 @@ combmap_add_plugin(viewer
   LIBRARIES ${viewer_libraries}
   TESTS pictures_test.cpp rviz_test.cpp)
 
+if(TARGET combmap_test_plugin_viewer)
+  # The `combmap render` test runs the CLI (built in apps/, after the plugins).
+  set_property(TEST plugin.viewer APPEND PROPERTY ENVIRONMENT "COMBMAP_CLI=$<TARGET_FILE:combmap>")
+endif()
 if(COMBMAP_BUILD_TESTS)
   # roscore, Xvfb and RViz: its own executable, since roscpp allows one master per process.
   add_executable(combmap_test_viewer_rviz rviz_live_test.cpp)

@@ -33,9 +33,9 @@ int main(int argc, char** argv) {
   fmt::print("stitching 90 tiles of 1920x1080 (downscaling as they arrive, then blending): {:.2f} s, mosaic {}x{}\n", mosaic_s,
              mosaic.image.cols, mosaic.image.rows);
   // Wall time depends on what else the machine runs; process CPU time (all threads) does not.
-  fmt::print("{:<10} {:>10} {:>12} {:>10} {:>12} {:>14}\n", "view", "draw [s]", "draw cpu [s]", "png [s]", "total [s]", "picture");
+  fmt::print("{:<10} {:>10} {:>12} {:>10} {:>11} {:>10} {:>14}\n", "view", "draw [s]", "draw cpu [s]", "png [s]", "png cpu [s]", "total [s]", "picture");
   for (View v : {View::kSpatial, View::kSemantic, View::kDebug}) {
-    double draw = 1e9, write = 1e9, draw_cpu = 1e9;
+    double draw = 1e9, write = 1e9, draw_cpu = 1e9, write_cpu = 1e9;
     cv::Mat picture;
     for (int r = 0; r < repeats; ++r) {
       const auto a = Clock::now();
@@ -43,13 +43,15 @@ int main(int argc, char** argv) {
       picture = Render(v, map, &mosaic, 8, PictureOptions{});
       draw_cpu = std::min(draw_cpu, static_cast<double>(std::clock() - cpu) / CLOCKS_PER_SEC);
       const auto b = Clock::now();
+      const std::clock_t cpu_png = std::clock();
       WritePng(dir / fmt::format("{}.png", ToString(v)), picture);
+      write_cpu = std::min(write_cpu, static_cast<double>(std::clock() - cpu_png) / CLOCKS_PER_SEC);
       const auto c = Clock::now();
       draw = std::min(draw, std::chrono::duration<double>(b - a).count());
       write = std::min(write, std::chrono::duration<double>(c - b).count());
     }
-    fmt::print("{:<10} {:>10.3f} {:>12.3f} {:>10.3f} {:>12.3f} {:>9}x{:<5}\n", ToString(v), draw, draw_cpu, write, draw + write,
-               picture.cols, picture.rows);
+    fmt::print("{:<10} {:>10.3f} {:>12.3f} {:>10.3f} {:>11.3f} {:>10.3f} {:>9}x{:<5}\n", ToString(v), draw, draw_cpu, write,
+               write_cpu, draw + write, picture.cols, picture.rows);
   }
   std::filesystem::remove_all(dir);
   return 0;

@@ -5,11 +5,14 @@
 
 #include <Eigen/Eigenvalues>
 #include <cstdlib>
+#include <fstream>
+#include <sys/wait.h>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "class_colours.hpp"
+#include "combmap/map_io.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "map_canvas.hpp"
 #include "map_pictures.hpp"
@@ -354,4 +357,44 @@ TEST_CASE("viewer.pictures conforms") {
   };
   spec.make_empty_input = [] { return combmap::testing::InputSet{{"map", {Packet::Make(CombMap{})}}}; };
   COMBMAP_CHECK_CONFORMANCE(spec);
+}
+
+TEST_CASE("combmap render draws the history's snapshot at --at and names what it drew") {
+  const char* cli = std::getenv("COMBMAP_CLI");
+  if (!cli || !fs::exists(cli)) {
+    MESSAGE("skipped: COMBMAP_CLI does not name a built combmap (ctest sets it)");
+    return;
+  }
+  TempDir dir;
+  CombMap early = testing::FixedMap(), late = testing::FixedMap();
+  late.time_days += 1;
+  late.scans += 1;
+  late.cells.pop_back();
+  combmap::WriteMapFile(dir.path() / "map" / "scan_000009.cmap", early);
+  combmap::WriteMapFile(dir.path() / "map" / "scan_000010.cmap", late);
+  combmap::WriteMapFile(dir.path() / "map" / "latest.cmap", late);
+  const fs::path out = dir.path() / "pics", log = dir.path() / "render.log";
+  auto run = [&](const std::string& args) {
+    return std::system((std::string(cli) + " render " + args + " > " + log.string() + " 2>&1").c_str());
+  };
+  REQUIRE(run((dir.path() / "map").string() + " --at 13.0 --view semantic --out " + out.string()) == 0);
+  const cv::Mat written = cv::imread((out / "semantic.png").string());
+  CHECK(cv::norm(written, RenderSemantic(early, PictureOptions{}), cv::NORM_INF) == 0);
+  CHECK_FALSE(fs::exists(out / "spatial.png"));
+  std::ifstream text(log);
+  const std::string said((std::istreambuf_iterator<char>(text)), std::istreambuf_iterator<char>());
+  CHECK(said.find("scan_000009.cmap") != std::string::npos);
+  // The latest by default, every view, and picture parameters through --set.
+  REQUIRE(run((dir.path() / "map").string() + " --out " + out.string() + " --set px_per_mm=4") == 0);
+  for (const char* v : {"spatial", "semantic", "debug"}) CHECK(fs::exists(out / (std::string(v) + ".png")));
+  PictureOptions coarse;
+  coarse.px_per_mm = 4;
+  CHECK(cv::norm(cv::imread((out / "spatial.png").string()), RenderSpatial(late, coarse), cv::NORM_INF) == 0);
+  // Bad input: a missing map, a bad parameter, an unknown view.
+  CHECK(WEXITSTATUS(run((dir.path() / "nowhere").string())) == 1);
+  std::ifstream text2(log);
+  const std::string said2((std::istreambuf_iterator<char>(text2)), std::istreambuf_iterator<char>());
+  CHECK(said2.find("nowhere") != std::string::npos);
+  CHECK(WEXITSTATUS(run((dir.path() / "map").string() + " --set px_per_mm=0")) == 2);
+  CHECK(WEXITSTATUS(run((dir.path() / "map").string() + " --view pretty")) == 2);
 }
