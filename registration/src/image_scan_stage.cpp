@@ -28,18 +28,18 @@ void ImageScanStage::ReportPairs(const std::vector<ScanRegistration::Pair>& pair
   auto& m = *context_.metrics;
   for (const auto& p : pairs) {
     ++pairs_;
+    at_edge_ += p.result.at_window_edge;
     if (!p.result.valid) {
       ++invalid_;
       continue;
     }
-    at_edge_ += p.result.at_window_edge;
     score_sum_ += p.result.score;
     correction_sum_mm_ += p.result.translation_mm.norm();
   }
   const double valid = static_cast<double>(pairs_ - invalid_);
   m.Set("pairs", static_cast<double>(pairs_), "count", "neighbour pairs registered");
   m.Set("pairs_invalid", static_cast<double>(invalid_), "count", "pairs without a registration (no overlap, below min score / votes)");
-  m.Set("pairs_at_window_edge", static_cast<double>(at_edge_), "count", "valid pairs whose best shift lies on the search window's border");
+  m.Set("pairs_at_window_edge", static_cast<double>(at_edge_), "count", "pairs whose best shift lies on the search window's border (invalid by default)");
   if (valid > 0) {
     m.Set("mean_score", score_sum_ / valid, "", "mean NCC peak or SIFT votes of the valid pairs");
     m.Set("mean_correction_mm", correction_sum_mm_ / valid, "mm", "mean length of the translation applied to the odometry");
