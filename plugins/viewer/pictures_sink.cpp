@@ -42,7 +42,9 @@ MapPictures::MapPictures(const Options& options, const StageContext& context)
 }
 
 void MapPictures::Process(const Inputs& in, Outputs&) {
-  if (const Tile* tile = in.Get(kTile); tile && debug_) {
+  // Tiles come one per key, or all at once with the scan's map (a map stage that registers a
+  // whole scan before it emits anything).
+  for (const Tile* tile : debug_ ? in.All(kTile) : std::vector<const Tile*>{}) {
     if (tiles_.scan_id() && *tiles_.scan_id() != tile->scan_id) tiles_.Clear();
     tiles_.Add(*tile);
   }
@@ -54,7 +56,7 @@ void MapPictures::Process(const Inputs& in, Outputs&) {
     mosaic_ = tiles_.scan_id() == latest_scan_ ? tiles_.Build(options_.picture.max_image_px) : ScanMosaic{};
     if (options_.save_mosaic && !mosaic_.empty()) WriteMosaic(context_.output_dir / options_.dir / "mosaic.png", mosaic_);
   }
-  if (options_.write == "each_scan") Draw(*map, latest_scan_, fmt::format("_scan_{:06d}", map->scans));
+  if (options_.write == "each_scan") Draw(*map, latest_scan_, fmt::format("_scan_{:06d}", latest_scan_));
 }
 
 void MapPictures::EndOfStream(Outputs&) {

@@ -305,7 +305,7 @@ TEST_CASE("viewer.pictures draws every view after each scan, with the stitched t
   }
   sink.EndOfStream();
   sink.Close();
-  for (const char* scans : {"000009", "000010"}) {
+  for (const char* scans : {"000008", "000009"}) {  // the scan ids, as the map history names them
     for (const char* view : {"spatial", "semantic", "debug"}) {
       const fs::path file = dir.path() / "pictures" / (std::string(view) + "_scan_" + scans + ".png");
       CAPTURE(file.string());
@@ -316,6 +316,18 @@ TEST_CASE("viewer.pictures draws every view after each scan, with the stitched t
   CHECK(mosaic.scan_id == 9);
   CHECK(mosaic.tiles == 6);
   CHECK(sink.metrics().Snapshot().at("pictures").value == 6);
+}
+
+TEST_CASE("viewer.pictures stitches tiles that arrive together with the scan's map") {
+  TempDir dir;
+  const CombMap map = testing::FixedMap();
+  StageRunner sink("viewer.pictures", "{views: [debug], px_per_mm: 6}", {}, dir.path());
+  std::vector<Packet> tiles;
+  for (const Tile& t : testing::TilesOver(map, 3, 2, {13, 11}, {10, 8}, 8)) tiles.push_back(Packet::Make(t));
+  sink.Process({8, MessageKey::kWholeScan},
+               std::map<std::string, std::vector<Packet>>{{"map", {Packet::Make(map)}}, {"tile", tiles}});
+  sink.Close();
+  CHECK(ReadMosaic(dir.path() / "pictures" / "mosaic.png").tiles == 6);
 }
 
 TEST_CASE("viewer.pictures with write: end draws the last map once") {
