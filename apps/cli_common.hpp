@@ -55,8 +55,13 @@ void AddRunCommands(CLI::App& app, Command* run);
 void AddInspectCommand(CLI::App& app, Command* run);
 void AddFilterCommands(CLI::App& app, Command* run);
 void AddEvalCommands(CLI::App& app, Command* run);
+void AddEvalRegistrationCommand(CLI::App& app, Command* run);  // needs AddEvalCommands first
+void AddEvalClassificationCommand(CLI::App& app, Command* run);  // needs AddEvalCommands first
 void AddDetectCommand(CLI::App& app, Command* run);
+void AddRegisterCommand(CLI::App& app, Command* run);
 void AddRecordingCommands(CLI::App& app, Command* run);
 void AddDatasetCommands(CLI::App& app, Command* run);
+void AddRenderCommand(CLI::App& app, Command* run);
+void AddMapCommands(CLI::App& app, Command* run);
 
 }  // namespace combmap::cli

@@ -15,9 +15,14 @@ int main(int argc, char** argv) {
   combmap::cli::AddInspectCommand(app, &run);
   combmap::cli::AddFilterCommands(app, &run);
   combmap::cli::AddEvalCommands(app, &run);
+  combmap::cli::AddEvalRegistrationCommand(app, &run);
+  combmap::cli::AddEvalClassificationCommand(app, &run);
   combmap::cli::AddDetectCommand(app, &run);
+  combmap::cli::AddRegisterCommand(app, &run);
   combmap::cli::AddRecordingCommands(app, &run);
   combmap::cli::AddDatasetCommands(app, &run);
+  combmap::cli::AddRenderCommand(app, &run);
+  combmap::cli::AddMapCommands(app, &run);
   auto* version = app.add_subcommand("version", "print the version, the plugin ABI and the plugin search path");
   version->callback([&] {
     run = [] {

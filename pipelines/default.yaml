@@ -1,22 +1,62 @@
-# The default pipeline: runs with no data at hand. Two simulated days of side 0 (two scans a
-# day, 90 tiles a scan) through the example dark-spot detector, counting open cells per tile.
-# Detectors, registration and the map replace the example stages as their issues land.
+# The default pipeline (the README's first command): the whole method on simulated scans, no
+# data needed. A 3 x 2-tile patch of comb side 0 (about 200 x 110 mm, ~700 cells) is scanned
+# twice a day for 5 days with realistic bad odometry (the 2023 profile, offsets up to ~8 mm) and
+# bees on 30 % of the comb. Every tile: YOLO detection, cell descriptors and content classes;
+# the first 5 scans build the initial map, every later tile is registered to it (weighted
+# visual criterion) and merged, with the Bayes filter on every cell. Outputs in out/default/:
+# the map after every scan (map/), colony counts (colony_counts.csv/.png), pictures of the map
+# (pictures/), RViz markers (markers.bag) and the map's score against the simulator's truth
+# (map_metrics.txt). `combmap compare pipelines/default.yaml --variants base,cht,spatial`
+# swaps the detector or the registration criterion on the same scans.
 version: 1
-description: simulated comb, open-cell counts per tile
+description: simulated comb patch, 5 days, full method -> semantic map, counts, pictures
 max_in_flight: 8
 nodes:
   - id: gantry
     stage: gantry.sim
-    params: {side: 0, season_days: 2, scans_per_day: 2, bee_coverage: 0.3, seed: 1}
-  - id: spots
-    stage: example.dark_spots
+    params: {side: 0, season_days: 5, scans_per_day: 2, bee_coverage: 0.3, seed: 1,
+             scan_region_side0_mm: [110, 55, 310, 165]}
+  - id: detect
+    stage: detect_yolo.onnx
     inputs: {tile: gantry/tile}
     concurrency: 2
-    params: {threshold: 60, min_radius_mm: 1.2, max_radius_mm: 3.5}
+    params: {model: cell_yolo.onnx}
+  - id: describe
+    stage: describe_cells.xresnet
+    inputs: {tile: gantry/tile, detections: detect/detections}
+    concurrency: 2
+    params: {model: cell_descriptor.onnx}
+  - id: classify
+    stage: classify.xresnet
+    inputs: {tile: gantry/tile, detections: detect/detections}
+    concurrency: 2
+    params: {model: cell_classifier.onnx}
+  - id: map
+    stage: map.update
+    inputs: {tile: gantry/tile, detections: detect/detections,
+             descriptors: describe/descriptors, classes: classify/classes}
+    params: {initial_scans: 5, update_criterion: weighted_visual,
+             confusion_matrix_path: cell_classifier_confusion.csv}
   - id: counts
-    stage: example.count_csv
-    inputs: {detections: spots/detections}
-    params: {file: open_cell_counts.csv}
+    stage: map.counts
+    inputs: {map: map/map, forecast: map/forecast}
+    params: {comb_width_mm: 200, comb_height_mm: 110}
+  - id: pictures
+    stage: viewer.pictures
+    inputs: {map: map/map, tile: map/tile}
+    params: {write: end}
+  - id: rviz
+    stage: viewer.rviz
+    inputs: {map: map/map}
+    params: {bag: markers.bag, publish_live: false}
+  - id: score
+    stage: eval.map
+    inputs: {tile: gantry/tile, map: map/map}
 variants:
-  spots:
-    strict: {params: {threshold: 45, min_radius_mm: 1.6, max_radius_mm: 3.2}}
+  detect:
+    cht: {stage: detect_cht.hough, params: {contrast: clahe, denoise: bilateral}}
+    frcnn: {stage: detect_frcnn.onnx, params: {model: cell_frcnn_r18.yaml}}
+  map:
+    spatial: {params: {initial_criterion: spatial, update_criterion: spatial,
+                       confusion_matrix_path: cell_classifier_confusion.csv}}
+    visual: {params: {update_criterion: visual, confusion_matrix_path: cell_classifier_confusion.csv}}

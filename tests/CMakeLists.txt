@@ -7,7 +7,9 @@ add_executable(combmap_test_framework
   framework/validation_test.cpp
   framework/plugin_loading_test.cpp
   framework/runtime_test.cpp
-  framework/cli_test.cpp)
+  framework/cli_test.cpp
+  framework/map_io_test.cpp
+  framework/resume_test.cpp)
 target_link_libraries(combmap_test_framework PRIVATE combmap::testkit)
 target_compile_definitions(combmap_test_framework PRIVATE
   COMBMAP_FIXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"

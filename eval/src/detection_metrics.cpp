@@ -1,6 +1,8 @@
 #include "combmap/eval/detection_metrics.hpp"
 
 #include <fmt/format.h>
+
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -172,20 +174,34 @@ CocoGroundTruth ReadCocoGroundTruth(const std::string& path) {
 std::vector<DetectedBox> ReadCocoResults(const std::string& path, const CocoGroundTruth& gt) {
   const auto j = ReadJson(path);
   if (!j.is_array()) throw std::runtime_error(path + ": a COCO results file is a JSON list of detections");
+  // Results name their image by file (what `combmap detect` writes: the path it was given) or by
+  // id. A file name is matched exactly, else by its last component when that is unique; it wins
+  // over image_id, which only numbers the images of the run that wrote the results.
   std::map<std::string, std::int64_t> by_file;
-  for (const auto& [id, f] : gt.image_files) by_file[f] = id;
+  std::map<std::string, std::vector<std::int64_t>> by_basename;
+  for (const auto& [id, f] : gt.image_files) {
+    by_file[f] = id;
+    by_basename[std::filesystem::path(f).filename().string()].push_back(id);
+  }
   std::vector<DetectedBox> out;
   for (std::size_t i = 0; i < j.size(); ++i) {
     const auto where = fmt::format("{}: [{}]", path, i);
     try {
       DetectedBox d;
-      if (j[i].contains("image_id")) {
-        d.image_id = j[i].at("image_id").get<std::int64_t>();
-      } else {
+      if (j[i].contains("file_name")) {
         const auto f = j[i].at("file_name").get<std::string>();
         auto it = by_file.find(f);
-        if (it == by_file.end()) throw std::runtime_error(where + ": file_name '" + f + "' is not in the ground truth");
-        d.image_id = it->second;
+        const auto& same_name = by_basename[std::filesystem::path(f).filename().string()];
+        if (it != by_file.end()) {
+          d.image_id = it->second;
+        } else if (same_name.size() == 1) {
+          d.image_id = same_name.front();
+        } else {
+          throw std::runtime_error(where + ": file_name '" + f + "' is " +
+                                   (same_name.empty() ? "not in the ground truth" : "ambiguous in the ground truth"));
+        }
+      } else {
+        d.image_id = j[i].at("image_id").get<std::int64_t>();
       }
       d.category_id = j[i].at("category_id").get<int>();
       d.box = ReadBox(j[i].at("bbox"), where);

@@ -57,18 +57,21 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
   m.map_cells = static_cast<std::int64_t>(map.cells.size());
   const double search = std::max(3.0, options.match_distance_mm);
   const Grid grid(truth, search);
-  // 1. The map's global offset: median of each map cell's offset to its nearest true cell.
+  // 1. The map's global offset: median of each map cell's offset to its nearest true cell (near
+  //    the prior offset when one is given).
+  const Eigen::Vector2d prior = options.prior_offset_mm.value_or(Eigen::Vector2d::Zero());
   std::vector<double> dx, dy;
   for (const Cell& c : map.cells) {
+    const Eigen::Vector2d p = c.position_mm - prior;
     double best = search;
     Eigen::Vector2d d{0, 0};
-    grid.ForNear(c.position_mm, [&](int i) {
-      const double dist = (c.position_mm - truth[i].centre_mm).norm();
-      if (dist < best) best = dist, d = c.position_mm - truth[i].centre_mm;
+    grid.ForNear(p, [&](int i) {
+      const double dist = (p - truth[i].centre_mm).norm();
+      if (dist < best) best = dist, d = p - truth[i].centre_mm;
     });
     if (best < search) dx.push_back(d.x()), dy.push_back(d.y());
   }
-  m.map_offset_mm = {Quantile(dx, 0.5), Quantile(dy, 0.5)};
+  m.map_offset_mm = prior + Eigen::Vector2d(Quantile(dx, 0.5), Quantile(dy, 0.5));
   // 2. One-to-one matching, closest pairs first.
   struct Pair {
     double d;

@@ -1,6 +1,9 @@
 // Detection metrics on hand-made cases with known answers.
 #include <doctest/doctest.h>
 
+#include <filesystem>
+#include <fstream>
+
 #include "combmap/eval/detection_metrics.hpp"
 
 using namespace combmap::eval;
@@ -74,4 +77,22 @@ TEST_CASE("a class without ground truth has no AP") {
   const auto m = EvaluateDetections({}, {D(1, 0, 0, 0.9)}, {{1, "cell"}});
   CHECK_FALSE(m[0].ap.has_value());
   CHECK(m[0].false_positives == 1);
+}
+
+TEST_CASE("results name their image by file: exact path, or a unique last component, wins over image_id") {
+  const auto dir = std::filesystem::temp_directory_path() / "combmap_coco_file_names";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "gt.json") << R"({"images": [{"id": 7, "file_name": "images/test/s0_t1.png", "width": 100, "height": 100},
+                                                   {"id": 9, "file_name": "images/test/s0_t2.png", "width": 100, "height": 100}],
+    "annotations": [{"id": 1, "image_id": 9, "category_id": 1, "bbox": [10, 10, 20, 20], "area": 400, "iscrowd": 0}],
+    "categories": [{"id": 1, "name": "fully_visible"}, {"id": 2, "name": "partially_occluded"}]})";
+  // `combmap detect` numbers the images it was given (0) and writes the path it was given.
+  std::ofstream(dir / "res.json") << R"([{"image_id": 0, "file_name": "/data/tiles/s0_t2.png", "category_id": 1, "bbox": [10, 10, 20, 20], "score": 0.9}])";
+  const auto gt = combmap::eval::ReadCocoGroundTruth((dir / "gt.json").string());
+  const auto res = combmap::eval::ReadCocoResults((dir / "res.json").string(), gt);
+  REQUIRE(res.size() == 1);
+  CHECK(res[0].image_id == 9);
+  std::ofstream(dir / "bad.json") << R"([{"file_name": "s0_t5.png", "category_id": 1, "bbox": [1, 1, 2, 2], "score": 0.9}])";
+  CHECK_THROWS_WITH(combmap::eval::ReadCocoResults((dir / "bad.json").string(), gt), doctest::Contains("'s0_t5.png' is not in the ground truth"));
+  std::filesystem::remove_all(dir);
 }

@@ -276,6 +276,7 @@ void ApplyVariant(PipelineSpec* spec, const std::string& variant, Diagnostics* d
                                               v.name, v.node_id));
       continue;
     }
+    if (node->written_stage.empty()) node->written_stage = node->stage;
     if (!v.stage.empty()) node->stage = v.stage;
     node->stage_where = v.where;
     node->params.clear();
@@ -327,7 +328,10 @@ void ValidatePipeline(const PipelineSpec& spec, const PluginRegistry& registry, 
                guess.empty() ? "" : "did you mean '" + guess + "'?");
     } else if (!v.stage.empty() || v.params) {
       const auto* base = spec.FindNode(v.node_id);
-      const std::string stage = !v.stage.empty() ? v.stage : (base ? base->stage : "");
+      // A variant without a stage of its own applies to the stage as written, even when the
+      // variant in use replaced it.
+      const std::string stage =
+          !v.stage.empty() ? v.stage : (base ? (base->written_stage.empty() ? base->stage : base->written_stage) : "");
       if (const auto* f = registry.Find(stage)) {
         std::vector<ParamSource> params;
         if (v.params) params.push_back({v.params, file});

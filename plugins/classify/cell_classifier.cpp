@@ -64,18 +64,14 @@ CellClassifier::CellClassifier(const std::filesystem::path& onnx_path) : path_(o
   if (!std::filesystem::exists(onnx_path))
     throw std::runtime_error(fmt::format("classifier model {} not found", onnx_path.string()));
   card_ = ReadModelCard(SidecarPath(onnx_path));
-  try {
-    net_ = cv::dnn::readNetFromONNX(onnx_path.string());
-  } catch (const cv::Exception& e) {
-    throw std::runtime_error(fmt::format("{}: OpenCV cannot read the ONNX model: {}", onnx_path.string(), e.what()));
-  }
-  if (net_.empty()) throw std::runtime_error(fmt::format("{}: OpenCV read an empty network", onnx_path.string()));
+  nets_ = std::make_unique<OnnxNetPool>(onnx_path, "classify");
   // One dummy crop: the net must take the sidecar's input size and give 7 classes.
   const std::vector<cv::Mat> probe{cv::Mat(card_.input_size_px, card_.input_size_px, CV_8UC1, cv::Scalar(0))};
   cv::Mat out;
   try {
-    net_.setInput(cv::dnn::blobFromImages(probe, 1.0 / 255.0));
-    out = net_.forward();
+    auto net = nets_->Borrow();
+    net->setInput(cv::dnn::blobFromImages(probe, 1.0 / 255.0));
+    out = net->forward();
   } catch (const cv::Exception& e) {
     throw std::runtime_error(fmt::format("{}: the net does not take [N, 1, {}, {}] input (input_size_px of {}): {}",
                                          onnx_path.string(), card_.input_size_px, card_.input_size_px,
@@ -97,19 +93,19 @@ std::vector<cv::Mat> CellClassifier::CropDetections(const cv::Mat& image, const 
   return crops;
 }
 
-std::vector<ClassProbabilities> CellClassifier::Forward(const std::vector<cv::Mat>& crops, std::size_t begin,
-                                                        std::size_t end) {
+std::vector<ClassProbabilities> CellClassifier::Forward(cv::dnn::Net& net, const std::vector<cv::Mat>& crops,
+                                                        std::size_t begin, std::size_t end) const {
   const std::vector<cv::Mat> batch(crops.begin() + begin, crops.begin() + end);
   // (v / 255 - mean) / std == (v - 255 mean) * 1 / (255 std): blobFromImages subtracts, then scales.
-  net_.setInput(cv::dnn::blobFromImages(batch, 1.0 / (255.0 * card_.std), cv::Size(), cv::Scalar::all(255.0 * card_.mean)));
-  const cv::Mat out = net_.forward();
+  net.setInput(cv::dnn::blobFromImages(batch, 1.0 / (255.0 * card_.std), cv::Size(), cv::Scalar::all(255.0 * card_.mean)));
+  const cv::Mat out = net.forward();
   std::vector<ClassProbabilities> result(end - begin);
   for (std::size_t i = 0; i < result.size(); ++i)
     for (int k = 0; k < kNumObservationClasses; ++k) result[i][k] = out.at<float>(static_cast<int>(i), k);
   return result;
 }
 
-std::vector<ClassProbabilities> CellClassifier::Classify(const std::vector<cv::Mat>& crops, int batch_size) {
+std::vector<ClassProbabilities> CellClassifier::Classify(const std::vector<cv::Mat>& crops, int batch_size) const {
   if (batch_size < 1) throw std::invalid_argument("classify: batch_size must be >= 1");
   for (std::size_t i = 0; i < crops.size(); ++i) {
     const auto& c = crops[i];
@@ -119,8 +115,10 @@ std::vector<ClassProbabilities> CellClassifier::Classify(const std::vector<cv::M
   }
   std::vector<ClassProbabilities> all;
   all.reserve(crops.size());
+  if (crops.empty()) return all;
+  auto net = nets_->Borrow();
   for (std::size_t b = 0; b < crops.size(); b += batch_size) {
-    auto part = Forward(crops, b, std::min(crops.size(), b + batch_size));
+    auto part = Forward(*net, crops, b, std::min(crops.size(), b + batch_size));
     all.insert(all.end(), part.begin(), part.end());
   }
   return all;

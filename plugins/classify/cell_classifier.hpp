@@ -10,6 +10,9 @@
 //   std::vector<combmap::ClassProbabilities> p = net.Classify(crops, /*batch_size=*/64);
 
 #include <filesystem>
+#include <memory>
+
+#include "combmap/onnx_net_pool.hpp"
 #include <string>
 #include <vector>
 
@@ -49,14 +52,16 @@ class CellClassifier {
                                       double scale_mm_per_px, double crop_mm) const;
 
   // Softmax per crop (CV_8UC1, input_size_px square), in order, batch_size crops per forward.
-  std::vector<ClassProbabilities> Classify(const std::vector<cv::Mat>& crops, int batch_size);
+  // Thread-safe: concurrent calls each borrow a network of their own.
+  std::vector<ClassProbabilities> Classify(const std::vector<cv::Mat>& crops, int batch_size) const;
 
  private:
-  std::vector<ClassProbabilities> Forward(const std::vector<cv::Mat>& crops, std::size_t begin, std::size_t end);
+  std::vector<ClassProbabilities> Forward(cv::dnn::Net& net, const std::vector<cv::Mat>& crops, std::size_t begin,
+                                          std::size_t end) const;
 
   std::filesystem::path path_;
   ModelCard card_;
-  cv::dnn::Net net_;
+  std::unique_ptr<OnnxNetPool> nets_;  // one network per concurrent caller
 };
 
 }  // namespace combmap::classify

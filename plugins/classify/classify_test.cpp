@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "cell_classifier.hpp"
 #include "combmap/sim/datasets.hpp"
@@ -138,6 +139,20 @@ TEST_CASE("classify.xresnet emits one softmax per detection, in the detections' 
     }
     CHECK(sum == doctest::Approx(1.0).epsilon(1e-4));
   }
+}
+
+TEST_CASE("concurrent calls (a stage with concurrency 2) give the results of serial ones") {
+  // cv::dnn::Net is not safe for concurrent forward passes; each call borrows its own network.
+  CellClassifier net(kTestData / "tiny7.onnx");
+  std::vector<cv::Mat> crops;
+  for (int i = 0; i < 48; ++i)
+    crops.emplace_back(net.card().input_size_px, net.card().input_size_px, CV_8UC1, cv::Scalar(3 * i));
+  const auto serial = net.Classify(crops, 16);
+  std::vector<std::vector<combmap::ClassProbabilities>> parallel(4);
+  std::vector<std::thread> threads;
+  for (auto& p : parallel) threads.emplace_back([&] { for (int r = 0; r < 5; ++r) p = net.Classify(crops, 16); });
+  for (auto& t : threads) t.join();
+  for (const auto& p : parallel) CHECK(p == serial);
 }
 
 TEST_CASE("classify.xresnet names a missing model in its error") {

@@ -53,51 +53,9 @@ cv::Mat CropAround(const cv::Mat& image, const Eigen::Vector2d& centre_px, doubl
   return out;
 }
 
-// OpenCV's Net is not safe for concurrent forward passes: each caller borrows one.
-class CellDescriptorNet::Pool {
- public:
-  explicit Pool(const std::filesystem::path& file) : file_(file) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) throw std::runtime_error(fmt::format("describe_cells: cannot read model file '{}'", file.string()));
-    bytes_.assign(std::istreambuf_iterator<char>(in), {});
-    GiveBack(Make());  // a corrupt file fails here, at construction
-  }
-  cv::dnn::Net Make() const {
-    try {
-      cv::dnn::Net net = cv::dnn::readNetFromONNX(bytes_.data(), bytes_.size());
-      if (net.empty()) throw std::runtime_error("no network");
-      return net;
-    } catch (const std::exception& e) {
-      throw std::runtime_error(fmt::format(
-          "describe_cells: '{}' is not an ONNX model OpenCV DNN can load (export at opset 12): {}", file_.string(), e.what()));
-    }
-  }
-  cv::dnn::Net Borrow() {
-    {
-      std::lock_guard lock(mutex_);
-      if (!free_.empty()) {
-        cv::dnn::Net net = free_.back();
-        free_.pop_back();
-        return net;
-      }
-    }
-    return Make();
-  }
-  void GiveBack(cv::dnn::Net net) {
-    std::lock_guard lock(mutex_);
-    free_.push_back(std::move(net));
-  }
-
- private:
-  std::filesystem::path file_;
-  std::vector<char> bytes_;
-  std::mutex mutex_;
-  std::vector<cv::dnn::Net> free_;
-};
-
 CellDescriptorNet::CellDescriptorNet(const std::filesystem::path& model, double crop_mm, int batch_size)
     : model_(model), info_(ReadDescriptorModelInfo(model)), crop_mm_(crop_mm > 0 ? crop_mm : info_.crop_mm),
-      batch_size_(std::max(1, batch_size)), pool_(std::make_unique<Pool>(model)) {}
+      batch_size_(std::max(1, batch_size)), pool_(std::make_unique<OnnxNetPool>(model, "describe_cells")) {}
 
 CellDescriptorNet::~CellDescriptorNet() = default;
 
@@ -116,8 +74,9 @@ std::vector<Descriptor> CellDescriptorNet::Describe(const cv::Mat& image, const 
 
 std::vector<Descriptor> CellDescriptorNet::DescribeCrops(const std::vector<cv::Mat>& crops) const {
   std::vector<Descriptor> out(crops.size());
-  cv::dnn::Net net = pool_->Borrow();
-  try {
+  auto lease = pool_->Borrow();
+  cv::dnn::Net& net = *lease;
+  {
     for (std::size_t start = 0; start < crops.size(); start += batch_size_) {
       const std::size_t n = std::min<std::size_t>(batch_size_, crops.size() - start);
       const int shape[4] = {static_cast<int>(n), 1, info_.input_px, info_.input_px};
@@ -152,11 +111,7 @@ std::vector<Descriptor> CellDescriptorNet::DescribeCrops(const std::vector<cv::M
         for (float& x : d) x *= inv;
       }
     }
-  } catch (...) {
-    pool_->GiveBack(net);
-    throw;
   }
-  pool_->GiveBack(net);
   return out;
 }
 

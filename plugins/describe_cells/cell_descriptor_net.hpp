@@ -15,6 +15,8 @@
 #include <filesystem>
 #include <memory>
 #include <mutex>
+
+#include "combmap/onnx_net_pool.hpp"
 #include <opencv2/core.hpp>
 #include <opencv2/dnn.hpp>
 #include <vector>
@@ -52,12 +54,11 @@ class CellDescriptorNet {
   std::vector<Descriptor> DescribeCrops(const std::vector<cv::Mat>& crops) const;
 
  private:
-  class Pool;
   std::filesystem::path model_;
   DescriptorModelInfo info_;
   double crop_mm_;
   int batch_size_;
-  std::unique_ptr<Pool> pool_;
+  std::unique_ptr<OnnxNetPool> pool_;  // one network per concurrent caller
 };
 
 }  // namespace combmap::describe_cells

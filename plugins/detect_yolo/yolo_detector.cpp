@@ -65,48 +65,6 @@ std::vector<Window> PlanWindows(cv::Size image, cv::Size input, int overlap_px) 
   return windows;
 }
 
-// Networks made from one model file. OpenCV's Net is not safe for concurrent forward passes, so
-// every caller borrows one (a new one is made when all are busy) and gives it back.
-class YoloCellDetector::NetPool {
- public:
-  explicit NetPool(const std::filesystem::path& file) : file_(file) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) throw std::runtime_error(fmt::format("detect_yolo: cannot read model file '{}'", file.string()));
-    bytes_.assign(std::istreambuf_iterator<char>(in), {});
-  }
-  cv::dnn::Net Make() const {
-    try {
-      cv::dnn::Net net = cv::dnn::readNetFromONNX(bytes_.data(), bytes_.size());
-      if (net.empty()) throw std::runtime_error("no network");
-      return net;
-    } catch (const cv::Exception& e) {
-      throw std::runtime_error(
-          fmt::format("detect_yolo: '{}' is not an ONNX model OpenCV DNN can load (export at opset 12): {}", file_.string(), e.what()));
-    }
-  }
-  cv::dnn::Net Borrow() {
-    {
-      std::lock_guard lock(mutex_);
-      if (!free_.empty()) {
-        cv::dnn::Net net = free_.back();
-        free_.pop_back();
-        return net;
-      }
-    }
-    return Make();
-  }
-  void GiveBack(cv::dnn::Net net) {
-    std::lock_guard lock(mutex_);
-    free_.push_back(std::move(net));
-  }
-
- private:
-  std::filesystem::path file_;
-  std::vector<char> bytes_;
-  std::mutex mutex_;
-  std::vector<cv::dnn::Net> free_;
-};
-
 namespace {
 
 // The output in YOLOv5 export layout, [1, N, 5 + nc], as N rows; throws naming the model if not.
@@ -141,11 +99,11 @@ cv::Mat ExportOutput(cv::dnn::Net& net, const cv::Mat& blob, const std::string& 
 }  // namespace
 
 YoloCellDetector::YoloCellDetector(const std::filesystem::path& model_file, const YoloOptions& options)
-    : model_file_(model_file), options_(options), nets_(std::make_unique<NetPool>(model_file)) {
+    : model_file_(model_file), options_(options), nets_(std::make_unique<OnnxNetPool>(model_file, "detect_yolo")) {
   // Load and run once now, so a wrong model fails when the pipeline is built, not on a tile.
-  cv::dnn::Net net = nets_->Make();
+  auto net = nets_->Borrow();
   const cv::Mat blob(std::vector<int>{1, 3, options_.input_height_px, options_.input_width_px}, CV_32F, cv::Scalar(0.5));
-  const cv::Mat rows = ExportOutput(net, blob, model_file_.string(), options_);
+  const cv::Mat rows = ExportOutput(*net, blob, model_file_.string(), options_);
   // Three anchors at strides 8, 16, 32 (or 8..64 for a P6 model): N says the size it was made for.
   const auto cells = [&](std::initializer_list<int> strides) {
     int n = 0;
@@ -158,7 +116,6 @@ YoloCellDetector::YoloCellDetector(const std::filesystem::path& model_file, cons
         "input_height_px to the size it was exported at (--imgsz H W)",
         model_file_.string(), rows.rows, options_.input_width_px, options_.input_height_px));
   }
-  nets_->GiveBack(net);
 }
 
 YoloCellDetector::~YoloCellDetector() = default;
@@ -224,14 +181,10 @@ std::vector<Detection> YoloCellDetector::Detect(const cv::Mat& image, double sca
                              ? static_cast<int>(std::ceil(options_.window_overlap_mm / options_.working_scale_mm_per_px))
                              : 0;
   std::vector<Detection> found;
-  cv::dnn::Net net = nets_->Borrow();
-  try {
-    for (const Window& w : PlanWindows(resampled.size(), input, overlap_px)) DetectWindow(net, resampled, w, factor, found);
-  } catch (...) {
-    nets_->GiveBack(net);
-    throw;
+  {
+    auto net = nets_->Borrow();
+    for (const Window& w : PlanWindows(resampled.size(), input, overlap_px)) DetectWindow(*net, resampled, w, factor, found);
   }
-  nets_->GiveBack(net);
   std::vector<Detection> kept;
   for (int i : NonMaximumSuppression(found, options_.nms_iou)) kept.push_back(found[i]);
   return kept;

@@ -27,6 +27,7 @@
 #include <opencv2/dnn.hpp>
 
 #include "combmap/detection.hpp"
+#include "combmap/onnx_net_pool.hpp"
 #include "combmap/stage.hpp"
 
 namespace combmap::detect_yolo {
@@ -80,12 +81,11 @@ class YoloCellDetector {
   const YoloOptions& options() const { return options_; }
 
  private:
-  class NetPool;
   void DetectWindow(cv::dnn::Net& net, const cv::Mat& resampled, const Window& w, double factor,
                     std::vector<Detection>& found) const;
   std::filesystem::path model_file_;
   YoloOptions options_;
-  std::unique_ptr<NetPool> nets_;
+  std::unique_ptr<OnnxNetPool> nets_;  // one network per concurrent caller
 };
 
 class YoloDetector final : public Stage {

@@ -25,6 +25,8 @@ void MapEval::Process(const Inputs& in, Outputs& out) {
     if (!tile->ground_truth)
       throw std::invalid_argument(fmt::format("{} has no ground truth: eval.map needs simulated tiles (gantry.sim)",
                                               in.key().ToString()));
+    // The map is anchored at the odometry of the first scan's first tile (docs/map.md).
+    if (!first_tile_error_mm_) first_tile_error_mm_ = tile->camera_position_mm - tile->ground_truth->true_camera_position_mm;
     for (const CellTruth& c : tile->ground_truth->cells) {
       auto& t = truth_[c.cell_id];
       t.cell_id = c.cell_id;
@@ -39,6 +41,7 @@ void MapEval::Process(const Inputs& in, Outputs& out) {
     eval::MapMetricsOptions o;
     o.match_distance_mm = options_.match_distance_mm;
     o.recent_days = options_.recent_days;
+    o.prior_offset_mm = first_tile_error_mm_;
     last_map_scan_ = map->last_scan_id;
     rows_.push_back(eval::EvaluateMap(*map, TruthNow(map->last_scan_id), o));
     std::ofstream csv(context_.output_dir / "map_metrics.csv");

@@ -11,6 +11,7 @@
 //     inputs: {tile: gantry/tile, map: map/map}
 
 #include <map>
+#include <optional>
 #include <vector>
 
 #include "combmap/eval/map_metrics.hpp"
@@ -46,6 +47,7 @@ class MapEval final : public Stage {
   std::map<std::int64_t, std::int64_t> last_scan_in_view_;
   std::vector<eval::MapMetrics> rows_;
   std::int64_t last_map_scan_ = -1;
+  std::optional<Eigen::Vector2d> first_tile_error_mm_;  // odometry - truth of the first tile seen
 };
 
 }  // namespace combmap::eval_stages

@@ -73,6 +73,17 @@ CellPoint PointOf(const Cell& c, std::int64_t id, bool with_descriptor) {
   return p;
 }
 
+// Algorithm 1 takes its translation from one cell pair; the least-squares translation over all
+// its correspondences (their mean offset) is less noisy. `fixed_at(id)` and `moving_at(i)` give
+// the positions the registration saw.
+template <class FixedAt, class MovingAt>
+void RefineTranslation(Correspondences& r, FixedAt fixed_at, MovingAt moving_at) {
+  if (r.pairs.empty()) return;
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (const Correspondence& p : r.pairs) sum += fixed_at(p.fixed_id) - moving_at(p.moving_index);
+  r.translation_mm = sum / static_cast<double>(r.pairs.size());
+}
+
 // Union-find over member indices.
 struct DisjointSets {
   explicit DisjointSets(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
@@ -276,6 +287,9 @@ TileOutcome MapBuilder::AddTile(const TileCells& tile) {
   auto options = update_registration_;
   options.seed = SeedFor(options_.registration.seed, tile.key);
   out.registration = registration::RegisterCells(index, PointsOf(tile, Eigen::Vector2d::Zero()), options);
+  RefineTranslation(
+      out.registration, [&](std::int64_t c) { return map_.cells[c].position_mm; },
+      [&](int i) { return tile.centres_mm[i]; });
   out.registration.moving = tile.key;
   out.registration.fixed = MessageKey{-1, 0};
   if (out.registration.rejected) {
@@ -359,7 +373,9 @@ void MapBuilder::BuildInitialMap(std::vector<std::pair<MessageKey, Eigen::Vector
         if (tiles[b]->size() == 0) continue;
         auto options = initial_registration_;
         options.seed = SeedFor(options_.registration.seed, tiles[b]->key, a + 1);
-        const Correspondences r = registration::RegisterCells(fixed, PointsOf(*tiles[b], Eigen::Vector2d::Zero()), options);
+        Correspondences r = registration::RegisterCells(fixed, PointsOf(*tiles[b], Eigen::Vector2d::Zero()), options);
+        RefineTranslation(
+            r, [&](std::int64_t i) { return tiles[a]->centres_mm[i]; }, [&](int i) { return tiles[b]->centres_mm[i]; });
         ++diagnostics_.initial_pairs;
         if (r.rejected || r.pairs.empty()) {
           ++diagnostics_.initial_pairs_rejected;
@@ -428,7 +444,9 @@ void MapBuilder::BuildInitialMap(std::vector<std::pair<MessageKey, Eigen::Vector
       for (std::size_t c = 0; c < tm.cells.size(); ++c) moving.push_back(PointOf(tm.cells[c], static_cast<std::int64_t>(c), visual));
       auto options = initial_registration_;
       options.seed = SeedFor(options_.registration.seed, tm.positions.empty() ? MessageKey{} : tm.positions.front().first);
-      const Correspondences r = registration::RegisterCells(index, moving, options);
+      Correspondences r = registration::RegisterCells(index, moving, options);
+      RefineTranslation(
+          r, [&](std::int64_t c) { return merged[c].position_mm; }, [&](int c) { return tm.cells[c].position_mm; });
       if (r.rejected) {
         ++diagnostics_.initial_tile_maps_rejected;
       } else {

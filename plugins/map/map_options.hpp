@@ -3,6 +3,8 @@
 // scans update it, and the filter that keeps each cell's belief. One struct, shared by the
 // map.update stage and the tools that rebuild or inspect maps.
 
+#include <fmt/format.h>
+
 #include <string>
 #include <string_view>
 #include <utility>
@@ -17,6 +19,8 @@ struct MapOptions {
   int initial_scans = 5;                 // N_initial: scans that build M_0 (METHOD §4)
   std::string initial_criterion = "visual";
   std::string update_criterion = "weighted_visual";
+  double min_radius_mm = 1.5;            // detections outside [min, max] radius are not cells
+  double max_radius_mm = 4.0;
   double cluster_distance_mm = 1.3;      // detections this close form one cell (L_threshold)
   double nms_iou = 0.3;                  // cells overlapping more are merged, the better-seen kept
   double descriptor_memory = 0.9;        // d <- m d + (1 - m) d_new
@@ -34,6 +38,8 @@ struct MapOptions {
       Param().OneOf({"spatial", "visual"}).Doc("criterion for the image pairs of the initial map"));
     v("update_criterion", update_criterion,
       Param().OneOf({"spatial", "visual", "weighted_visual"}).Doc("criterion for tile-to-map registration"));
+    v("min_radius_mm", min_radius_mm, Param().Unit("mm").Min(0).Max(20).Doc("detections with a smaller radius are ignored"));
+    v("max_radius_mm", max_radius_mm, Param().Unit("mm").Above(0).Max(50).Doc("detections with a larger radius are ignored (a bee, two cells)"));
     v("cluster_distance_mm", cluster_distance_mm,
       Param().Unit("mm").Above(0).Max(10).Doc("initial map: detections this close are one cell"));
     v("nms_iou", nms_iou, Param().Min(0).Max(1).Doc("map cells overlapping more are merged"));
@@ -54,6 +60,8 @@ struct MapOptions {
   }
   bool IsValid(std::string* error) const {
     *error = CheckOutputName("history_dir", history_dir);
+    if (error->empty() && min_radius_mm >= max_radius_mm)
+      *error = fmt::format("min_radius_mm = {} must be < max_radius_mm = {}", min_radius_mm, max_radius_mm);
     return error->empty() && filter.IsValid(error);
   }
 };

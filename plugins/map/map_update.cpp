@@ -111,22 +111,26 @@ void MapUpdate::Process(const Inputs& in, Outputs& out) {
   cells.time_days = tile->time_days;
   cells.odometry_position_mm = tile->camera_position_mm;
   cells.footprint_mm = Eigen::Vector2d(tile->image.cols, tile->image.rows) * tile->scale_mm_per_px;
-  for (const Detection& d : detections->cells) {
+  if (descriptors && descriptors->descriptors.size() != detections->cells.size())
+    throw std::invalid_argument(fmt::format("{}: {} descriptors for {} detections", in.key().ToString(),
+                                            descriptors->descriptors.size(), detections->cells.size()));
+  if (classes && classes->probabilities.size() != detections->cells.size())
+    throw std::invalid_argument(fmt::format("{}: {} class vectors for {} detections", in.key().ToString(),
+                                            classes->probabilities.size(), detections->cells.size()));
+  std::int64_t ignored = 0;
+  for (std::size_t i = 0; i < detections->cells.size(); ++i) {
+    const Detection& d = detections->cells[i];
+    const double r_mm = d.radius_px * tile->scale_mm_per_px;
+    if (r_mm < options_.min_radius_mm || r_mm > options_.max_radius_mm) {
+      ++ignored;
+      continue;
+    }
     cells.centres_mm.push_back(tile->PixelToHive_mm(d.centre_px));
-    cells.radii_mm.push_back(d.radius_px * tile->scale_mm_per_px);
+    cells.radii_mm.push_back(r_mm);
+    if (descriptors) cells.descriptors.push_back(descriptors->descriptors[i]);
+    if (classes) cells.probabilities.push_back(classes->probabilities[i]);
   }
-  if (descriptors) {
-    if (descriptors->descriptors.size() != detections->cells.size())
-      throw std::invalid_argument(fmt::format("{}: {} descriptors for {} detections", in.key().ToString(),
-                                              descriptors->descriptors.size(), detections->cells.size()));
-    cells.descriptors = descriptors->descriptors;
-  }
-  if (classes) {
-    if (classes->probabilities.size() != detections->cells.size())
-      throw std::invalid_argument(fmt::format("{}: {} class vectors for {} detections", in.key().ToString(),
-                                              classes->probabilities.size(), detections->cells.size()));
-    cells.probabilities = classes->probabilities;
-  }
+  if (ignored) context_.metrics->Add("detections_ignored", static_cast<double>(ignored), "count");
   const TileOutcome outcome = builder_->AddTile(cells);
   if (outcome.buffered) {
     if (!initial_tiles_.empty() && initial_tiles_.front()->scan_id != tile->scan_id) initial_tiles_.clear();

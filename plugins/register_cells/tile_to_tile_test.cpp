@@ -65,7 +65,10 @@ CellDescriptors IdDescriptors(const Tile& tile, const Detections& d, std::uint64
     std::normal_distribution<float> n;
     combmap::Descriptor x;
     float s = 0;
-    for (float& v : x) s += (v = n(cell) + 0.3f * n(view)) * v;
+    for (float& v : x) {
+      v = n(cell) + 0.3f * n(view);
+      s += v * v;
+    }
     for (float& v : x) v /= std::sqrt(s);
     out.descriptors.push_back(x);
   }

@@ -2,6 +2,8 @@
 // line, and validation reports every error at once before anything runs.
 #include <doctest/doctest.h>
 
+#include <fstream>
+
 #include "test_util.hpp"
 
 using combmap::test::Fixture;
@@ -129,4 +131,23 @@ TEST_CASE("the effective pipeline has every parameter with its value") {
   CHECK(eff["nodes"][0]["params"]["scans"].as<int>() == 3);
   CHECK(eff["nodes"][0]["params"]["tiles"].as<int>() == 5);
   CHECK(eff["nodes"][1]["params"]["sleep_ms"].as<double>() == 0.0);
+}
+
+TEST_CASE("with a stage-replacing variant in use, the node's other variants are still checked against its own stage") {
+  combmap::testing::TempDir dir;
+  const auto file = dir.path() / "variants.yaml";
+  std::ofstream(file) << "version: 1\nnodes:\n"
+                         "  - id: gantry\n    stage: gantry.sim\n    params: {side: 0, season_days: 1}\n"
+                         "  - id: detect\n    stage: example.dark_spots\n    inputs: {tile: gantry/tile}\n"
+                         "variants:\n  detect:\n"
+                         "    strict: {params: {threshold: 45}}\n"
+                         "    hough: {stage: detect_cht.hough, params: {contrast: equalize}}\n";
+  for (const std::string variant : {"strict", "hough"}) {
+    combmap::Diagnostics d;
+    auto spec = combmap::ParsePipelineFile(file, &d);
+    combmap::ApplyVariant(&spec, variant, &d);
+    combmap::ValidatePipeline(spec, TestRegistry(), &d);
+    INFO(variant, ": ", d.ToString());
+    CHECK(d.empty());
+  }
 }

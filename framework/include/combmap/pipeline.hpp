@@ -46,6 +46,7 @@ struct NodeSpec {
   std::map<std::string, SourceLocation> input_locations;  // of the input port names
   int concurrency = 1;
   std::string variant;  // the variant in use, empty for the node as written
+  std::string written_stage;  // the stage as written, once a variant replaced it
   SourceLocation where, stage_where, concurrency_where;
 };
 

@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,10 @@ struct TrueCellState {
 struct MapMetricsOptions {
   double match_distance_mm = 1.3;  // a map cell within this of a true cell (after alignment) is it
   double recent_days = 2;          // "observed within the last 2 days"
+  // The map frame's offset from the hive frame where known (the odometry error of the tile the
+  // map is anchored to): on a lattice a nearest-cell estimate alone is ambiguous beyond half a
+  // cell pitch. The median offset of pairs near this prior then refines it.
+  std::optional<Eigen::Vector2d> prior_offset_mm;
 };
 
 struct MapMetrics {

@@ -1,0 +1,54 @@
+# A simulated week of one full comb side (side 0: 90 tiles a scan, 2 scans a day, 2023 odometry,
+# bees on 30 % of the comb): the run the map's targets are measured on (docs/map.md, issue 7).
+# About 1,260 tiles; on a 2-core machine it takes a while — progress is shown, and
+# `combmap run pipelines/week.yaml --resume` continues it after an interruption.
+version: 1
+description: a simulated week of one full comb side, full method, scored against the truth
+max_in_flight: 8
+nodes:
+  - id: gantry
+    stage: gantry.sim
+    params: {side: 0, season_days: 7, scans_per_day: 2, bee_coverage: 0.3, seed: 7}
+  - id: detect
+    stage: detect_yolo.onnx
+    inputs: {tile: gantry/tile}
+    concurrency: 2
+    params: {model: cell_yolo.onnx}
+  - id: describe
+    stage: describe_cells.xresnet
+    inputs: {tile: gantry/tile, detections: detect/detections}
+    concurrency: 2
+    params: {model: cell_descriptor.onnx}
+  - id: classify
+    stage: classify.xresnet
+    inputs: {tile: gantry/tile, detections: detect/detections}
+    concurrency: 2
+    params: {model: cell_classifier.onnx}
+  - id: map
+    stage: map.update
+    inputs: {tile: gantry/tile, detections: detect/detections,
+             descriptors: describe/descriptors, classes: classify/classes}
+    params: {initial_scans: 5, update_criterion: weighted_visual,
+             confusion_matrix_path: cell_classifier_confusion.csv}
+  - id: counts
+    stage: map.counts
+    inputs: {map: map/map, forecast: map/forecast}
+  - id: pictures
+    stage: viewer.pictures
+    inputs: {map: map/map, tile: map/tile}
+    params: {write: end}
+  - id: rviz
+    stage: viewer.rviz
+    inputs: {map: map/map}
+    params: {bag: markers.bag, publish_live: false}
+  - id: score
+    stage: eval.map
+    inputs: {tile: gantry/tile, map: map/map}
+variants:
+  detect:
+    cht: {stage: detect_cht.hough, params: {contrast: clahe, denoise: bilateral}}
+    frcnn: {stage: detect_frcnn.onnx, params: {model: cell_frcnn_r18.yaml}}
+  map:
+    spatial: {params: {initial_criterion: spatial, update_criterion: spatial,
+                       confusion_matrix_path: cell_classifier_confusion.csv}}
+    visual: {params: {update_criterion: visual, confusion_matrix_path: cell_classifier_confusion.csv}}

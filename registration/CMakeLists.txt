@@ -1,0 +1,21 @@
+# combmap::registration — image registration (NCC, SIFT), global least squares over tile
+# positions, and cell-detection-based registration (Algorithm 1). Sources are globbed so that
+# several methods can be added side by side; tests are registration/tests/*_test.cpp.
+file(GLOB combmap_registration_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+if(NOT combmap_registration_sources)
+  return()
+endif()
+add_library(combmap_registration SHARED ${combmap_registration_sources})
+add_library(combmap::registration ALIAS combmap_registration)
+target_include_directories(combmap_registration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(combmap_registration PUBLIC combmap::framework opencv_imgproc opencv_features2d
+  PRIVATE fmt::fmt)
+
+if(COMBMAP_BUILD_TESTS)
+  file(GLOB combmap_registration_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
+  if(combmap_registration_tests)
+    add_executable(combmap_test_registration ${combmap_registration_tests} ${CMAKE_SOURCE_DIR}/tests/framework/main_test.cpp)
+    target_link_libraries(combmap_test_registration PRIVATE combmap::registration combmap::sim doctest::doctest)
+    add_test(NAME registration COMMAND combmap_test_registration WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  endif()
+endif()
