@@ -19,3 +19,11 @@ if(COMBMAP_BUILD_TESTS)
     add_test(NAME registration COMMAND combmap_test_registration WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   endif()
 endif()
+
+# Checks shared by the tests of the image-registration scan stages (header only).
+if(COMBMAP_BUILD_TESTS)
+  add_library(combmap_registration_testing INTERFACE)
+  add_library(combmap::registration_testing ALIAS combmap_registration_testing)
+  target_include_directories(combmap_registration_testing INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/testing/include)
+  target_link_libraries(combmap_registration_testing INTERFACE combmap::testkit combmap::sim doctest::doctest)
+endif()

@@ -27,6 +27,7 @@
 #include "class_colours.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "ros/marker_io.hpp"
+#include "ros_test_util.hpp"
 #include "test_maps.hpp"
 
 extern char** environ;
@@ -42,17 +43,7 @@ using namespace std::chrono_literals;
 
 namespace {
 
-int UnusedPort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  close(fd);
-  return ntohs(a.sin_port);
-}
+using combmap::viewer::testing::UnusedPort;
 
 bool OnPath(const std::string& program) {
   if (program.find('/') != std::string::npos) return access(program.c_str(), X_OK) == 0;

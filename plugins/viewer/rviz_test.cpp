@@ -15,6 +15,7 @@
 #include "combmap/testing/conformance.hpp"
 #include "ros/marker_io.hpp"
 #include "rviz_markers.hpp"
+#include "ros_test_util.hpp"
 #include "test_maps.hpp"
 
 namespace fs = std::filesystem;
@@ -27,18 +28,7 @@ using namespace combmap::viewer;
 
 namespace {
 
-// A TCP port nobody listens on (bound and released again).
-int UnusedPort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  close(fd);
-  return ntohs(a.sin_port);
-}
+using combmap::viewer::testing::UnusedPort;
 
 // Redirects std::cerr for a scope.
 struct CaptureStderr {
