@@ -4,7 +4,8 @@ add_library(combmap_eval SHARED ${combmap_eval_sources})
 add_library(combmap::eval ALIAS combmap_eval)
 target_include_directories(combmap_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(combmap_eval PUBLIC combmap::framework opencv_core PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
-target_link_libraries(combmap_eval PRIVATE opencv_imgproc opencv_imgcodecs)  # plot.cpp
+target_link_libraries(combmap_eval PRIVATE opencv_imgproc opencv_imgcodecs  # plot.cpp
+  combmap::registration)  # map metrics: the registration's k-d tree over the true cells
 if(COMBMAP_BUILD_TESTS)
   file(GLOB eval_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
   add_executable(combmap_test_eval ${eval_tests} ${CMAKE_SOURCE_DIR}/tests/framework/main_test.cpp)

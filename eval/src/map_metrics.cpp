@@ -1,46 +1,16 @@
 #include "combmap/eval/map_metrics.hpp"
 
+#include "combmap/registration/cell_index.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
-#include <unordered_map>
 
 namespace combmap::eval {
 namespace {
-
-// Cells bucketed on a square grid: neighbour queries without a tree.
-class Grid {
- public:
-  Grid(const std::vector<TrueCellState>& truth, double cell_mm) : truth_(truth), cell_(cell_mm) {
-    for (std::size_t i = 0; i < truth.size(); ++i) buckets_[KeyOf(truth[i].centre_mm)].push_back(static_cast<int>(i));
-  }
-  template <class F>
-  void ForNear(const Eigen::Vector2d& p, F&& f) const {
-    const auto [bx, by] = Cell(p);
-    for (long dx = -1; dx <= 1; ++dx)
-      for (long dy = -1; dy <= 1; ++dy) {
-        auto it = buckets_.find(Pack(bx + dx, by + dy));
-        if (it == buckets_.end()) continue;
-        for (int i : it->second) f(i);
-      }
-  }
-
- private:
-  std::pair<long, long> Cell(const Eigen::Vector2d& p) const {
-    return {static_cast<long>(std::floor(p.x() / cell_)), static_cast<long>(std::floor(p.y() / cell_))};
-  }
-  static std::int64_t Pack(long x, long y) { return (static_cast<std::int64_t>(x) << 32) ^ (y & 0xffffffff); }
-  std::int64_t KeyOf(const Eigen::Vector2d& p) const {
-    const auto [x, y] = Cell(p);
-    return Pack(x, y);
-  }
-  const std::vector<TrueCellState>& truth_;
-  double cell_;
-  std::unordered_map<std::int64_t, std::vector<int>> buckets_;
-};
 
 double Quantile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
@@ -56,20 +26,20 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
   m.time_days = map.time_days;
   m.map_cells = static_cast<std::int64_t>(map.cells.size());
   const double search = std::max(3.0, options.match_distance_mm);
-  const Grid grid(truth, search);
+  std::vector<registration::CellPoint> points(truth.size());
+  for (std::size_t i = 0; i < truth.size(); ++i) points[i].position_mm = truth[i].centre_mm;
+  const registration::CellIndex index(std::move(points));  // point i is truth[i]
   // 1. The map's global offset: median of each map cell's offset to its nearest true cell (near
   //    the prior offset when one is given).
   const Eigen::Vector2d prior = options.prior_offset_mm.value_or(Eigen::Vector2d::Zero());
   std::vector<double> dx, dy;
   for (const Cell& c : map.cells) {
     const Eigen::Vector2d p = c.position_mm - prior;
-    double best = search;
-    Eigen::Vector2d d{0, 0};
-    grid.ForNear(p, [&](int i) {
-      const double dist = (p - truth[i].centre_mm).norm();
-      if (dist < best) best = dist, d = p - truth[i].centre_mm;
-    });
-    if (best < search) dx.push_back(d.x()), dy.push_back(d.y());
+    const int nearest = index.Nearest(p, search);
+    if (nearest < 0) continue;
+    const Eigen::Vector2d d = p - truth[nearest].centre_mm;
+    dx.push_back(d.x());
+    dy.push_back(d.y());
   }
   m.map_offset_mm = prior + Eigen::Vector2d(Quantile(dx, 0.5), Quantile(dy, 0.5));
   // 2. One-to-one matching, closest pairs first.
@@ -80,10 +50,8 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
   std::vector<Pair> pairs;
   for (std::size_t c = 0; c < map.cells.size(); ++c) {
     const Eigen::Vector2d p = map.cells[c].position_mm - m.map_offset_mm;
-    grid.ForNear(p, [&](int i) {
-      const double d = (p - truth[i].centre_mm).norm();
-      if (d <= options.match_distance_mm) pairs.push_back({d, static_cast<int>(c), i});
-    });
+    for (int i : index.WithinRadius(p, options.match_distance_mm))
+      pairs.push_back({(p - truth[i].centre_mm).norm(), static_cast<int>(c), i});
   }
   std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
   std::vector<int> true_of_map(map.cells.size(), -1), map_of_true(truth.size(), -1);

@@ -280,17 +280,17 @@ std::filesystem::path FindMapSnapshot(const std::filesystem::path& path, std::op
     if (e.is_regular_file() && std::regex_match(e.path().filename().string(), kSnapshot)) snapshots.push_back(e.path());
   std::sort(snapshots.begin(), snapshots.end());
   std::optional<fs::path> best;
-  double earliest = 0;
+  std::optional<double> earliest;
   for (const auto& s : snapshots) {
     const auto t = SnapshotTime(s);
     if (!t) continue;
-    if (!best && snapshots.front() == s) earliest = *t;
+    if (!earliest) earliest = *t;
     if (!at_days || *t <= *at_days + 1e-9) best = s;
   }
   if (!best) {
     if (snapshots.empty()) throw MapFileError(fmt::format("map history '{}': no scan_*.cmap snapshots", dir.string()));
     throw MapFileError(fmt::format("map history '{}': no map at or before day {} (the first is at day {})", dir.string(),
-                                   *at_days, earliest));
+                                   *at_days, earliest.value_or(0)));
   }
   return *best;
 }

@@ -99,8 +99,8 @@ void MapUpdate::Process(const Inputs& in, Outputs& out) {
   const CellDescriptors* descriptors = in.Get(kDescriptors);
   const CellClasses* classes = in.Get(kClasses);
   if (side_ < 0) {
-    side_ = tile->side;
-    if (builder_->map().cells.empty() && !builder_->initialised()) builder_ = std::make_unique<MapBuilder>(options_, side_);
+    side_ = tile->side;  // the first tile names the side (a restored map has set it already)
+    builder_ = std::make_unique<MapBuilder>(options_, side_);
   } else if (tile->side != side_) {
     throw std::invalid_argument(fmt::format(
         "map.update keeps the map of one side; {} is of side {} after tiles of side {} (give the source one side)",
@@ -180,8 +180,6 @@ void MapUpdate::EndOfStream(Outputs& out) {
   (void)out;
   WriteDiagnostics();
 }
-
-void MapUpdate::Close() {}
 
 void MapUpdate::WriteDiagnostics() const {
   const fs::path dir = context_.output_dir;

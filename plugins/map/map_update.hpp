@@ -39,7 +39,6 @@ class MapUpdate final : public Stage {
   void Process(const Inputs& in, Outputs& out) override;
   void EndOfScan(const ScanBoundary& scan, Outputs& out) override;
   void EndOfStream(Outputs& out) override;
-  void Close() override;
   bool Resumable() const override { return true; }
   std::optional<std::int64_t> CheckpointedScan() const override;
   void RestoreCheckpoint(std::int64_t scan_id) override;
