@@ -10,7 +10,7 @@ namespace fs = std::filesystem;
 
 void PipelineArgs::AddTo(CLI::App* cmd, bool with_variant) {
   cmd->add_option("pipeline", file, "pipeline YAML file")->required();
-  cmd->add_option("--set", overrides, "override a parameter: node.param=value (repeatable)");
+  AddSetOption(cmd, &overrides, "override a parameter: node.param=value (repeatable)");
   if (with_variant) cmd->add_option("--variant", variant, "use the named variant of the pipeline's nodes");
   cmd->add_option("--plugin-path", plugin_path, "also search this directory for plugins (repeatable)");
 }

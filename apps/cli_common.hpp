@@ -38,6 +38,12 @@ struct LoadedPipeline {
 // Parses, applies overrides and the variant, loads plugins and validates. Throws
 // ValidationError or PluginError.
 LoadedPipeline LoadPipeline(const PipelineArgs& args, const std::string& variant_override = "");
+// A repeatable `--set name=value`: one value per occurrence, so that positional arguments after
+// it (`combmap detect --set a=b IMAGE...`) stay positional.
+inline CLI::Option* AddSetOption(CLI::App* cmd, std::vector<std::string>* overrides, const std::string& help) {
+  return cmd->add_option("--set", *overrides, help)->allow_extra_args(false);
+}
+
 std::vector<std::filesystem::path> SearchPath(const std::vector<std::string>& extra_front,
                                               const std::vector<std::filesystem::path>& extra_back = {});
 

@@ -9,3 +9,6 @@ target_link_libraries(combmap_bench_detectors PRIVATE combmap_detect_cht_objects
                       combmap::sim fmt::fmt)
 # the PyTorch timing scripts it spawns live in the source tree
 target_compile_definitions(combmap_bench_detectors PRIVATE COMBMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_executable(combmap_bench_map map_bench.cpp)
+target_link_libraries(combmap_bench_map PRIVATE combmap::framework fmt::fmt)
+target_compile_definitions(combmap_bench_map PRIVATE COMBMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -13,7 +13,9 @@ nodes:
     stage: detect_yolo.onnx
     inputs: {tile: gantry/tile}
     concurrency: 2
-    params: {model: cell_yolo.onnx}
+    # The map wants precision: a false detection costs a tentative cell, a missed one is seen
+    # by the next of the ~9 tiles that view each cell (AP is measured at the stage's 0.1).
+    params: {model: cell_yolo.onnx, confidence_threshold: 0.4}
   - id: describe
     stage: describe_cells.xresnet
     inputs: {tile: gantry/tile, detections: detect/detections}

@@ -11,19 +11,18 @@ target_include_directories(combmap_registration PUBLIC ${CMAKE_CURRENT_SOURCE_DI
 target_link_libraries(combmap_registration PUBLIC combmap::framework opencv_imgproc opencv_features2d
   PRIVATE fmt::fmt)
 
-if(COMBMAP_BUILD_TESTS)
-  file(GLOB combmap_registration_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
-  if(combmap_registration_tests)
-    add_executable(combmap_test_registration ${combmap_registration_tests} ${CMAKE_SOURCE_DIR}/tests/framework/main_test.cpp)
-    target_link_libraries(combmap_test_registration PRIVATE combmap::registration combmap::sim doctest::doctest)
-    add_test(NAME registration COMMAND combmap_test_registration WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  endif()
-endif()
-
-# Checks shared by the tests of the image-registration scan stages (header only).
+# What the registration tests share (header only): a synthetic comb for the cell registrations,
+# the checks of the image-registration scan stages.
 if(COMBMAP_BUILD_TESTS)
   add_library(combmap_registration_testing INTERFACE)
   add_library(combmap::registration_testing ALIAS combmap_registration_testing)
   target_include_directories(combmap_registration_testing INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/testing/include)
   target_link_libraries(combmap_registration_testing INTERFACE combmap::testkit combmap::sim doctest::doctest)
+
+  file(GLOB combmap_registration_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
+  if(combmap_registration_tests)
+    add_executable(combmap_test_registration ${combmap_registration_tests} ${CMAKE_SOURCE_DIR}/tests/framework/main_test.cpp)
+    target_link_libraries(combmap_test_registration PRIVATE combmap::registration combmap::registration_testing)
+    add_test(NAME registration COMMAND combmap_test_registration WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  endif()
 endif()

@@ -103,7 +103,7 @@ void AddDatasetCommands(CLI::App& app, Command* run) {
                   "detection, classification, triplets, tile-pairs, map-pairs or all; several comma-separated")
       ->capture_default_str();
   exp->add_option("--out", args->out, "output directory; each dataset goes into a folder named by its kind")->required();
-  exp->add_option("--set", args->overrides, "a simulator or dataset parameter: name=value (repeatable)");
+  AddSetOption(exp, &args->overrides, "a simulator or dataset parameter: name=value (repeatable)");
   exp->add_option("--params", args->params_file, "YAML map of simulator and dataset parameters");
   exp->add_option("--split", args->split, "train,val,test shares, e.g. 0.7,0.15,0.15 (the 'split' parameter)");
   auto* seed = exp->add_option("--seed", args->seed_value, "the simulator seed (also seeds splits and triplet sampling)");

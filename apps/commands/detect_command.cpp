@@ -127,7 +127,7 @@ void AddDetectCommand(CLI::App& app, Command* run) {
   auto args = std::make_shared<DetectArgs>();
   auto* cmd = app.add_subcommand("detect", "run a cell detector on your own images (COCO results + overlays)");
   cmd->add_option("--detector", args->detector, "cht, yolo or frcnn")->check(CLI::IsMember({"cht", "yolo", "frcnn"}));
-  cmd->add_option("--set", args->overrides, "a detector parameter: name=value (repeatable)");
+  AddSetOption(cmd, &args->overrides, "a detector parameter: name=value (repeatable)");
   cmd->add_option("--scale", args->scale_um_per_px, "pixel size of the images on the comb, um/px (e.g. 67)")
       ->required()
       ->check(CLI::Range(1.0, 1000.0));

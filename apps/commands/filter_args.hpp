@@ -17,7 +17,7 @@ struct FilterArgs {
   std::string params_file;             // YAML map of filter parameters
   void AddTo(CLI::App* cmd) {
     cmd->add_option("--params", params_file, "YAML file with filter parameters (see docs/filter.md)");
-    cmd->add_option("--set", overrides, "a filter parameter: name=value (repeatable)");
+    AddSetOption(cmd, &overrides, "a filter parameter: name=value (repeatable)");
   }
   filter::FilterOptions Load() const {
     filter::FilterOptions options;

@@ -56,12 +56,12 @@ std::string MapSummary(const fs::path& file, const CombMap& m) {
 
 void ExportCsv(std::ostream& out, const CombMap& m) {
   out << "id,x_mm,y_mm,r_mm,class,confidence,entropy,last_observed_class,first_observed_days,last_seen_days,"
-         "last_seen_scan,observations\n";
+         "last_seen_scan,observations,views,confirmed\n";
   for (const Cell& c : m.cells)
-    out << fmt::format("{},{:.4f},{:.4f},{:.4f},{},{:.4f},{:.4f},{},{:.4f},{:.4f},{},{}\n", c.id, c.position_mm.x(),
+    out << fmt::format("{},{:.4f},{:.4f},{:.4f},{},{:.4f},{:.4f},{},{:.4f},{:.4f},{},{},{},{}\n", c.id, c.position_mm.x(),
                        c.position_mm.y(), c.radius_mm, ToString(c.summary.predicted_class), c.summary.confidence,
                        c.summary.entropy_nats, ToString(c.last_observed_class), c.first_observed_days, c.last_observed_days,
-                       c.last_seen_scan, c.observations);
+                       c.last_seen_scan, c.observations, c.views, int(c.confirmed));
 }
 
 void ExportJson(std::ostream& out, const CombMap& m) {
@@ -86,7 +86,9 @@ void ExportJson(std::ostream& out, const CombMap& m) {
                           {"first_observed_days", c.first_observed_days},
                           {"last_seen_days", c.last_observed_days},
                           {"last_seen_scan", c.last_seen_scan},
-                          {"observations", c.observations}});
+                          {"observations", c.observations},
+                          {"views", c.views},
+                          {"confirmed", c.confirmed}});
   }
   j["edges"] = m.edges;
   out << j.dump(1) << "\n";

@@ -259,7 +259,7 @@ void AddRegisterCommand(CLI::App& app, Command* run) {
       ->required()
       ->check(CLI::Range(1.0, 1000.0));
   cmd->add_option("--overlay", args->overlay, "write the pair aligned to this picture (fixed magenta, moving green)");
-  cmd->add_option("--set", args->overrides, "a parameter of the method: name=value (repeatable; see docs/registration.md)");
+  AddSetOption(cmd, &args->overrides, "a parameter of the method: name=value (repeatable; see docs/registration.md)");
   cmd->add_option("--detect-set", args->detect_overrides, "cell methods: a CHT detector parameter, name=value (repeatable)");
   cmd->add_option("--model", args->model, "cells-visual: the descriptor net (ONNX with its .yaml sidecar)");
   cmd->add_option("--plugin-path", args->plugin_path, "also search this directory for plugins");

@@ -81,7 +81,7 @@ void AddRenderCommand(CLI::App& app, Command* run) {
                   "debug view: a stitched scan saved by viewer.pictures (mosaic.png, with mosaic.json beside it)");
   cmd->add_option("--scan", args->scan, "debug view: the scan whose sightings are marked (default: the mosaic's or the latest)");
   cmd->add_option("--params", args->params_file, "YAML file with picture parameters (see `combmap inspect viewer.pictures`)");
-  cmd->add_option("--set", args->overrides, "a picture parameter: name=value (repeatable), e.g. px_per_mm=12");
+  AddSetOption(cmd, &args->overrides, "a picture parameter: name=value (repeatable), e.g. px_per_mm=12");
   cmd->callback([run, args] { *run = [args] { return Render(*args); }; });
 }
 

@@ -24,7 +24,12 @@ double Quantile(std::vector<double> v, double q) {
 MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& truth, const MapMetricsOptions& options) {
   MapMetrics m;
   m.time_days = map.time_days;
-  m.map_cells = static_cast<std::int64_t>(map.cells.size());
+  std::vector<const Cell*> cells;
+  for (const Cell& c : map.cells) {
+    if (c.confirmed) cells.push_back(&c);
+    else ++m.tentative_cells;
+  }
+  m.map_cells = static_cast<std::int64_t>(cells.size());
   const double search = std::max(3.0, options.match_distance_mm);
   std::vector<registration::CellPoint> points(truth.size());
   for (std::size_t i = 0; i < truth.size(); ++i) points[i].position_mm = truth[i].centre_mm;
@@ -33,8 +38,8 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
   //    the prior offset when one is given).
   const Eigen::Vector2d prior = options.prior_offset_mm.value_or(Eigen::Vector2d::Zero());
   std::vector<double> dx, dy;
-  for (const Cell& c : map.cells) {
-    const Eigen::Vector2d p = c.position_mm - prior;
+  for (const Cell* c : cells) {
+    const Eigen::Vector2d p = c->position_mm - prior;
     const int nearest = index.Nearest(p, search);
     if (nearest < 0) continue;
     const Eigen::Vector2d d = p - truth[nearest].centre_mm;
@@ -48,13 +53,13 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
     int map_cell, true_cell;
   };
   std::vector<Pair> pairs;
-  for (std::size_t c = 0; c < map.cells.size(); ++c) {
-    const Eigen::Vector2d p = map.cells[c].position_mm - m.map_offset_mm;
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    const Eigen::Vector2d p = cells[c]->position_mm - m.map_offset_mm;
     for (int i : index.WithinRadius(p, options.match_distance_mm))
       pairs.push_back({(p - truth[i].centre_mm).norm(), static_cast<int>(c), i});
   }
   std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
-  std::vector<int> true_of_map(map.cells.size(), -1), map_of_true(truth.size(), -1);
+  std::vector<int> true_of_map(cells.size(), -1), map_of_true(truth.size(), -1);
   std::vector<double> errors;
   for (const Pair& p : pairs) {
     if (true_of_map[p.map_cell] >= 0 || map_of_true[p.true_cell] >= 0) continue;
@@ -71,8 +76,8 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
     }
     if (truth[i].in_view_now) ++m.true_count[static_cast<int>(truth[i].observation)];
   }
-  for (std::size_t c = 0; c < map.cells.size(); ++c) {
-    const Cell& cell = map.cells[c];
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    const Cell& cell = *cells[c];
     for (int k = 0; k < kNumObservationClasses; ++k) m.expected_count[k] += cell.class_probabilities[k];
     if (true_of_map[c] < 0) {
       ++m.spurious_cells;
@@ -92,15 +97,15 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
 
 std::string MapMetricsCsvHeader() {
   std::string h =
-      "time_days,map_cells,ever_visible_cells,ever_visible_mapped,coverage,spurious_cells,spurious_share,"
+      "time_days,map_cells,tentative_cells,ever_visible_cells,ever_visible_mapped,coverage,spurious_cells,spurious_share,"
       "offset_x_mm,offset_y_mm,median_error_mm,p95_error_mm,recent_cells,recent_accuracy,predicted_cells,predicted_accuracy";
   for (auto n : kObservationClassNames) h += fmt::format(",{0}_expected,{0}_true", n);
   return h;
 }
 
 std::string MapMetricsCsvLine(const MapMetrics& m) {
-  std::string s = fmt::format("{:.4f},{},{},{},{:.4f},{},{:.4f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.4f},{},{:.4f}", m.time_days,
-                              m.map_cells, m.ever_visible_cells, m.ever_visible_mapped, m.coverage(), m.spurious_cells,
+  std::string s = fmt::format("{:.4f},{},{},{},{},{:.4f},{},{:.4f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.4f},{},{:.4f}", m.time_days,
+                              m.map_cells, m.tentative_cells, m.ever_visible_cells, m.ever_visible_mapped, m.coverage(), m.spurious_cells,
                               m.spurious_share(), m.map_offset_mm.x(), m.map_offset_mm.y(), m.median_error_mm,
                               m.p95_error_mm, m.recent_cells, m.recent_accuracy(), m.predicted_cells,
                               m.predicted_accuracy());
@@ -109,7 +114,8 @@ std::string MapMetricsCsvLine(const MapMetrics& m) {
 }
 
 std::string FormatMapMetrics(const MapMetrics& m) {
-  std::string s = fmt::format("map at day {:.2f}: {} cells\n", m.time_days, m.map_cells);
+  std::string s = fmt::format("map at day {:.2f}: {} cells (+ {} tentative, not scored)\n", m.time_days, m.map_cells,
+                              m.tentative_cells);
   s += fmt::format("  ever-visible cells mapped   {:>6.1f} %  ({} of {})\n", 100 * m.coverage(), m.ever_visible_mapped,
                    m.ever_visible_cells);
   s += fmt::format("  spurious cells              {:>6.1f} %  ({})\n", 100 * m.spurious_share(), m.spurious_cells);

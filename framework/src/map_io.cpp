@@ -100,6 +100,8 @@ void WriteCell(Writer& w, const Cell& c) {
   w.Put<std::int64_t>(c.last_seen_scan);
   w.Put<std::uint8_t>(static_cast<std::uint8_t>(c.last_observed_class));
   w.Put<std::int32_t>(c.observations);
+  w.Put<std::int32_t>(c.views);
+  w.Put<std::uint8_t>(c.confirmed ? 1 : 0);
   w.Put<std::int32_t>(c.matched_distances);
   w.Put<double>(c.matched_distance_mean);
   w.Put<double>(c.matched_distance_m2);
@@ -134,6 +136,8 @@ Cell ReadCell(Reader& r) {
   c.last_seen_scan = r.Get<std::int64_t>("last seen scan");
   c.last_observed_class = ClassFrom(r, "last observed class");
   c.observations = r.Get<std::int32_t>("observations");
+  c.views = r.Get<std::int32_t>("views");
+  c.confirmed = r.Get<std::uint8_t>("confirmed") != 0;
   c.matched_distances = r.Get<std::int32_t>("matched distances");
   c.matched_distance_mean = r.Get<double>("matched distance mean");
   c.matched_distance_m2 = r.Get<double>("matched distance m2");
@@ -208,13 +212,18 @@ void WriteMapFile(const std::filesystem::path& path, const CombMap& map) {
   }
   w.PutBytes(kEndMarker, sizeof kEndMarker);
 
+  WriteFileAtomically(path, w.bytes());
+}
+
+void WriteFileAtomically(const std::filesystem::path& path, const std::string& bytes) {
+  namespace fs = std::filesystem;
   std::error_code ec;
   if (path.has_parent_path()) fs::create_directories(path.parent_path(), ec);
-  if (ec) throw MapFileError(fmt::format("map file '{}': cannot create its directory: {}", path.string(), ec.message()));
+  if (ec) throw MapFileError(fmt::format("'{}': cannot create its directory: {}", path.string(), ec.message()));
   fs::path tmp = path;
   tmp += fmt::format(".tmp.{}", ::getpid());
   try {
-    WriteAllAndSync(tmp, w.bytes());
+    WriteAllAndSync(tmp, bytes);
   } catch (...) {
     fs::remove(tmp, ec);
     throw;

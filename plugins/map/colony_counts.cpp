@@ -15,15 +15,18 @@ ColonyCount EstimateColony(const CombMap& map, const ColonyCountOptions& options
   constexpr int K = kNumObservationClasses;
   ColonyCount out;
   out.time_days = map.time_days;
-  out.mapped_cells = static_cast<std::int64_t>(map.cells.size());
-  out.unmapped_cells = std::max<std::int64_t>(0, CombCells(options) - out.mapped_cells);
-  // Cumulative class distributions, one row per cell, so each draw is a short linear search.
-  std::vector<std::array<float, K>> cumulative(map.cells.size());
-  for (std::size_t i = 0; i < map.cells.size(); ++i) {
+  // Cumulative class distributions, one row per confirmed cell (tentative ones count as
+  // unmapped), so each draw is a short linear search.
+  std::vector<std::array<float, K>> cumulative;
+  for (const Cell& cell : map.cells) {
+    if (!cell.confirmed) continue;
+    auto& c = cumulative.emplace_back();
     float acc = 0;
-    for (int k = 0; k < K; ++k) cumulative[i][k] = acc += map.cells[i].class_probabilities[k];
-    for (int k = 0; k < K; ++k) cumulative[i][k] = acc > 0 ? cumulative[i][k] / acc : float(k + 1) / K;
+    for (int k = 0; k < K; ++k) c[k] = acc += cell.class_probabilities[k];
+    for (int k = 0; k < K; ++k) c[k] = acc > 0 ? c[k] / acc : float(k + 1) / K;
   }
+  out.mapped_cells = static_cast<std::int64_t>(cumulative.size());
+  out.unmapped_cells = std::max<std::int64_t>(0, CombCells(options) - out.mapped_cells);
   std::mt19937_64 rng(static_cast<std::uint64_t>(options.seed));
   std::uniform_real_distribution<float> unit(0.f, 1.f);
   std::array<double, K> sum{}, sum_sq{};

@@ -9,7 +9,9 @@
 #include <stdexcept>
 
 #include "combmap/detection.hpp"
+#include "combmap/registration/image_registration.hpp"
 #include "combmap/registration/least_squares.hpp"
+#include "combmap/registration/offset_votes.hpp"
 
 namespace combmap::map {
 
@@ -84,6 +86,18 @@ void RefineTranslation(Correspondences& r, FixedAt fixed_at, MovingAt moving_at)
   r.translation_mm = sum / static_cast<double>(r.pairs.size());
 }
 
+}  // namespace
+
+Tile MapBuilder::ThumbnailTile(const cv::Mat& thumbnail, const Eigen::Vector2d& position_mm) const {
+  Tile t;
+  t.image = thumbnail;
+  t.camera_position_mm = position_mm;
+  t.scale_mm_per_px = options_.scan_offset_image_mm_per_px;
+  return t;
+}
+
+namespace {
+
 // Union-find over member indices.
 struct DisjointSets {
   explicit DisjointSets(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
@@ -149,22 +163,25 @@ MapBuilder::MapBuilder(const MapOptions& options, int side) : options_(options),
   map_.state_names = filter::state_names(filter_.model().states());
 }
 
-void MapBuilder::Restore(CombMap map, const MapDiagnostics& diagnostics) {
+void MapBuilder::Restore(CombMap map, const MapDiagnostics& diagnostics, ReferenceTiles references) {
   if (map.state_names != map_.state_names)
     throw std::invalid_argument(fmt::format(
         "the saved map has {} filter states, this pipeline's filter has {}: resume with the options the map was built with",
         map.state_names.size(), map_.state_names.size()));
   map_ = std::move(map);
   diagnostics_ = diagnostics;
+  references_ = std::move(references);
   initialised_ = true;
   initial_scans_.clear();
   initial_scan_ids_.clear();
+  scan_tiles_.clear();
 }
 
 Cell MapBuilder::CellFromMembers(std::vector<Member> members) {
   std::sort(members.begin(), members.end(), [](const Member& a, const Member& b) { return a.time_days < b.time_days; });
   Cell c;
   c.id = map_.next_cell_id++;
+  c.confirmed = options_.confirm_views <= 0;  // tentative until judged
   Eigen::Vector2d mean = Eigen::Vector2d::Zero();
   Eigen::Matrix2d m2 = Eigen::Matrix2d::Zero();
   Descriptor descriptor{};
@@ -245,21 +262,153 @@ void MapBuilder::MergeMeasurement(Cell& c, const TileCells& tile, std::size_t i,
 
 TileOutcome MapBuilder::AddTile(const TileCells& tile) {
   TileOutcome out;
+  out.key = tile.key;
   out.position_mm = tile.odometry_position_mm;
+  out.buffered = true;
   if (tile.radii_mm.size() != tile.size() || (!tile.descriptors.empty() && tile.descriptors.size() != tile.size()) ||
       (!tile.probabilities.empty() && tile.probabilities.size() != tile.size()))
     throw std::invalid_argument(fmt::format("tile {}: {} detections but {} radii, {} descriptors, {} class vectors",
                                             tile.key.ToString(), tile.size(), tile.radii_mm.size(),
                                             tile.descriptors.size(), tile.probabilities.size()));
-  if (!initialised_) {
-    if (initial_scan_ids_.empty() || initial_scan_ids_.back() != tile.key.scan) {
-      initial_scan_ids_.push_back(tile.key.scan);
-      initial_scans_.emplace_back();
-    }
-    initial_scans_.back().push_back(tile);
-    out.buffered = true;
+  if (initialised_) {
+    if (update_registration_.criterion != RegistrationCriterion::kSpatial && tile.descriptors.empty() && tile.size() > 0)
+      throw std::invalid_argument(fmt::format(
+          "tile {}: criterion '{}' needs descriptors; connect the describe stage or use update_criterion: spatial",
+          tile.key.ToString(), options_.update_criterion));
+    scan_tiles_.push_back(tile);
     return out;
   }
+  if (initial_scan_ids_.empty() || initial_scan_ids_.back() != tile.key.scan) {
+    initial_scan_ids_.push_back(tile.key.scan);
+    initial_scans_.emplace_back();
+  }
+  initial_scans_.back().push_back(tile);
+  return out;
+}
+
+ScanOffset MapBuilder::VoteScanOffset(
+    const std::vector<std::pair<const registration::CellIndex*, const TileCells*>>& pairs) const {
+  ScanOffset result;
+  if (!(options_.scan_offset_search_mm > 0)) return result;
+  registration::OffsetVoteOptions o;
+  o.search_radius_mm = options_.scan_offset_search_mm;
+  registration::OffsetVotes votes(o);
+  for (const auto& [fixed, tile] : pairs) votes.Add(*fixed, PointsOf(*tile, Eigen::Vector2d::Zero()));
+  if (const auto peak = votes.Peak()) {
+    result.estimated = true;
+    result.shift_mm = peak->offset_mm;
+    result.distinctness = peak->distinctness();
+    result.votes = peak->total_votes;
+  }
+  return result;
+}
+
+ScanOffset MapBuilder::CorrelateScanOffset(const std::vector<const TileCells*>& tiles,
+                                           const ReferenceTiles& references) const {
+  ScanOffset result;
+  if (!(options_.scan_offset_search_mm > 0)) return result;
+  registration::NccOptions ncc;
+  ncc.search_window_mm = options_.scan_offset_search_mm;  // per axis
+  ncc.working_scale = 1;                                   // the thumbnails are coarse already
+  ncc.min_overlap_mm = 10;
+  registration::OffsetVoteOptions vote;
+  vote.search_radius_mm = options_.scan_offset_search_mm * std::sqrt(2.0);  // the window's corners
+  registration::OffsetVotes votes(vote);
+  std::vector<std::pair<int, Eigen::Vector2d>> measured;
+  for (const TileCells* t : tiles) {
+    const auto ref = references.find(t->key.tile);
+    if (t->thumbnail.empty() || ref == references.end() || ref->second.thumbnail.empty()) continue;
+    const auto r = registration::RegisterTilesNcc(ThumbnailTile(ref->second.thumbnail, ref->second.position_mm),
+                                                  ThumbnailTile(t->thumbnail, t->odometry_position_mm), ncc);
+    if (!r.valid) continue;
+    votes.AddShift(r.translation_mm);
+    measured.emplace_back(t->key.tile, r.translation_mm);
+  }
+  if (const auto peak = votes.Peak()) {
+    result.estimated = result.from_images = true;
+    result.shift_mm = peak->offset_mm;
+    result.distinctness = peak->distinctness();
+    result.votes = peak->total_votes;
+    for (const auto& [index, shift] : measured)
+      if ((shift - peak->offset_mm).norm() < vote.alias_exclusion_mm) result.tile_shifts_mm[index] = shift;
+  }
+  return result;
+}
+
+std::map<int, Eigen::Vector2d> MapBuilder::AlignByImages(const std::vector<TileCells>& scan) const {
+  std::map<int, Eigen::Vector2d> out;
+  std::vector<const TileCells*> tiles;
+  for (const TileCells& t : scan)
+    if (!t.thumbnail.empty()) tiles.push_back(&t);
+  if (tiles.empty() || !(options_.scan_offset_search_mm > 0)) return out;
+  // Neighbours in one scan disagree by the tile noise only: search G_threshold around odometry.
+  registration::NccOptions ncc;
+  ncc.search_window_mm = options_.registration.g_threshold_mm;
+  ncc.working_scale = 1;
+  ncc.min_overlap_mm = 10;
+  std::vector<Eigen::Vector2d> prior;
+  for (const TileCells* t : tiles) prior.push_back(t->odometry_position_mm);
+  std::vector<registration::TileOffset> offsets;
+  for (std::size_t a = 0; a < tiles.size(); ++a)
+    for (std::size_t b = a + 1; b < tiles.size(); ++b) {
+      const Eigen::Vector2d gap = (prior[b] - prior[a]).cwiseAbs();
+      const Eigen::Vector2d size = (tiles[a]->footprint_mm + tiles[b]->footprint_mm) / 2;
+      if (gap.x() > size.x() / 2 || gap.y() > size.y() / 2) continue;  // less than half overlapping
+      const auto r = registration::RegisterTilesNcc(ThumbnailTile(tiles[a]->thumbnail, prior[a]),
+                                                    ThumbnailTile(tiles[b]->thumbnail, prior[b]), ncc);
+      if (r.valid)
+        offsets.push_back({static_cast<int>(a), static_cast<int>(b), prior[b] + r.translation_mm - prior[a], 1.0});
+    }
+  std::vector<Eigen::Vector2d> solved = registration::SolveTilePositions(prior, offsets, 0);
+  // A pair that caught a lattice alias disagrees with the rest by about a cell: drop pairs off by
+  // more than half a cell radius and solve again.
+  std::vector<registration::TileOffset> kept;
+  for (const auto& o : offsets)
+    if ((solved[o.b] - solved[o.a] - o.offset_mm).norm() < 1.2) kept.push_back(o);
+  if (kept.size() < offsets.size()) solved = registration::SolveTilePositions(prior, kept, 0);
+  for (std::size_t a = 0; a < tiles.size(); ++a) out[tiles[a]->key.tile] = solved[a];
+  return out;
+}
+
+void MapBuilder::KeepReferences(const std::vector<TileCells>& tiles, const std::vector<TileOutcome>& outcomes,
+                                const Eigen::Vector2d& fallback_shift_mm) {
+  std::map<MessageKey, Eigen::Vector2d> placed;
+  for (const TileOutcome& o : outcomes)
+    if (o.registered) placed[o.key] = o.position_mm;
+  for (const TileCells& t : tiles) {
+    if (t.thumbnail.empty()) continue;
+    const auto p = placed.find(t.key);
+    references_[t.key.tile] = {t.thumbnail, p != placed.end() ? p->second : t.odometry_position_mm + fallback_shift_mm};
+  }
+}
+
+std::vector<TileOutcome> MapBuilder::MergeScan() {
+  const std::vector<TileCells> tiles = std::move(scan_tiles_);
+  scan_tiles_.clear();
+  std::vector<const TileCells*> all;
+  for (const TileCells& t : tiles) all.push_back(&t);
+  last_scan_offset_ = CorrelateScanOffset(all, references_);
+  if (!last_scan_offset_.estimated && !map_.cells.empty()) {
+    const bool visual = update_registration_.criterion != RegistrationCriterion::kSpatial;
+    std::vector<CellPoint> cells;
+    cells.reserve(map_.cells.size());
+    for (std::size_t c = 0; c < map_.cells.size(); ++c) cells.push_back(PointOf(map_.cells[c], static_cast<std::int64_t>(c), visual));
+    const CellIndex index(std::move(cells));
+    std::vector<std::pair<const CellIndex*, const TileCells*>> pairs;
+    for (const TileCells& t : tiles) pairs.emplace_back(&index, &t);
+    last_scan_offset_ = VoteScanOffset(pairs);
+  }
+  std::vector<TileOutcome> outcomes;
+  outcomes.reserve(tiles.size());
+  for (const TileCells& t : tiles) outcomes.push_back(MergeTile(t, last_scan_offset_.ShiftOf(t.key.tile)));
+  KeepReferences(tiles, outcomes, last_scan_offset_.shift_mm);  // the next scan correlates with these
+  return outcomes;
+}
+
+TileOutcome MapBuilder::MergeTile(const TileCells& tile, const Eigen::Vector2d& shift_mm) {
+  TileOutcome out;
+  out.key = tile.key;
+  out.position_mm = tile.odometry_position_mm;
   if (tile.size() == 0) {
     ++diagnostics_.tiles_without_detections;
     out.no_detections = true;
@@ -269,12 +418,10 @@ TileOutcome MapBuilder::AddTile(const TileCells& tile) {
   const double margin = options_.registration.g_threshold_mm + options_.registration.weight_neighbourhood_mm;
   const Eigen::Vector2d half = tile.footprint_mm / 2 + Eigen::Vector2d::Constant(margin);
   const bool visual = update_registration_.criterion != RegistrationCriterion::kSpatial;
-  if (visual && tile.descriptors.empty())
-    throw std::invalid_argument(fmt::format("tile {}: criterion '{}' needs descriptors; connect the describe stage or use update_criterion: spatial",
-                                            tile.key.ToString(), options_.update_criterion));
+  const Eigen::Vector2d prior_mm = tile.odometry_position_mm + shift_mm;
   std::vector<CellPoint> fixed;
   for (std::size_t c = 0; c < map_.cells.size(); ++c) {
-    const Eigen::Vector2d d = (map_.cells[c].position_mm - tile.odometry_position_mm).cwiseAbs();
+    const Eigen::Vector2d d = (map_.cells[c].position_mm - prior_mm).cwiseAbs();
     if (d.x() <= half.x() && d.y() <= half.y()) fixed.push_back(PointOf(map_.cells[c], static_cast<std::int64_t>(c), visual));
   }
   if (fixed.empty()) {
@@ -286,10 +433,11 @@ TileOutcome MapBuilder::AddTile(const TileCells& tile) {
   const CellIndex index(std::move(fixed));
   auto options = update_registration_;
   options.seed = SeedFor(options_.registration.seed, tile.key);
-  out.registration = registration::RegisterCells(index, PointsOf(tile, Eigen::Vector2d::Zero()), options);
+  out.registration = registration::RegisterCells(index, PointsOf(tile, shift_mm), options);
   RefineTranslation(
       out.registration, [&](std::int64_t c) { return map_.cells[c].position_mm; },
-      [&](int i) { return tile.centres_mm[i]; });
+      [&](int i) { return tile.centres_mm[i] + shift_mm; });
+  out.registration.translation_mm += shift_mm;  // from the tile's odometry, as Correspondences says
   out.registration.moving = tile.key;
   out.registration.fixed = MessageKey{-1, 0};
   if (out.registration.rejected) {
@@ -303,6 +451,7 @@ TileOutcome MapBuilder::AddTile(const TileCells& tile) {
   diagnostics_.detections_registered += static_cast<std::int64_t>(tile.size());
   const Eigen::Vector2d t = out.registration.translation_mm;
   out.position_mm = tile.odometry_position_mm + t;
+  CountViews(map_.cells, out.position_mm, tile.footprint_mm);  // before this tile's new cells
 
   // One detection per cell: when two detections take the same cell, the closer one wins and the
   // other becomes a new cell (which NMS then settles).
@@ -322,6 +471,7 @@ TileOutcome MapBuilder::AddTile(const TileCells& tile) {
       Member m{p, tile.radii_mm[i], tile.descriptors.empty() ? nullptr : &tile.descriptors[i],
                tile.probabilities.empty() ? nullptr : &tile.probabilities[i], tile.time_days, tile.key.scan};
       map_.cells.push_back(CellFromMembers({m}));
+      map_.cells.back().views = 1;
       ++out.created;
     }
   }
@@ -329,6 +479,30 @@ TileOutcome MapBuilder::AddTile(const TileCells& tile) {
   diagnostics_.cells_created += out.created;
   out.excluded = SuppressOverlaps(out.position_mm, tile.footprint_mm / 2 + Eigen::Vector2d::Constant(margin));
   return out;
+}
+
+void MapBuilder::CountViews(std::vector<Cell>& cells, const Eigen::Vector2d& position_mm,
+                            const Eigen::Vector2d& footprint_mm) const {
+  const Eigen::Vector2d half = footprint_mm / 2;
+  for (Cell& c : cells) {
+    const Eigen::Vector2d d = (c.position_mm - position_mm).cwiseAbs();
+    if (d.x() <= half.x() - c.radius_mm && d.y() <= half.y() - c.radius_mm) ++c.views;
+  }
+}
+
+void MapBuilder::RemoveUnconfirmed() {
+  if (options_.confirm_views <= 0) return;
+  std::vector<std::size_t> remove;
+  for (std::size_t i = 0; i < map_.cells.size(); ++i) {
+    Cell& c = map_.cells[i];
+    if (c.confirmed || c.views < options_.confirm_views) continue;
+    if (c.observations >= options_.min_detection_rate * c.views)
+      c.confirmed = true;
+    else
+      remove.push_back(i);
+  }
+  diagnostics_.cells_unconfirmed += static_cast<std::int64_t>(remove.size());
+  EraseIndices(map_.cells, std::move(remove));
 }
 
 int MapBuilder::SuppressOverlaps(const Eigen::Vector2d& centre_mm, const Eigen::Vector2d& half_extent_mm) {
@@ -343,13 +517,54 @@ int MapBuilder::SuppressOverlaps(const Eigen::Vector2d& centre_mm, const Eigen::
   return static_cast<int>(removed.size());
 }
 
-void MapBuilder::BuildInitialMap(std::vector<std::pair<MessageKey, Eigen::Vector2d>>* positions) {
-  // 1. Per tile index: register its images of all initial scans pairwise, solve their positions
-  //    with the first image anchored at its odometry, cluster the re-projected detections.
+void MapBuilder::BuildInitialMap(std::vector<TileOutcome>* outcomes) {
+  bool image_aligned = false;  // the reference scan's tiles were placed by their images
   std::map<int, std::vector<const TileCells*>> by_index;
   for (const auto& scan : initial_scans_)
     for (const TileCells& t : scan) by_index[t.key.tile].push_back(&t);
 
+  // 0. Each initial scan's offset from the first one (the 2023 offsets differ by more than
+  //    G_threshold): its tiles' images correlated with the first scan's at the same index, or
+  //    votes of its detections against the first scan's tile at the same index.
+  std::map<std::int64_t, ScanOffset> scan_offset;
+  std::optional<std::int64_t> reference_scan;  // the first scan with tiles
+  ReferenceTiles first_images;
+  for (const auto& scan : initial_scans_) {
+    if (scan.empty()) continue;
+    const std::int64_t id = scan.front().key.scan;
+    ScanOffset& offset = scan_offset[id];
+    if (!reference_scan) {
+      // The reference scan's own tiles: placed by their images where there are images.
+      reference_scan = id;
+      for (const auto& [index, p] : AlignByImages(scan)) offset.tile_shifts_mm[index] = p;
+      for (const TileCells& t : scan) {
+        auto it = offset.tile_shifts_mm.find(t.key.tile);
+        if (it != offset.tile_shifts_mm.end()) it->second -= t.odometry_position_mm;
+        if (!t.thumbnail.empty()) first_images[t.key.tile] = {t.thumbnail, t.odometry_position_mm + offset.ShiftOf(t.key.tile)};
+      }
+      image_aligned = !offset.tile_shifts_mm.empty();
+      continue;
+    }
+    std::vector<const TileCells*> all;
+    for (const TileCells& t : scan) all.push_back(&t);
+    offset = CorrelateScanOffset(all, first_images);
+    if (!offset.estimated) {
+      std::vector<CellIndex> indices;
+      indices.reserve(scan.size());  // no reallocation: `pairs` points into it
+      std::vector<std::pair<const CellIndex*, const TileCells*>> pairs;
+      for (const TileCells& t : scan) {
+        const TileCells* reference = by_index.at(t.key.tile).front();
+        if (reference->key.scan != *reference_scan || reference->size() == 0) continue;
+        indices.emplace_back(PointsOf(*reference, Eigen::Vector2d::Zero()));
+        pairs.emplace_back(&indices.back(), &t);
+      }
+      offset = VoteScanOffset(pairs);
+    }
+  }
+
+  // 1. Per tile index: register its images of all initial scans pairwise (each placed at its
+  //    odometry plus its scan's offset), solve their positions with the first image anchored,
+  //    cluster the re-projected detections.
   struct TileMap {
     std::vector<Cell> cells;
     std::vector<std::vector<Member>> members;  // per cell
@@ -359,8 +574,11 @@ void MapBuilder::BuildInitialMap(std::vector<std::pair<MessageKey, Eigen::Vector
   const bool visual = initial_registration_.criterion != RegistrationCriterion::kSpatial;
   for (auto& [tile_index, tiles] : by_index) {
     const std::size_t k = tiles.size();
-    std::vector<Eigen::Vector2d> prior(k);
-    for (std::size_t a = 0; a < k; ++a) prior[a] = tiles[a]->odometry_position_mm;
+    std::vector<Eigen::Vector2d> shift(k), prior(k);
+    for (std::size_t a = 0; a < k; ++a) {
+      shift[a] = scan_offset.at(tiles[a]->key.scan).ShiftOf(tile_index);
+      prior[a] = tiles[a]->odometry_position_mm + shift[a];
+    }
     std::vector<registration::TileOffset> offsets;
     DisjointSets connected(k);
     for (std::size_t a = 0; a < k; ++a) {
@@ -368,14 +586,15 @@ void MapBuilder::BuildInitialMap(std::vector<std::pair<MessageKey, Eigen::Vector
       if (visual && tiles[a]->descriptors.empty())
         throw std::invalid_argument(fmt::format("tile {}: initial_criterion '{}' needs descriptors",
                                                 tiles[a]->key.ToString(), options_.initial_criterion));
-      const CellIndex fixed(PointsOf(*tiles[a], Eigen::Vector2d::Zero()));
+      const CellIndex fixed(PointsOf(*tiles[a], shift[a]));
       for (std::size_t b = a + 1; b < k; ++b) {
         if (tiles[b]->size() == 0) continue;
         auto options = initial_registration_;
         options.seed = SeedFor(options_.registration.seed, tiles[b]->key, a + 1);
-        Correspondences r = registration::RegisterCells(fixed, PointsOf(*tiles[b], Eigen::Vector2d::Zero()), options);
+        Correspondences r = registration::RegisterCells(fixed, PointsOf(*tiles[b], shift[b]), options);
         RefineTranslation(
-            r, [&](std::int64_t i) { return tiles[a]->centres_mm[i]; }, [&](int i) { return tiles[b]->centres_mm[i]; });
+            r, [&](std::int64_t i) { return tiles[a]->centres_mm[i] + shift[a]; },
+            [&](int i) { return tiles[b]->centres_mm[i] + shift[b]; });
         ++diagnostics_.initial_pairs;
         if (r.rejected || r.pairs.empty()) {
           ++diagnostics_.initial_pairs_rejected;
@@ -394,10 +613,10 @@ void MapBuilder::BuildInitialMap(std::vector<std::pair<MessageKey, Eigen::Vector
       // odometry alone may be off by two cells.
       if (a > 0 && connected.Find(a) != connected.Find(0)) continue;
       const TileCells& t = *tiles[a];
-      const Eigen::Vector2d shift = solved[a] - prior[a];
+      const Eigen::Vector2d moved = solved[a] - t.odometry_position_mm;
       tm.positions.emplace_back(t.key, solved[a]);
       for (std::size_t i = 0; i < t.size(); ++i)
-        members.push_back({t.centres_mm[i] + shift, t.radii_mm[i], t.descriptors.empty() ? nullptr : &t.descriptors[i],
+        members.push_back({t.centres_mm[i] + moved, t.radii_mm[i], t.descriptors.empty() ? nullptr : &t.descriptors[i],
                            t.probabilities.empty() ? nullptr : &t.probabilities[i], t.time_days, t.key.scan});
     }
     // Cluster: detections within cluster_distance_mm are one cell (single linkage on a k-d tree).
@@ -442,13 +661,20 @@ void MapBuilder::BuildInitialMap(std::vector<std::pair<MessageKey, Eigen::Vector
       const CellIndex index(std::move(fixed));
       std::vector<CellPoint> moving;
       for (std::size_t c = 0; c < tm.cells.size(); ++c) moving.push_back(PointOf(tm.cells[c], static_cast<std::int64_t>(c), visual));
-      auto options = initial_registration_;
-      options.seed = SeedFor(options_.registration.seed, tm.positions.empty() ? MessageKey{} : tm.positions.front().first);
-      Correspondences r = registration::RegisterCells(index, moving, options);
-      RefineTranslation(
-          r, [&](std::int64_t c) { return merged[c].position_mm; }, [&](int c) { return tm.cells[c].position_mm; });
+      Correspondences r;
+      if (image_aligned) {
+        // The tile maps sit where their images put them: pair each cell with the nearest merged
+        // one (CC+NN of METHOD §4.3); Algorithm 1 could only add the risk of a lattice alias.
+        r = registration::MatchNearestCells(index, moving, Eigen::Vector2d::Zero(), options_.cluster_distance_mm);
+      } else {
+        auto options = initial_registration_;
+        options.seed = SeedFor(options_.registration.seed, tm.positions.empty() ? MessageKey{} : tm.positions.front().first);
+        r = registration::RegisterCells(index, moving, options);
+        RefineTranslation(
+            r, [&](std::int64_t c) { return merged[c].position_mm; }, [&](int c) { return tm.cells[c].position_mm; });
+      }
       if (r.rejected) {
-        ++diagnostics_.initial_tile_maps_rejected;
+        if (!image_aligned) ++diagnostics_.initial_tile_maps_rejected;  // aligned: it just overlaps no cell
       } else {
         t = r.translation_mm;
         std::map<std::int64_t, std::pair<double, int>> best;
@@ -459,7 +685,13 @@ void MapBuilder::BuildInitialMap(std::vector<std::pair<MessageKey, Eigen::Vector
         for (const auto& [cell, b] : best) match[b.second] = static_cast<int>(cell);
       }
     }
-    for (auto& [key, p] : tm.positions) positions->emplace_back(key, p + t);
+    for (auto& [key, p] : tm.positions) {
+      TileOutcome o;
+      o.key = key;
+      o.registered = true;
+      o.position_mm = p + t;
+      outcomes->push_back(o);
+    }
     for (std::size_t c = 0; c < tm.cells.size(); ++c) {
       for (Member& m : tm.members[c]) m.position_mm += t;
       if (match[c] >= 0) {
@@ -479,6 +711,16 @@ void MapBuilder::BuildInitialMap(std::vector<std::pair<MessageKey, Eigen::Vector
   const auto removed = OverlappingCells(merged, all, options_.nms_iou);
   diagnostics_.cells_excluded += static_cast<std::int64_t>(removed.size());
   EraseIndices(merged, removed);
+  // Views of M_0's cells: every initial tile at its registered position.
+  {
+    std::map<MessageKey, Eigen::Vector2d> placed;
+    for (const TileOutcome& o : *outcomes) placed[o.key] = o.position_mm;
+    for (const auto& scan : initial_scans_)
+      for (const TileCells& tile : scan) {
+        const auto p = placed.find(tile.key);
+        if (p != placed.end()) CountViews(merged, p->second, tile.footprint_mm);
+      }
+  }
   // Stable, dense ids for M_0 in position order (top-left first).
   std::sort(merged.begin(), merged.end(), [](const Cell& a, const Cell& b) {
     return std::make_pair(a.position_mm.y(), a.position_mm.x()) < std::make_pair(b.position_mm.y(), b.position_mm.x());
@@ -487,21 +729,27 @@ void MapBuilder::BuildInitialMap(std::vector<std::pair<MessageKey, Eigen::Vector
   map_.next_cell_id = static_cast<std::int64_t>(merged.size());
   map_.cells = std::move(merged);
   diagnostics_.cells_created += static_cast<std::int64_t>(map_.cells.size());
+  for (const auto& scan : initial_scans_)
+    if (!scan.empty()) KeepReferences(scan, *outcomes, scan_offset.at(scan.front().key.scan).shift_mm);
   initialised_ = true;
   initial_scans_.clear();
   initial_scan_ids_.clear();
 }
 
-std::vector<std::pair<MessageKey, Eigen::Vector2d>> MapBuilder::EndScan(std::int64_t scan_id, double time_days) {
-  std::vector<std::pair<MessageKey, Eigen::Vector2d>> positions;
-  if (!initialised_) {
+std::vector<TileOutcome> MapBuilder::EndScan(std::int64_t scan_id, double time_days) {
+  std::vector<TileOutcome> outcomes;
+  const bool building = !initialised_;
+  if (building) {
     if (initial_scan_ids_.empty() || initial_scan_ids_.back() != scan_id) {  // a scan without tiles
       initial_scan_ids_.push_back(scan_id);
       initial_scans_.emplace_back();
     }
-    if (static_cast<int>(initial_scans_.size()) < options_.initial_scans) return positions;
-    BuildInitialMap(&positions);
+    if (static_cast<int>(initial_scans_.size()) < options_.initial_scans) return outcomes;
+    BuildInitialMap(&outcomes);
+  } else {
+    outcomes = MergeScan();
   }
+  RemoveUnconfirmed();
   // Every belief advances to the scan's time, so unobserved cells show the filter's prediction.
   for (Cell& c : map_.cells) {
     const int days = filter::CellFilter::PredictionDays(c.belief, time_days);
@@ -510,9 +758,9 @@ std::vector<std::pair<MessageKey, Eigen::Vector2d>> MapBuilder::EndScan(std::int
   }
   map_.time_days = time_days;
   map_.last_scan_id = scan_id;
-  map_.scans += positions.empty() ? 1 : options_.initial_scans;
+  map_.scans += building ? options_.initial_scans : 1;
   RefreshEdges();
-  return positions;
+  return outcomes;
 }
 
 void MapBuilder::RefreshEdges() {

@@ -213,3 +213,127 @@ TEST_CASE("inconsistent tiles are rejected with the tile named") {
   tiles[2].descriptors.pop_back();
   CHECK_THROWS_WITH_AS(b.AddTile(tiles[2]), doctest::Contains("scan 0 tile 2"), std::invalid_argument);
 }
+
+TEST_CASE("scans whose odometry is off by more than a cell (the 2023 gantry) still land on their cells") {
+  // Later scans off by 6.6-7.3 mm, twice G_threshold: the scan offset votes put every scan
+  // back; without them (the thesis's per-tile search) those scans miss their cells.
+  const std::vector<Eigen::Vector2d> extra = {{6.2, -3.1}, {-5.5, 4.0}, {7.0, 2.0}};
+  auto run = [&](double search_mm) {
+    World w;
+    w.odometry_error_mm = 1.0;
+    MapOptions o = TestOptions();
+    o.scan_offset_search_mm = search_mm;
+    MapBuilder b(o);
+    RunScans(b, w, 0, 3);
+    for (int s = 3; s < 6; ++s) {
+      for (auto t : w.Scan(s, s * 0.5)) {
+        t.odometry_position_mm += extra[s - 3];
+        for (auto& c : t.centres_mm) c += extra[s - 3];
+        b.AddTile(t);
+      }
+      b.EndScan(s, s * 0.5);
+    }
+    const auto m = MatchToTruth(w, b.map());
+    const auto in_view = w.CellsInView();
+    int found = 0;
+    for (int t : in_view) found += m.map_cell_of_true[t] >= 0;
+    const auto spurious = std::count(m.true_of_map_cell.begin(), m.true_of_map_cell.end(), -1);
+    struct Result {
+      double coverage, spurious_share, median_error_mm, matched_share;
+    };
+    const auto& d = b.diagnostics();
+    return Result{double(found) / in_view.size(), double(spurious) / b.map().cells.size(), Median(m.errors_mm),
+                  double(d.detections_matched) / std::max<std::int64_t>(1, d.detections_registered)};
+  };
+  const auto voted = run(12.0);
+  CHECK(voted.coverage >= 0.99);
+  CHECK(voted.spurious_share <= 0.02);
+  CHECK(voted.median_error_mm < 0.1);
+  CHECK(voted.matched_share >= 0.97);
+  const auto per_tile = run(0.0);
+  INFO("per tile: coverage ", per_tile.coverage, " spurious ", per_tile.spurious_share, " matched ", per_tile.matched_share);
+  CHECK(per_tile.matched_share < 0.5);  // what the votes are for
+}
+
+TEST_CASE("a detection that later views do not repeat leaves the map; confirmed cells stay undetected") {
+  World w;
+  w.odometry_error_mm = 1.0;
+  w.miss_rate = 0;
+  MapOptions o = TestOptions();
+  o.confirm_views = 3;  // the ghost lies in one tile a scan
+  o.min_detection_rate = 0.5;
+  MapBuilder b(o);
+  RunScans(b, w, 0, 3);
+  for (const auto& c : b.map().cells) CHECK((c.confirmed || c.views < 3));
+  // Scan 3: one false detection between three cells of the middle tile, never seen again.
+  auto tiles = w.Scan(3, 1.5);
+  const Eigen::Vector2d offset = tiles[4].odometry_position_mm - w.tile_centres_mm[4];
+  const Eigen::Vector2d ghost(61.755, 38.75);  // the centre of a triangle of cells, 3.1 mm from each
+  tiles[4].centres_mm.push_back(ghost + offset);
+  tiles[4].radii_mm.push_back(1.2);
+  tiles[4].descriptors.push_back(w.RandomUnit());
+  tiles[4].probabilities.push_back(combmap::ClassProbabilities{0, 0, 0, 0, 0, 0, 1});
+  for (const auto& t : tiles) b.AddTile(t);
+  b.EndScan(3, 1.5);
+  auto ghost_cells = [&] {
+    const auto m = MatchToTruth(w, b.map());
+    int n = 0;
+    for (const auto& c : b.map().cells) n += (c.position_mm - m.offset_mm - ghost).norm() < 1.0;
+    return n;
+  };
+  REQUIRE(ghost_cells() == 1);
+  // A real cell, confirmed by now, that is capped from here on: never detected again.
+  const auto in_view = w.CellsInView();
+  const int capped = in_view[in_view.size() / 3];
+  w.cells[capped].hidden = true;
+  RunScans(b, w, 4, 3);
+  CHECK(ghost_cells() == 0);
+  CHECK(b.diagnostics().cells_unconfirmed >= 1);
+  const auto m = MatchToTruth(w, b.map());
+  CHECK(m.map_cell_of_true[capped] >= 0);
+}
+
+TEST_CASE("with tile images, scan offsets come from the images and scans off by more than a cell land on their cells") {
+  // Every scan after the first is off by 6-7 mm and the detections carry no descriptors; the
+  // offsets come from correlating each tile's image with the previous scan's.
+  const std::vector<Eigen::Vector2d> extra = {{6.2, -3.1}, {-5.5, 4.0}, {7.0, 2.0}};
+  struct Result {
+    double coverage, spurious_share, median_error_mm;
+    bool from_images;
+  };
+  auto run = [&](bool images, double tile_noise_mm) {
+    World w;
+    w.odometry_error_mm = 0.5;
+    w.tile_noise_mm = tile_noise_mm;
+    w.footprint_mm = {80, 50};
+    w.thumbnails = images;
+    MapOptions o = TestOptions();
+    o.initial_criterion = o.update_criterion = "spatial";
+    o.scan_offset_search_mm = 9;
+    MapBuilder b(o);
+    for (int s = 0; s < 7; ++s) {
+      for (auto t : w.Scan(s, s * 0.5)) {
+        const Eigen::Vector2d e = s == 0 ? Eigen::Vector2d::Zero() : extra[(s - 1) % 3];
+        t.odometry_position_mm += e;
+        for (auto& c : t.centres_mm) c += e;
+        t.descriptors.clear();
+        b.AddTile(t);
+      }
+      b.EndScan(s, s * 0.5);
+    }
+    const auto m = MatchToTruth(w, b.map());
+    const auto in_view = w.CellsInView();
+    int found = 0;
+    for (int t : in_view) found += m.map_cell_of_true[t] >= 0;
+    const auto spurious = std::count(m.true_of_map_cell.begin(), m.true_of_map_cell.end(), -1);
+    return Result{double(found) / in_view.size(), double(spurious) / b.map().cells.size(), Median(m.errors_mm),
+                  b.last_scan_offset().from_images};
+  };
+  const Result with_images = run(true, 0.5);
+  CHECK(with_images.from_images);
+  CHECK(with_images.coverage >= 0.99);
+  CHECK(with_images.spurious_share <= 0.01);
+  CHECK(with_images.median_error_mm < 0.2);  // 0.5 mm of tile noise, spatial criterion
+  const Result without = run(false, 0.5);
+  CHECK_FALSE(without.from_images);  // detection votes then (this small comb's edges settle them)
+}

@@ -26,8 +26,20 @@ struct MapOptions {
   double descriptor_memory = 0.9;        // d <- m d + (1 - m) d_new
   double edge_max_diameters = 1.5;       // Delaunay neighbours closer than this many diameters
   int max_position_measurements = 1000;  // per cell, kept for the spatial map
+  // A cell is judged once `confirm_views` registered tiles have had it in view: detected in fewer
+  // than min_detection_rate of them, it was a false detection (a bee's edge, the frame, half a
+  // cell) and leaves the map; otherwise it is confirmed and stays (capped cells are never
+  // detected again: their state comes from the filter).
+  int confirm_views = 10;
+  double min_detection_rate = 0.3;
   std::string history_dir = "map";       // snapshots, relative to the run's output directory
   int forecast_days = 5;                 // the `forecast` output: prediction only, this far ahead
+  // Each scan's common odometry offset is found before Algorithm 1 registers each tile around it:
+  // every tile's image is correlated with the latest image of its tile index (votes of the
+  // detections when there are no images), and the tiles vote (registration/offset_votes.hpp).
+  // 0 = off (the thesis: each tile alone around its odometry).
+  double scan_offset_search_mm = 12.0;
+  double scan_offset_image_mm_per_px = 0.6;  // tiles are correlated with their reference at this pixel size
   registration::CellRegistrationOptions registration;
   filter::FilterOptions filter;
 
@@ -49,9 +61,21 @@ struct MapOptions {
       Param().Above(0).Max(10).Doc("Delaunay neighbours closer than this many cell diameters are edges"));
     v("max_position_measurements", max_position_measurements,
       Param().Min(0).Max(1000000).Doc("position measurements kept per cell for the spatial map"));
+    v("confirm_views", confirm_views,
+      Param().Min(0).Max(100000).Doc("a cell is confirmed or removed once this many registered tiles had it in view (0: never removed)"));
+    v("min_detection_rate", min_detection_rate,
+      Param().Min(0).Max(1).Doc("share of those views in which a cell must have been detected to stay in the map"));
     v("history_dir", history_dir, Param().Doc("map snapshots, relative to the run's output directory"));
     v("forecast_days", forecast_days,
       Param().Unit("days").Min(0).Max(365).Doc("the forecast output predicts the map this far ahead; 0: no forecast"));
+    v("scan_offset_search_mm", scan_offset_search_mm,
+      Param().Unit("mm").Min(0).Max(100).Doc(
+          "each scan's common odometry offset is searched this far (tile images correlated with the previous "
+          "scan's, or detection votes) before each tile is registered around it (0: off, every tile alone "
+          "around its odometry as in the thesis)"));
+    v("scan_offset_image_mm_per_px", scan_offset_image_mm_per_px,
+      Param().Unit("mm/px").Above(0.05).Max(5).Doc(
+          "pixel size of the tile images correlated with the previous scan's to find the scan offset"));
     // The registration's own `criterion` is replaced by the two above.
     registration.VisitParams([&v](const char* name, auto& value, Param param) {
       if (std::string_view(name) != "criterion") v(name, value, std::move(param));

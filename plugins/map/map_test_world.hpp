@@ -2,11 +2,13 @@
 // A small synthetic comb for the map's tests: a hexagonal lattice of cells with distinct random
 // descriptors, seen by a 3 x 3 grid of overlapping tiles whose odometry is off by a per-scan
 // offset (up to `odometry_error_mm`) plus a little per-tile noise, with detection jitter and
-// misses. Everything is seeded.
+// misses; optionally each tile's image (thumbnail), cut from a rendering of the comb where the
+// tile truly is, so that the map can correlate images. Everything is seeded.
 
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <vector>
 
@@ -30,6 +32,8 @@ struct World {
   double tile_noise_mm = 0.1;
   double jitter_mm = 0.05;
   double miss_rate = 0.03;
+  bool thumbnails = false;            // give every tile its image at thumbnail_mm_per_px
+  double thumbnail_mm_per_px = 0.6;   // MapOptions::scan_offset_image_mm_per_px
   std::mt19937_64 rng{7};
 
   World() {
@@ -44,6 +48,40 @@ struct World {
     }
     for (double y : {15.0, 40.0, 65.0})
       for (double x : {25.0, 60.0, 95.0}) tile_centres_mm.emplace_back(x, y);
+  }
+  // The comb drawn at `mm_per_px`: cells as dark rings with a content grey of their own, on wax
+  // with some texture; the image of a tile is a crop of it. Drawn once per scale.
+  cv::Mat Rendering(double mm_per_px) {
+    if (!rendering_.empty() && rendering_mm_per_px_ == mm_per_px) return rendering_;
+    std::mt19937_64 paint(11);
+    std::uniform_int_distribution<int> grey(40, 220);
+    const int w = static_cast<int>((kExtent.x() + 2 * kMargin) / mm_per_px);
+    const int h = static_cast<int>((kExtent.y() + 2 * kMargin) / mm_per_px);
+    cv::Mat img(h, w, CV_8UC1);
+    cv::RNG texture(11);  // not cv::theRNG(): every World draws the same comb
+    texture.fill(img, cv::RNG::UNIFORM, 150, 190);
+    cv::GaussianBlur(img, img, cv::Size(), 3);
+    for (const TrueCell& c : cells) {
+      const cv::Point p(static_cast<int>((c.centre_mm.x() + kMargin) / mm_per_px),
+                        static_cast<int>((c.centre_mm.y() + kMargin) / mm_per_px));
+      cv::circle(img, p, std::max(1, static_cast<int>(2.0 / mm_per_px)), cv::Scalar(grey(paint)), cv::FILLED);
+      cv::circle(img, p, std::max(1, static_cast<int>(2.4 / mm_per_px)), cv::Scalar(30), 1);
+    }
+    rendering_ = img;
+    rendering_mm_per_px_ = mm_per_px;
+    return img;
+  }
+  // What a camera truly centred at `centre_mm` sees (footprint_mm), at `mm_per_px`.
+  cv::Mat ImageAt(const Eigen::Vector2d& centre_mm, double mm_per_px) {
+    const cv::Mat r = Rendering(mm_per_px);
+    const cv::Size size(static_cast<int>(std::lround(footprint_mm.x() / mm_per_px)),
+                        static_cast<int>(std::lround(footprint_mm.y() / mm_per_px)));
+    const cv::Point corner(static_cast<int>(std::lround((centre_mm.x() - footprint_mm.x() / 2 + kMargin) / mm_per_px)),
+                           static_cast<int>(std::lround((centre_mm.y() - footprint_mm.y() / 2 + kMargin) / mm_per_px)));
+    cv::Mat out(size, CV_8UC1, cv::Scalar(170));
+    const cv::Rect want(corner, size), have = want & cv::Rect(0, 0, r.cols, r.rows);
+    if (!have.empty()) r(have).copyTo(out(cv::Rect(have.tl() - corner, have.size())));
+    return out;
   }
   Descriptor RandomUnit() {
     std::normal_distribution<float> n(0, 1);
@@ -73,6 +111,7 @@ struct World {
       const Eigen::Vector2d error = scan_offset + Eigen::Vector2d(noise(rng), noise(rng));
       t.odometry_position_mm = tile_centres_mm[j] + error;
       t.footprint_mm = footprint_mm;
+      if (thumbnails) t.thumbnail = ImageAt(tile_centres_mm[j], thumbnail_mm_per_px);
       for (const TrueCell& c : cells) {
         const Eigen::Vector2d d = (c.centre_mm - tile_centres_mm[j]).cwiseAbs();
         if (d.x() > footprint_mm.x() / 2 - c.radius_mm || d.y() > footprint_mm.y() / 2 - c.radius_mm) continue;
@@ -110,6 +149,12 @@ struct World {
     }
     return out;
   }
+
+ private:
+  static constexpr double kMargin = 60;  // mm of wax drawn around the cells
+  inline static const Eigen::Vector2d kExtent{125, 85};
+  cv::Mat rendering_;
+  double rendering_mm_per_px_ = 0;
 };
 
 // Matches map cells to true cells after removing the map's global offset (the first scan's

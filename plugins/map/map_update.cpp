@@ -5,9 +5,11 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "combmap/map_io.hpp"
 #include "combmap/model_path.hpp"
+#include "reference_tiles_io.hpp"
 
 namespace combmap::map {
 namespace {
@@ -15,32 +17,30 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path SnapshotPath(const fs::path& dir, std::int64_t scan_id) { return dir / fmt::format("scan_{:06d}.cmap", scan_id); }
+fs::path ReferencesPath(const fs::path& dir) { return dir / "reference_tiles.bin"; }
 fs::path DiagnosticsPath(const fs::path& dir, std::int64_t scan_id) {
   return dir / fmt::format("scan_{:06d}.diagnostics.json", scan_id);
 }
 
-void WriteTextAtomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = fs::path(path).concat(".tmp");
-  {
-    std::ofstream out(tmp);
-    out << text;
-    if (!out) throw std::runtime_error(fmt::format("cannot write '{}'", tmp.string()));
-  }
-  fs::rename(tmp, path);
-}
-
 #define COMBMAP_DIAGNOSTIC_FIELDS(X)                                                                  \
   X(tiles_registered) X(tiles_rejected) X(tiles_without_detections) X(detections_registered)          \
-  X(detections_rejected) X(detections_matched) X(cells_created) X(cells_excluded) X(initial_pairs)   \
+  X(detections_rejected) X(detections_matched) X(cells_created) X(cells_excluded) X(cells_unconfirmed) \
+  X(initial_pairs)                                                                                    \
   X(initial_pairs_rejected) X(initial_tile_maps_rejected)
 
 }  // namespace
 
-std::string DiagnosticsJson(const MapDiagnostics& d, const CombMap& map) {
+std::string DiagnosticsJson(const MapDiagnostics& d, const CombMap& map, const ScanOffset* offset) {
   nlohmann::json j;
 #define X(f) j[#f] = d.f;
   COMBMAP_DIAGNOSTIC_FIELDS(X)
 #undef X
+  if (offset && offset->estimated) {
+    j["scan_offset_mm"] = {offset->shift_mm.x(), offset->shift_mm.y()};
+    j["scan_offset_distinctness"] = offset->distinctness;
+    j["scan_offset_votes"] = offset->votes;
+    j["scan_offset_from"] = offset->from_images ? "images" : "detections";
+  }
   j["cells_in_map"] = map.cells.size();
   j["scans_merged"] = map.scans;
   j["last_scan_id"] = map.last_scan_id;
@@ -68,6 +68,7 @@ std::string DiagnosticsMarkdown(const MapDiagnostics& d, const CombMap& map) {
   row("detections matched to a cell", d.detections_matched);
   row("cells created", d.cells_created);
   row("cells excluded (NMS)", d.cells_excluded);
+  row("cells removed, detected in too few views", d.cells_unconfirmed);
   row("cells in the final map", static_cast<std::int64_t>(map.cells.size()));
   row("initial map: image pairs", d.initial_pairs);
   row("initial map: image pairs rejected", d.initial_pairs_rejected);
@@ -94,6 +95,7 @@ MapUpdate::MapUpdate(const Options& options, const StageContext& context) : opti
 }
 
 void MapUpdate::Process(const Inputs& in, Outputs& out) {
+  (void)out;  // tiles go out at the end of their scan
   const auto tile = in.Share(kTile);
   const Detections* detections = in.Get(kDetections);
   const CellDescriptors* descriptors = in.Get(kDescriptors);
@@ -131,39 +133,37 @@ void MapUpdate::Process(const Inputs& in, Outputs& out) {
     if (classes) cells.probabilities.push_back(classes->probabilities[i]);
   }
   if (ignored) context_.metrics->Add("detections_ignored", static_cast<double>(ignored), "count");
-  const TileOutcome outcome = builder_->AddTile(cells);
-  if (outcome.buffered) {
-    if (!initial_tiles_.empty() && initial_tiles_.front()->scan_id != tile->scan_id) initial_tiles_.clear();
-    initial_tiles_.push_back(tile);
-    return;
+  if (options_.scan_offset_search_mm > 0 && !tile->image.empty()) {
+    const double f = tile->scale_mm_per_px / options_.scan_offset_image_mm_per_px;
+    cv::resize(tile->image, cells.thumbnail, cv::Size(), f, f, f < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
   }
-  Tile registered = *tile;
-  registered.camera_position_mm = outcome.position_mm;
-  out.Emit(kRegisteredTile, std::move(registered));
-  if (outcome.registered || outcome.rejected) out.Emit(kRegistration, outcome.registration);
+  builder_->AddTile(cells);
+  if (!scan_tiles_.empty() && scan_tiles_.front()->scan_id != tile->scan_id) scan_tiles_.clear();
+  scan_tiles_.push_back(tile);
 }
 
 void MapUpdate::EndOfScan(const ScanBoundary& scan, Outputs& out) {
   if (side_ >= 0 && scan.side != side_) return;  // another side's scan passed through
   const bool was_initialised = builder_->initialised();
-  const auto positions = builder_->EndScan(scan.scan_id, scan.time_days);
+  const auto outcomes = builder_->EndScan(scan.scan_id, scan.time_days);
   if (!builder_->initialised()) return;
-  if (!was_initialised) {
-    // M_0 exists now: the latest initial scan's tiles go out at their registered positions.
-    for (const auto& tile : initial_tiles_) {
-      for (const auto& [key, p] : positions) {
-        if (key != tile->key()) continue;
-        Tile registered = *tile;
-        registered.camera_position_mm = p;
-        out.Emit(kRegisteredTile, std::move(registered));
-      }
+  // The scan's tiles go out at their registered positions (after M_0: those of its last scan).
+  for (const TileOutcome& o : outcomes) {
+    for (const auto& tile : scan_tiles_) {
+      if (o.key != tile->key()) continue;
+      Tile registered = *tile;
+      registered.camera_position_mm = o.position_mm;
+      out.Emit(kRegisteredTile, std::move(registered));
+      if (was_initialised && (o.registered || o.rejected)) out.Emit(kRegistration, o.registration);
     }
-    initial_tiles_.clear();
   }
+  scan_tiles_.clear();
   const CombMap& map = builder_->map();
+  const ScanOffset* offset = was_initialised ? &builder_->last_scan_offset() : nullptr;
   const fs::path dir = context_.output_dir / options_.history_dir;
   WriteMapFile(SnapshotPath(dir, scan.scan_id), map);
-  WriteTextAtomically(DiagnosticsPath(dir, scan.scan_id), DiagnosticsJson(builder_->diagnostics(), map));
+  WriteFileAtomically(DiagnosticsPath(dir, scan.scan_id), DiagnosticsJson(builder_->diagnostics(), map, offset));
+  WriteReferenceTiles(ReferencesPath(dir), scan.scan_id, builder_->references());
   WriteMapFile(dir / "latest.cmap", map);
   out.Share(kMap, std::make_shared<const CombMap>(map));
   if (options_.forecast_days > 0) out.Share(kForecast, std::make_shared<const CombMap>(builder_->Forecast(options_.forecast_days)));
@@ -174,6 +174,9 @@ void MapUpdate::EndOfScan(const ScanBoundary& scan, Outputs& out) {
   m->Set("tiles_rejected", static_cast<double>(d.tiles_rejected), "count", "tiles whose registration was rejected");
   m->Set("tiles_without_detections", static_cast<double>(d.tiles_without_detections), "count", "tiles with no detections");
   m->Set("cells_excluded", static_cast<double>(d.cells_excluded), "count", "cells removed by NMS");
+  if (offset && offset->estimated)
+    m->Set("scan_offset_distinctness", offset->distinctness, "ratio",
+           "last scan: votes for its odometry offset over the best alias (large: unambiguous)");
 }
 
 void MapUpdate::EndOfStream(Outputs& out) {
@@ -208,7 +211,13 @@ void MapUpdate::RestoreCheckpoint(std::int64_t scan_id) {
                                          DiagnosticsPath(dir, scan_id).string()));
   side_ = map.side;
   builder_ = std::make_unique<MapBuilder>(options_, side_);
-  builder_->Restore(std::move(map), DiagnosticsFromJson(text));
+  // The reference images are those of the last complete scan; resuming from an earlier scan
+  // (another stage was behind) goes on without them: its next scan votes by detections.
+  auto saved = ReadReferenceTiles(ReferencesPath(dir));
+  ReferenceTiles references;
+  if (saved && saved->scan_id == scan_id) references = std::move(saved->references);
+  else context_.metrics->Set("resumed_without_reference_images", 1, "count", "the next scan's offset came from detection votes");
+  builder_->Restore(std::move(map), DiagnosticsFromJson(text), std::move(references));
   // Snapshots of scans after the resume point belong to the interrupted run.
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();

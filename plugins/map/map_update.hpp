@@ -1,7 +1,9 @@
 #pragma once
 // map.update — the comb map of one side, kept current scan after scan (METHOD §3, §4.4, §4.5).
-// The first `initial_scans` scans are buffered and build M_0; every later tile is registered to
-// the map (weighted visual criterion by default), its matched detections update their cells
+// The first `initial_scans` scans are buffered and build M_0; every later scan is buffered until
+// its end, its common odometry offset voted for by all its tiles, and then each tile is
+// registered to the map around it (weighted visual criterion by default): matched detections
+// update their cells
 // (incremental means, descriptor EMA, the Bayes filter, counts, match history, covariance) and
 // the rest become new cells; NMS at IoU 0.3 then removes duplicates. After every scan all
 // beliefs advance to the scan's time, Delaunay edges are refreshed and the map is written
@@ -50,11 +52,12 @@ class MapUpdate final : public Stage {
   StageContext context_;
   std::unique_ptr<MapBuilder> builder_;
   int side_ = -1;
-  std::vector<std::shared_ptr<const Tile>> initial_tiles_;  // tiles of the latest buffered scan
+  std::vector<std::shared_ptr<const Tile>> scan_tiles_;  // tiles of the scan being buffered
 };
 
 // The map's Tab. 11 diagnostics as JSON and as a Markdown table.
-std::string DiagnosticsJson(const MapDiagnostics& d, const CombMap& map);
+// `offset`: the scan's voted odometry offset, written with the per-scan diagnostics.
+std::string DiagnosticsJson(const MapDiagnostics& d, const CombMap& map, const ScanOffset* offset = nullptr);
 std::string DiagnosticsMarkdown(const MapDiagnostics& d, const CombMap& map);
 MapDiagnostics DiagnosticsFromJson(const std::string& json);
 

@@ -2,6 +2,8 @@
 #include <doctest/doctest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <opencv2/imgproc.hpp>
 #include <fmt/format.h>
 
 #include "combmap/map_io.hpp"
@@ -23,8 +25,10 @@ namespace {
 
 constexpr double kScale = 0.05;  // mm per px: a 50 x 30 mm footprint is 1000 x 600 px
 
-// The stage's inputs for one synthetic tile.
-std::map<std::string, Packet> InputsOf(const combmap::map::TileCells& t, int side = 0) {
+// The stage's inputs for one synthetic tile; with a world, the tile's image is what the camera
+// truly sees (so the map can correlate images), else plain grey.
+std::map<std::string, Packet> InputsOf(const combmap::map::TileCells& t, int side = 0,
+                                       combmap::map::testing::World* world = nullptr) {
   Tile tile;
   tile.scan_id = t.key.scan;
   tile.tile_index = t.key.tile;
@@ -32,8 +36,13 @@ std::map<std::string, Packet> InputsOf(const combmap::map::TileCells& t, int sid
   tile.time_days = t.time_days;
   tile.camera_position_mm = t.odometry_position_mm;
   tile.scale_mm_per_px = kScale;
-  tile.image = cv::Mat(static_cast<int>(t.footprint_mm.y() / kScale), static_cast<int>(t.footprint_mm.x() / kScale), CV_8UC1,
-                       cv::Scalar(128));
+  if (world) {
+    cv::resize(world->ImageAt(world->tile_centres_mm[t.key.tile], 4 * kScale), tile.image,
+               cv::Size(static_cast<int>(t.footprint_mm.x() / kScale), static_cast<int>(t.footprint_mm.y() / kScale)));
+  } else {
+    tile.image = cv::Mat(static_cast<int>(t.footprint_mm.y() / kScale), static_cast<int>(t.footprint_mm.x() / kScale),
+                         CV_8UC1, cv::Scalar(128));
+  }
   Detections d;
   d.key = t.key;
   d.scale_mm_per_px = kScale;
@@ -59,7 +68,7 @@ Run Feed(StageRunner& runner, combmap::map::testing::World& w, int first, int co
   Run r;
   for (int s = first; s < first + count; ++s) {
     for (const auto& t : w.Scan(s, s * 0.5)) {
-      const auto out = runner.Process(t.key, InputsOf(t));
+      const auto out = runner.Process(t.key, InputsOf(t, 0, &w));
       r.registered_tiles += static_cast<int>(out.Count("tile"));
     }
     ScanBoundary b;
@@ -121,7 +130,11 @@ TEST_CASE("map.update emits the map after each scan once M_0 exists, and writes 
   CHECK(r.scan_ends[0].Count("map") == 0);  // still buffering
   REQUIRE(r.scan_ends[1].Count("map") == 1);
   CHECK(r.scan_ends[1].Count("tile") == 9);  // the last initial scan's tiles, registered
-  CHECK(r.registered_tiles == 2 * 9);        // later tiles go out one by one
+  CHECK(r.registered_tiles == 0);            // tiles wait for the end of their scan
+  for (int s = 2; s <= 3; ++s) {
+    CHECK(r.scan_ends[s].Count("tile") == 9);
+    CHECK(r.scan_ends[s].Count("registration") == 9);
+  }
   const CombMap* m = r.scan_ends[3].Get<CombMap>("map");
   const CombMap* f = r.scan_ends[3].Get<CombMap>("forecast");
   REQUIRE(m);
@@ -139,22 +152,24 @@ TEST_CASE("map.update emits the map after each scan once M_0 exists, and writes 
 }
 
 TEST_CASE("map.update resumes from its last snapshot and ends with the uninterrupted map") {
+  // The 50 x 30 mm test tiles leave enough overlap for a +-5 mm image search.
+  const char* kParams = "{initial_scans: 2, scan_offset_search_mm: 5}";
   combmap::testing::TempDir straight_dir, resumed_dir;
   combmap::map::testing::World w1, w2;
   {
-    StageRunner straight("map.update", "{initial_scans: 2}", {}, straight_dir.path());
+    StageRunner straight("map.update", kParams, {}, straight_dir.path());
     Feed(straight, w1, 0, 5);
     straight.Close();
   }
   {
-    StageRunner interrupted("map.update", "{initial_scans: 2}", {}, resumed_dir.path());
+    StageRunner interrupted("map.update", kParams, {}, resumed_dir.path());
     Feed(interrupted, w2, 0, 3);
     // The "crash" comes half-way through scan 3: some tiles were merged, the scan never ended.
     auto tiles = w2.Scan(3, 1.5);
-    for (int j = 0; j < 4; ++j) interrupted.Process(tiles[j].key, InputsOf(tiles[j]));
+    for (int j = 0; j < 4; ++j) interrupted.Process(tiles[j].key, InputsOf(tiles[j], 0, &w2));
   }
   combmap::map::testing::World w3;  // replays the same scans from the start
-  StageRunner resumed("map.update", "{initial_scans: 2}", {}, resumed_dir.path());
+  StageRunner resumed("map.update", kParams, {}, resumed_dir.path());
   auto& stage = resumed.stage();
   REQUIRE(stage.Resumable());
   REQUIRE(stage.CheckpointedScan() == std::optional<std::int64_t>(2));
@@ -163,6 +178,11 @@ TEST_CASE("map.update resumes from its last snapshot and ends with the uninterru
   Feed(resumed, w3, 3, 2);
   const CombMap a = combmap::ReadMapFile(straight_dir.path() / "map" / "latest.cmap");
   const CombMap b = combmap::ReadMapFile(resumed_dir.path() / "map" / "latest.cmap");
+  // The first scan after the resume was correlated with the saved reference images.
+  CHECK(std::filesystem::exists(resumed_dir.path() / "map" / "reference_tiles.bin"));
+  std::ifstream diag(resumed_dir.path() / "map" / "scan_000003.diagnostics.json");
+  const std::string text((std::istreambuf_iterator<char>(diag)), std::istreambuf_iterator<char>());
+  CHECK(text.find("\"scan_offset_from\": \"images\"") != std::string::npos);
   REQUIRE(a.cells.size() == b.cells.size());
   for (std::size_t i = 0; i < a.cells.size(); ++i) {
     CHECK(a.cells[i].id == b.cells[i].id);

@@ -113,6 +113,8 @@ def main(argv=None):
                    help="wall-clock budget: the schedule runs on max(iteration share, time share) and stops at 1 (0 = off)")
     p.add_argument("--device", default="cpu", help="cpu, or cuda for the full-size recipe")
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--init", default="",
+                   help="continue from this checkpoint.pth (its architecture and normalisation win over the flags)")
     args = p.parse_args(argv)
 
     torch.set_num_threads(args.threads)
@@ -148,7 +150,13 @@ def main(argv=None):
         "image_std": [std] * 3,
         "anchor_sizes": [int(s) for s in args.anchor_sizes.split(",")],
     }
+    if args.init:
+        start = torch.load(args.init, map_location="cpu")
+        config = start["config"]
+        say(f"starting from {args.init} (iteration {start.get('iteration', '?')}); its config replaces the flags")
     model, config = build_model(config)
+    if args.init:
+        model.load_state_dict(start["state_dict"])
     # Images are already at the model's size (or windows of it): the transform must not resize
     # again, only normalise and batch.
     model.transform.resize = lambda image, target: (image, target)

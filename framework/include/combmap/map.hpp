@@ -28,6 +28,10 @@ struct Cell {
   double last_observed_days = 0;
   ObservationClass last_observed_class = ObservationClass::kOther;
   int observations = 0;
+  int views = 0;  // registered tiles that had the cell well inside their view (detected or not)
+  // false while map.update has not judged the cell yet (tentative: too few views to tell a cell
+  // from a false detection); readers that report the map (eval, counts) skip tentative cells.
+  bool confirmed = true;
   // Running mean and variance (Welford) of the cosine distances of this cell's matches.
   int matched_distances = 0;
   double matched_distance_mean = 0;

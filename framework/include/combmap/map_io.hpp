@@ -12,7 +12,7 @@
 
 namespace combmap {
 
-inline constexpr int kMapFileVersion = 1;
+inline constexpr int kMapFileVersion = 2;  // 2: Cell::views
 
 class COMBMAP_API MapFileError : public std::runtime_error {
  public:
@@ -22,6 +22,10 @@ class COMBMAP_API MapFileError : public std::runtime_error {
 // Writes `map` to `path` atomically; creates the parent directory. Throws MapFileError naming
 // the path on any I/O failure (the previous file at `path`, if any, is left intact).
 COMBMAP_API void WriteMapFile(const std::filesystem::path& path, const CombMap& map);
+
+// Any file written the same way (temporary file, fsync, rename): readers see the old file or
+// the new one, never a part. Throws MapFileError naming the path.
+COMBMAP_API void WriteFileAtomically(const std::filesystem::path& path, const std::string& bytes);
 
 // Reads a map file. Throws MapFileError naming the path and what is wrong (not a map file,
 // unsupported version, truncated at which field).

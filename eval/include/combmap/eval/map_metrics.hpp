@@ -36,7 +36,8 @@ struct MapMetricsOptions {
 
 struct MapMetrics {
   double time_days = 0;
-  std::int64_t map_cells = 0;
+  std::int64_t map_cells = 0;        // confirmed cells: what the map reports (all of them are scored)
+  std::int64_t tentative_cells = 0;  // cells the map has not judged yet (Cell::confirmed): not scored
   std::int64_t ever_visible_cells = 0;
   std::int64_t ever_visible_mapped = 0;
   std::int64_t spurious_cells = 0;   // map cells matching no true cell
@@ -53,8 +54,8 @@ struct MapMetrics {
   double predicted_accuracy() const { return predicted_cells ? double(predicted_correct) / predicted_cells : 0; }
 };
 
-// Aligns the map to the truth by the median offset of nearest pairs, matches cells one to one
-// (closest first, within match_distance_mm) and computes the figures.
+// Aligns the map to the truth by the median offset of nearest pairs, matches its confirmed cells
+// one to one (closest first, within match_distance_mm) and computes the figures.
 MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& truth, const MapMetricsOptions& options = {});
 
 // One CSV row per evaluation (header + lines) and a printable table.
