@@ -483,10 +483,12 @@ TileOutcome MapBuilder::MergeTile(const TileCells& tile, const Eigen::Vector2d& 
 
 void MapBuilder::CountViews(std::vector<Cell>& cells, const Eigen::Vector2d& position_mm,
                             const Eigen::Vector2d& footprint_mm) const {
+  // In view: at least half a radius inside the footprint (the detectors report cells the
+  // border cuts as partially occluded).
   const Eigen::Vector2d half = footprint_mm / 2;
   for (Cell& c : cells) {
     const Eigen::Vector2d d = (c.position_mm - position_mm).cwiseAbs();
-    if (d.x() <= half.x() - c.radius_mm && d.y() <= half.y() - c.radius_mm) ++c.views;
+    if (d.x() <= half.x() - c.radius_mm / 2 && d.y() <= half.y() - c.radius_mm / 2) ++c.views;
   }
 }
 
@@ -495,7 +497,9 @@ void MapBuilder::RemoveUnconfirmed() {
   std::vector<std::size_t> remove;
   for (std::size_t i = 0; i < map_.cells.size(); ++i) {
     Cell& c = map_.cells[i];
-    if (c.confirmed || c.views < options_.confirm_views) continue;
+    // Judged after confirm_views views, or as many detections (a cell on the edge of every view
+    // that sees it, counted as a view by none, is still a cell when it is detected that often).
+    if (c.confirmed || (c.views < options_.confirm_views && c.observations < options_.confirm_views)) continue;
     if (c.observations >= options_.min_detection_rate * c.views)
       c.confirmed = true;
     else

@@ -26,10 +26,10 @@ struct MapOptions {
   double descriptor_memory = 0.9;        // d <- m d + (1 - m) d_new
   double edge_max_diameters = 1.5;       // Delaunay neighbours closer than this many diameters
   int max_position_measurements = 1000;  // per cell, kept for the spatial map
-  // A cell is judged once `confirm_views` registered tiles have had it in view: detected in fewer
-  // than min_detection_rate of them, it was a false detection (a bee's edge, the frame, half a
-  // cell) and leaves the map; otherwise it is confirmed and stays (capped cells are never
-  // detected again: their state comes from the filter).
+  // A cell is judged once `confirm_views` registered tiles have had it in view (or it has been
+  // detected that often): detected in fewer than min_detection_rate of its views, it was a false
+  // detection (a bee's edge, the frame, half a cell) and leaves the map; otherwise it is
+  // confirmed and stays (capped cells are never detected again: their state comes from the filter).
   int confirm_views = 10;
   double min_detection_rate = 0.3;
   std::string history_dir = "map";       // snapshots, relative to the run's output directory
