@@ -98,6 +98,15 @@ Tile MapBuilder::ThumbnailTile(const cv::Mat& thumbnail, const Eigen::Vector2d& 
 
 namespace {
 
+// NCC of two thumbnails within +-window_mm per axis: no coarse pass (they are coarse already).
+registration::NccOptions ThumbnailNcc(double window_mm) {
+  registration::NccOptions ncc;
+  ncc.search_window_mm = window_mm;
+  ncc.working_scale = 1;
+  ncc.min_overlap_mm = 10;
+  return ncc;
+}
+
 // Union-find over member indices.
 struct DisjointSets {
   explicit DisjointSets(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
@@ -307,10 +316,7 @@ ScanOffset MapBuilder::CorrelateScanOffset(const std::vector<const TileCells*>& 
                                            const ReferenceTiles& references) const {
   ScanOffset result;
   if (!(options_.scan_offset_search_mm > 0)) return result;
-  registration::NccOptions ncc;
-  ncc.search_window_mm = options_.scan_offset_search_mm;  // per axis
-  ncc.working_scale = 1;                                   // the thumbnails are coarse already
-  ncc.min_overlap_mm = 10;
+  const registration::NccOptions ncc = ThumbnailNcc(options_.scan_offset_search_mm);
   registration::OffsetVoteOptions vote;
   vote.search_radius_mm = options_.scan_offset_search_mm * std::sqrt(2.0);  // the window's corners
   registration::OffsetVotes votes(vote);
@@ -342,10 +348,7 @@ std::map<int, Eigen::Vector2d> MapBuilder::AlignByImages(const std::vector<TileC
     if (!t.thumbnail.empty()) tiles.push_back(&t);
   if (tiles.empty() || !(options_.scan_offset_search_mm > 0)) return out;
   // Neighbours in one scan disagree by the tile noise only: search G_threshold around odometry.
-  registration::NccOptions ncc;
-  ncc.search_window_mm = options_.registration.g_threshold_mm;
-  ncc.working_scale = 1;
-  ncc.min_overlap_mm = 10;
+  const registration::NccOptions ncc = ThumbnailNcc(options_.registration.g_threshold_mm);
   std::vector<Eigen::Vector2d> prior;
   for (const TileCells* t : tiles) prior.push_back(t->odometry_position_mm);
   std::vector<registration::TileOffset> offsets;
@@ -366,7 +369,7 @@ std::map<int, Eigen::Vector2d> MapBuilder::AlignByImages(const std::vector<TileC
   for (const auto& o : offsets)
     if ((solved[o.b] - solved[o.a] - o.offset_mm).norm() < 1.2) kept.push_back(o);
   if (kept.size() < offsets.size()) solved = registration::SolveTilePositions(prior, kept, 0);
-  for (std::size_t a = 0; a < tiles.size(); ++a) out[tiles[a]->key.tile] = solved[a];
+  for (std::size_t a = 0; a < tiles.size(); ++a) out[tiles[a]->key.tile] = solved[a] - prior[a];
   return out;
 }
 
@@ -540,10 +543,8 @@ void MapBuilder::BuildInitialMap(std::vector<TileOutcome>* outcomes) {
     if (!reference_scan) {
       // The reference scan's own tiles: placed by their images where there are images.
       reference_scan = id;
-      for (const auto& [index, p] : AlignByImages(scan)) offset.tile_shifts_mm[index] = p;
+      offset.tile_shifts_mm = AlignByImages(scan);
       for (const TileCells& t : scan) {
-        auto it = offset.tile_shifts_mm.find(t.key.tile);
-        if (it != offset.tile_shifts_mm.end()) it->second -= t.odometry_position_mm;
         if (!t.thumbnail.empty()) first_images[t.key.tile] = {t.thumbnail, t.odometry_position_mm + offset.ShiftOf(t.key.tile)};
       }
       image_aligned = !offset.tile_shifts_mm.empty();

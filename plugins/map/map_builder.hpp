@@ -140,7 +140,8 @@ class MapBuilder {
   std::vector<TileOutcome> MergeScan();
   TileOutcome MergeTile(const TileCells& tile, const Eigen::Vector2d& shift_mm);
   // The first initial scan's tiles placed by correlating the images of overlapping tiles and the
-  // least squares over those offsets (METHOD §4.2); by tile index. Empty without images.
+  // least squares over those offsets (METHOD §4.2): each tile's shift from its odometry, by tile
+  // index. Empty without images.
   std::map<int, Eigen::Vector2d> AlignByImages(const std::vector<TileCells>& scan) const;
   Tile ThumbnailTile(const cv::Mat& thumbnail, const Eigen::Vector2d& position_mm) const;
   // Offset votes of `moving` tiles against `fixed` (one index per tile, or the map for all).

@@ -38,6 +38,31 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// Scan s with every tile and detection moved by `shift_mm` on top of the world's own offset (a
+// 2023-size scan offset); without descriptors if asked.
+void AddShiftedScan(MapBuilder& b, World& w, int s, const Eigen::Vector2d& shift_mm, bool drop_descriptors = false) {
+  for (auto t : w.Scan(s, s * 0.5)) {
+    t.odometry_position_mm += shift_mm;
+    for (auto& c : t.centres_mm) c += shift_mm;
+    if (drop_descriptors) t.descriptors.clear();
+    b.AddTile(t);
+  }
+  b.EndScan(s, s * 0.5);
+}
+
+// The map against the world: coverage of the cells in view, spurious share, median error.
+struct MapScore {
+  double coverage, spurious_share, median_error_mm;
+};
+MapScore Score(const World& w, const CombMap& map) {
+  const auto m = MatchToTruth(w, map);
+  const auto in_view = w.CellsInView();
+  int found = 0;
+  for (int t : in_view) found += m.map_cell_of_true[t] >= 0;
+  const auto spurious = std::count(m.true_of_map_cell.begin(), m.true_of_map_cell.end(), -1);
+  return {double(found) / in_view.size(), double(spurious) / map.cells.size(), Median(m.errors_mm)};
+}
+
 }  // namespace
 
 TEST_CASE("the initial map holds every cell in view once, where it is") {
@@ -225,33 +250,22 @@ TEST_CASE("scans whose odometry is off by more than a cell (the 2023 gantry) sti
     o.scan_offset_search_mm = search_mm;
     MapBuilder b(o);
     RunScans(b, w, 0, 3);
-    for (int s = 3; s < 6; ++s) {
-      for (auto t : w.Scan(s, s * 0.5)) {
-        t.odometry_position_mm += extra[s - 3];
-        for (auto& c : t.centres_mm) c += extra[s - 3];
-        b.AddTile(t);
-      }
-      b.EndScan(s, s * 0.5);
-    }
-    const auto m = MatchToTruth(w, b.map());
-    const auto in_view = w.CellsInView();
-    int found = 0;
-    for (int t : in_view) found += m.map_cell_of_true[t] >= 0;
-    const auto spurious = std::count(m.true_of_map_cell.begin(), m.true_of_map_cell.end(), -1);
+    for (int s = 3; s < 6; ++s) AddShiftedScan(b, w, s, extra[s - 3]);
     struct Result {
-      double coverage, spurious_share, median_error_mm, matched_share;
+      MapScore score;
+      double matched_share;
     };
     const auto& d = b.diagnostics();
-    return Result{double(found) / in_view.size(), double(spurious) / b.map().cells.size(), Median(m.errors_mm),
-                  double(d.detections_matched) / std::max<std::int64_t>(1, d.detections_registered)};
+    return Result{Score(w, b.map()), double(d.detections_matched) / std::max<std::int64_t>(1, d.detections_registered)};
   };
   const auto voted = run(12.0);
-  CHECK(voted.coverage >= 0.99);
-  CHECK(voted.spurious_share <= 0.02);
-  CHECK(voted.median_error_mm < 0.1);
+  CHECK(voted.score.coverage >= 0.99);
+  CHECK(voted.score.spurious_share <= 0.02);
+  CHECK(voted.score.median_error_mm < 0.1);
   CHECK(voted.matched_share >= 0.97);
   const auto per_tile = run(0.0);
-  INFO("per tile: coverage ", per_tile.coverage, " spurious ", per_tile.spurious_share, " matched ", per_tile.matched_share);
+  INFO("per tile: coverage ", per_tile.score.coverage, " spurious ", per_tile.score.spurious_share, " matched ",
+       per_tile.matched_share);
   CHECK(per_tile.matched_share < 0.5);  // what the votes are for
 }
 
@@ -298,7 +312,7 @@ TEST_CASE("with tile images, scan offsets come from the images and scans off by 
   // offsets come from correlating each tile's image with the previous scan's.
   const std::vector<Eigen::Vector2d> extra = {{6.2, -3.1}, {-5.5, 4.0}, {7.0, 2.0}};
   struct Result {
-    double coverage, spurious_share, median_error_mm;
+    MapScore score;
     bool from_images;
   };
   auto run = [&](bool images, double tile_noise_mm) {
@@ -311,29 +325,15 @@ TEST_CASE("with tile images, scan offsets come from the images and scans off by 
     o.initial_criterion = o.update_criterion = "spatial";
     o.scan_offset_search_mm = 9;
     MapBuilder b(o);
-    for (int s = 0; s < 7; ++s) {
-      for (auto t : w.Scan(s, s * 0.5)) {
-        const Eigen::Vector2d e = s == 0 ? Eigen::Vector2d::Zero() : extra[(s - 1) % 3];
-        t.odometry_position_mm += e;
-        for (auto& c : t.centres_mm) c += e;
-        t.descriptors.clear();
-        b.AddTile(t);
-      }
-      b.EndScan(s, s * 0.5);
-    }
-    const auto m = MatchToTruth(w, b.map());
-    const auto in_view = w.CellsInView();
-    int found = 0;
-    for (int t : in_view) found += m.map_cell_of_true[t] >= 0;
-    const auto spurious = std::count(m.true_of_map_cell.begin(), m.true_of_map_cell.end(), -1);
-    return Result{double(found) / in_view.size(), double(spurious) / b.map().cells.size(), Median(m.errors_mm),
-                  b.last_scan_offset().from_images};
+    for (int s = 0; s < 7; ++s)
+      AddShiftedScan(b, w, s, s == 0 ? Eigen::Vector2d::Zero() : extra[(s - 1) % 3], /*drop_descriptors=*/true);
+    return Result{Score(w, b.map()), b.last_scan_offset().from_images};
   };
   const Result with_images = run(true, 0.5);
   CHECK(with_images.from_images);
-  CHECK(with_images.coverage >= 0.99);
-  CHECK(with_images.spurious_share <= 0.01);
-  CHECK(with_images.median_error_mm < 0.2);  // 0.5 mm of tile noise, spatial criterion
+  CHECK(with_images.score.coverage >= 0.99);
+  CHECK(with_images.score.spurious_share <= 0.01);
+  CHECK(with_images.score.median_error_mm < 0.2);  // 0.5 mm of tile noise, spatial criterion
   const Result without = run(false, 0.5);
   CHECK_FALSE(without.from_images);  // detection votes then (this small comb's edges settle them)
 }
