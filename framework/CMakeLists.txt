@@ -18,6 +18,9 @@ target_link_libraries(combmap_framework
 target_compile_definitions(combmap_framework PRIVATE COMBMAP_BUILD_PLUGIN_DIR="${COMBMAP_PLUGIN_OUTPUT_DIR}"
   COMBMAP_SOURCE_MODEL_DIR="${CMAKE_SOURCE_DIR}/models")
 
+if(COMBMAP_HAVE_ROS)
+  add_subdirectory(ros)
+endif()
 if(COMBMAP_BUILD_TESTS)
   add_subdirectory(testkit)
 endif()

@@ -33,10 +33,7 @@ RosbagRecorder::RosbagRecorder(const Options& options, const StageContext& conte
     : options_(options), context_(context) {
   const auto file = context.output_dir / options.bag;
   if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
-  const auto compression = options.compression == "lz4"   ? bag::BagWriter::Compression::kLz4
-                           : options.compression == "bz2" ? bag::BagWriter::Compression::kBz2
-                                                          : bag::BagWriter::Compression::kNone;
-  writer_ = std::make_unique<bag::BagWriter>(file.string(), compression);
+  writer_ = std::make_unique<bag::BagWriter>(file.string(), ParseBagCompression(options.compression));
 }
 
 RosbagRecorder::~RosbagRecorder() = default;

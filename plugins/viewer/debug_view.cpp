@@ -54,8 +54,12 @@ cv::Mat RenderDebug(const CombMap& map, const ScanMosaic* mosaic, std::int64_t s
       if (!band.Visible(c.position_mm, c.radius_mm)) continue;
       const double r_px = c.radius_mm * ppm;
       const int thickness = c.last_seen_scan == scan_id ? std::max(2, static_cast<int>(std::lround(0.2 * r_px))) : 1;
-      cv::circle(img, band.ToFixed(c.position_mm), band.ToFixedLength(c.radius_mm) - (thickness << s) / 2,
-                 ClassColourBgr(c.summary.predicted_class), thickness, cv::LINE_AA, s);
+      const int r_fixed = band.ToFixedLength(c.radius_mm) - (thickness << s) / 2;
+      if (c.confirmed) {
+        cv::circle(img, band.ToFixed(c.position_mm), r_fixed, ClassColourBgr(c.summary.predicted_class), thickness, cv::LINE_AA, s);
+      } else {
+        DrawDashedCircle(img, band.ToFixed(c.position_mm), r_fixed, kTentativeBgr, thickness, s);
+      }
       if (2 * r_px >= options.label_min_cell_px) {
         labels.Draw(img, std::to_string(c.observations), band.ToPx(c.position_mm), kWhite, kBlack);
       }
@@ -76,6 +80,7 @@ cv::Mat RenderDebug(const CombMap& map, const ScanMosaic* mosaic, std::int64_t s
                cv::putText(m, "7", p + cv::Point(-6, 7), cv::FONT_HERSHEY_SIMPLEX, 0.6, kBlack, 1, cv::LINE_AA);
              },
              "number of observations");
+  AddTentativeLegend(legend, map);
   legend.notes = {have_mosaic ? fmt::format("under the map: scan {}, {} tiles, linear blending", mosaic->scan_id, mosaic->tiles)
                               : std::string("no scan images (the map alone)"),
                   "hive frame: x right, y down, mm"};

@@ -217,8 +217,29 @@ cv::Mat Compose(const MapCanvas& canvas, const Legend& legend) {
 }
 
 std::vector<std::string> MapTitle(const std::string& view_name, const CombMap& map) {
+  const int tentative = CountTentative(map);
   return {view_name, fmt::format("side {}, day {:.2f}", map.side, map.time_days),
-          fmt::format("{} cells, {} scans merged", map.cells.size(), map.scans)};
+          tentative > 0 ? fmt::format("{} cells ({} tentative), {} scans merged", map.cells.size(), tentative, map.scans)
+                        : fmt::format("{} cells, {} scans merged", map.cells.size(), map.scans)};
+}
+
+void DrawDashedCircle(cv::Mat& image, cv::Point centre, int radius, const cv::Scalar& colour, int thickness, int shift) {
+  constexpr int kDashes = 10;  // dash and gap of equal length
+  for (int k = 0; k < kDashes; ++k) {
+    const double start = 360.0 * k / kDashes;
+    cv::ellipse(image, centre, cv::Size(radius, radius), 0, start, start + 180.0 / kDashes, colour, thickness, cv::LINE_AA,
+                shift);
+  }
+}
+
+int CountTentative(const CombMap& map) {
+  return static_cast<int>(std::count_if(map.cells.begin(), map.cells.end(), [](const Cell& c) { return !c.confirmed; }));
+}
+
+void AddTentativeLegend(Legend& legend, const CombMap& map) {
+  if (CountTentative(map) == 0) return;
+  legend.Add([](cv::Mat& m, cv::Point p, int size) { DrawDashedCircle(m, p, size / 2 - 1, kTentativeBgr, 2, 0); },
+             "dashed: tentative, not yet confirmed");
 }
 
 }  // namespace combmap::viewer

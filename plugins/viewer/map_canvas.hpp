@@ -112,7 +112,17 @@ struct Legend {
 // panel to its right.
 cv::Mat Compose(const MapCanvas& canvas, const Legend& legend);
 
-// Header lines every view's legend starts with: side, map time, cells, scans.
+// Header lines every view's legend starts with: side, map time, cells (and how many of them are
+// tentative), scans.
 std::vector<std::string> MapTitle(const std::string& view_name, const CombMap& map);
+
+// Tentative cells (Cell::confirmed false: map.update has not yet seen them in enough views to keep
+// or drop them) are drawn in every view as a dashed circle, so nobody reads a ghost detection as a
+// cell. `centre` and `radius` are fixed-point with `shift` fractional bits, as for cv::circle.
+inline const cv::Scalar kTentativeBgr(110, 110, 110);
+void DrawDashedCircle(cv::Mat& image, cv::Point centre, int radius, const cv::Scalar& colour, int thickness, int shift);
+int CountTentative(const CombMap& map);
+// The legend row for tentative cells, only when the map has any.
+void AddTentativeLegend(Legend& legend, const CombMap& map);
 
 }  // namespace combmap::viewer

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sys/wait.h>
 #include <filesystem>
+#include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -20,6 +21,7 @@
 #include "test_maps.hpp"
 
 namespace fs = std::filesystem;
+using combmap::Cell;
 using combmap::CombMap;
 using combmap::MessageKey;
 using combmap::ObservationClass;
@@ -144,6 +146,38 @@ TEST_CASE("semantic view hatches exactly the cells unseen for forecast_after_day
   }
   CHECK(forecast > 0);
   CHECK(fresh > 0);
+}
+
+TEST_CASE("every view draws a tentative cell as a dashed grey circle without its class, and counts it") {
+  CombMap map = testing::FixedMap();
+  Cell& tentative = map.cells[7];
+  tentative.confirmed = false;
+  PictureOptions o;
+  o.label_min_cell_px = 1000;
+  const MapCanvas g = GeometryOf(map, o);
+  const cv::Mat semantic = RenderSemantic(map, o);
+  // No class fill inside, while a confirmed neighbour keeps its own.
+  CHECK(Near(At(semantic, g, tentative.position_mm + Eigen::Vector2d(-0.35 * tentative.radius_mm, 0)), cv::Scalar(255, 255, 255), 8));
+  CHECK(Near(At(semantic, g, map.cells[6].position_mm + Eigen::Vector2d(-0.35 * map.cells[6].radius_mm, 0)),
+             ClassColourBgr(map.cells[6].summary.predicted_class), 8));
+  // On the rim: grey dashes with white gaps between them (10 dashes, each 18 degrees).
+  for (const cv::Mat& picture : {semantic, RenderSpatial(map, o), Render(View::kDebug, map, nullptr, 8, o)}) {
+    int grey = 0, white = 0;
+    for (int k = 0; k < 40; ++k) {
+      const double a = 2 * M_PI * (k + 0.5) / 40;
+      cv::Vec3b px(255, 255, 255);  // the darkest pixel across the rim, inside the cell
+      for (double f = 0.86; f <= 0.99; f += 0.02) {
+        const cv::Vec3b q = At(picture, g, tentative.position_mm + f * tentative.radius_mm * Eigen::Vector2d(std::cos(a), std::sin(a)));
+        if (q[0] + q[1] + q[2] < px[0] + px[1] + px[2]) px = q;
+      }
+      grey += Near(px, kTentativeBgr, 70) && !Near(px, cv::Scalar(255, 255, 255), 30);
+      white += Near(px, cv::Scalar(255, 255, 255), 30);
+    }
+    CHECK(grey >= 10);
+    CHECK(white >= 10);
+  }
+  CHECK(MapTitle("semantic map", map)[2] == fmt::format("{} cells (1 tentative), {} scans merged", map.cells.size(), map.scans));
+  CHECK(CountTentative(testing::FixedMap()) == 0);
 }
 
 TEST_CASE("spatial view: measurements as dots, 3-sigma ellipses where a covariance exists") {

@@ -35,13 +35,14 @@ RvizMarkerArray MarkersForMap(const CombMap& map, const RvizMarkerOptions& optio
       throw std::runtime_error(fmt::format("cell id {} does not fit an RViz marker id (0 .. 2^31-1)", c.id));
     }
     RvizMarker m;
-    m.ns = kCellsNamespace;
+    m.ns = c.confirmed ? kCellsNamespace : kTentativeCellsNamespace;
     m.id = static_cast<int>(c.id);
     m.shape = RvizMarker::Shape::kCylinder;
     m.position_m = {c.position_mm.x() * kMmToM, c.position_mm.y() * kMmToM, 0};
     const double d = 2 * c.radius_mm * kMmToM;
     m.scale_m = {d, d, options.cell_height_mm * kMmToM};
     m.rgba = Rgba(c.summary.predicted_class);
+    if (!c.confirmed) m.rgba = {0.45f, 0.45f, 0.45f, kTentativeAlpha};  // no class claimed yet
     out.markers.push_back(std::move(m));
   }
   if (options.labels) {

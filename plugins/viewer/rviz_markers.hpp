@@ -8,8 +8,10 @@
 // parent frame ("world") turned 180 degrees about x, so RViz looking down the parent's z shows the
 // comb the way the pictures do: x to the right, y down.
 //
-// Layers (marker namespaces): "cells" — one flat cylinder per cell at its position, as wide as the
-// cell, in its predicted class colour; "last_seen" — a text "LS <days>" above each cell (days
+// Layers (marker namespaces): "cells" — one flat cylinder per confirmed cell at its position, as
+// wide as the cell, in its predicted class colour; "tentative_cells" — the same for cells
+// map.update has not confirmed yet (Cell::confirmed), grey and translucent, a layer of its own so
+// RViz can hide it; "last_seen" — a text "LS <days>" above each cell (days
 // since last observed, relative to the map time); "edges" — the neighbour graph as one line list.
 // Each MarkerArray starts with a DELETEALL so cells dropped from the map disappear.
 
@@ -59,6 +61,8 @@ struct RvizMarkerOptions {
 
 inline constexpr const char* kCellsNamespace = "cells";
 inline constexpr const char* kLastSeenNamespace = "last_seen";
+inline constexpr const char* kTentativeCellsNamespace = "tentative_cells";
+inline constexpr float kTentativeAlpha = 0.35f;
 inline constexpr const char* kEdgesNamespace = "edges";
 
 // DELETEALL, one cylinder per cell, one LS text per cell (if labels), one line list (if edges

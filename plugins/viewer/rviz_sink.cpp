@@ -40,10 +40,7 @@ RvizMarkers::RvizMarkers(const Options& options, const StageContext& context) : 
   if (!options.bag.empty()) {
     const auto file = context.output_dir / options.bag;
     if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
-    const auto compression = options.compression == "lz4"   ? ros1::MarkerBagWriter::Compression::kLz4
-                             : options.compression == "bz2" ? ros1::MarkerBagWriter::Compression::kBz2
-                                                            : ros1::MarkerBagWriter::Compression::kNone;
-    bag_ = std::make_unique<ros1::MarkerBagWriter>(file.string(), compression);
+    bag_ = std::make_unique<ros1::MarkerBagWriter>(file.string(), ParseBagCompression(options.compression));
   }
   if (options.publish_live) {
     const std::string uri = ros1::MasterUri(options.master_uri);

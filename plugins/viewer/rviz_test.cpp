@@ -78,6 +78,19 @@ TEST_CASE("a map becomes DELETEALL, a cylinder and an LS label per cell, and one
   CHECK(MarkersForMap(CombMap{}, RvizMarkerOptions{}).markers.size() == 1);
 }
 
+TEST_CASE("a tentative cell goes to its own namespace, grey and translucent") {
+  CombMap map = testing::FixedMap();
+  map.cells[3].confirmed = false;
+  const RvizMarkerArray a = MarkersForMap(map, RvizMarkerOptions{});
+  const RvizMarker& m = a.markers[1 + 3];
+  CHECK(m.id == map.cells[3].id);
+  CHECK(m.ns == "tentative_cells");
+  CHECK(m.rgba[3] == doctest::Approx(0.35));
+  CHECK(m.rgba[0] == doctest::Approx(m.rgba[1]));
+  CHECK(a.markers[1 + 2].ns == "cells");
+  CHECK(a.markers[1 + 2].rgba[3] == 1);
+}
+
 TEST_CASE("the hive frame is the z-up parent turned 180 degrees about x: y down, z into the comb") {
   const StaticTransform t = HiveFrameTransform("world", "hive");
   CHECK(t.parent_frame == "world");

@@ -43,6 +43,10 @@ cv::Mat RenderSemantic(const CombMap& map, const PictureOptions& options) {
       if (!band.Visible(c.position_mm, c.radius_mm)) continue;
       const cv::Point centre = band.ToFixed(c.position_mm);
       const double r_px = c.radius_mm * ppm;
+      if (!c.confirmed) {  // no class, confidence or labels until the map keeps the cell
+        DrawDashedCircle(img, centre, band.ToFixedLength(c.radius_mm), kTentativeBgr, std::max(1, static_cast<int>(0.08 * r_px)), s);
+        continue;
+      }
       const Rgb fill = ClassColour(c.summary.predicted_class);
       cv::circle(img, centre, band.ToFixedLength(kFill * c.radius_mm), ClassColourBgr(c.summary.predicted_class),
                  cv::FILLED, cv::LINE_AA, s);
@@ -88,6 +92,7 @@ cv::Mat RenderSemantic(const CombMap& map, const PictureOptions& options) {
                Hatch(m, p, size / 2.0, kBlack);
              },
              fmt::format("hatched: forecast, unseen >= {:g} d", options.forecast_after_days));
+  AddTentativeLegend(legend, map);
   legend.notes = {"LS: days since last observed (to map time)", "E: entropy of the belief over states (nats)",
                   "hive frame: x right, y down, mm"};
   return Compose(canvas, legend);

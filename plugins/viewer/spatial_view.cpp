@@ -44,7 +44,11 @@ cv::Mat RenderSpatial(const CombMap& map, const PictureOptions& options) {
     }
     for (const Cell& c : map.cells) {
       if (!band.Visible(c.position_mm, c.radius_mm)) continue;
-      cv::circle(img, band.ToFixed(c.position_mm), band.ToFixedLength(c.radius_mm), kOutline, 1, cv::LINE_AA, s);
+      if (c.confirmed) {
+        cv::circle(img, band.ToFixed(c.position_mm), band.ToFixedLength(c.radius_mm), kOutline, 1, cv::LINE_AA, s);
+      } else {
+        DrawDashedCircle(img, band.ToFixed(c.position_mm), band.ToFixedLength(c.radius_mm), kTentativeBgr, 1, s);
+      }
     }
     for (const Cell& c : map.cells) {
       if (!band.Visible(c.position_mm, c.radius_mm)) continue;
@@ -83,6 +87,7 @@ cv::Mat RenderSpatial(const CombMap& map, const PictureOptions& options) {
                cv::line(m, p - cv::Point(size / 2, 0), p + cv::Point(size / 2, 0), cv::Scalar(180, 180, 180), 1, cv::LINE_AA);
              },
              "neighbours (map edges)");
+  AddTentativeLegend(legend, map);
   legend.notes = {"hive frame: x right, y down, mm"};
   return Compose(canvas, legend);
 }

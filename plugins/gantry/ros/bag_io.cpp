@@ -15,6 +15,8 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "bag_writing.hpp"
+
 namespace combmap::gantry::bag {
 
 namespace {
@@ -211,14 +213,7 @@ struct BagWriter::Impl {
 
 BagWriter::BagWriter(const std::string& file, Compression compression) : impl_(std::make_unique<Impl>()) {
   impl_->file = file;
-  try {
-    impl_->bag.open(file, rosbag::bagmode::Write);
-  } catch (const rosbag::BagException& e) {
-    throw std::runtime_error(file + ": cannot create the bag: " + e.what());
-  }
-  impl_->bag.setCompression(compression == Compression::kLz4   ? rosbag::compression::LZ4
-                            : compression == Compression::kBz2 ? rosbag::compression::BZ2
-                                                               : rosbag::compression::Uncompressed);
+  combmap::ros1::OpenBagForWriting(impl_->bag, file, compression);
 }
 
 BagWriter::~BagWriter() {

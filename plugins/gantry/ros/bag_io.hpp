@@ -12,6 +12,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "combmap/bag_compression.hpp"
+
 namespace combmap::gantry::bag {
 
 // False when combmap was built without the ROS 1 packages: every reader and writer then throws.
@@ -67,7 +69,7 @@ class BagReader {
 
 class BagWriter {
  public:
-  enum class Compression { kNone, kLz4, kBz2 };
+  using Compression = BagCompression;
   // Creates (truncates) the bag. Throws std::runtime_error naming the file.
   BagWriter(const std::string& file, Compression compression);
   ~BagWriter();

@@ -28,6 +28,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "bag_writing.hpp"
+
 namespace combmap::viewer::ros1 {
 
 namespace {
@@ -215,14 +217,7 @@ struct MarkerBagWriter::Impl {
 
 MarkerBagWriter::MarkerBagWriter(const std::string& file, Compression compression) : impl_(std::make_unique<Impl>()) {
   impl_->file = file;
-  try {
-    impl_->bag.open(file, rosbag::bagmode::Write);
-  } catch (const rosbag::BagException& e) {
-    throw std::runtime_error(file + ": cannot create the bag: " + e.what());
-  }
-  impl_->bag.setCompression(compression == Compression::kLz4   ? rosbag::compression::LZ4
-                            : compression == Compression::kBz2 ? rosbag::compression::BZ2
-                                                               : rosbag::compression::Uncompressed);
+  combmap::ros1::OpenBagForWriting(impl_->bag, file, compression);
 }
 
 MarkerBagWriter::~MarkerBagWriter() {

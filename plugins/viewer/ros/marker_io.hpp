@@ -10,6 +10,8 @@
 
 #include "rviz_markers.hpp"
 
+#include "combmap/bag_compression.hpp"
+
 namespace combmap::viewer::ros1 {
 
 // False when combmap was built without the ROS 1 packages: writers and publishers then throw.
@@ -20,7 +22,7 @@ bool Available();
 // subscriber) that starts late still gets the latest map.
 class MarkerBagWriter {
  public:
-  enum class Compression { kNone, kLz4, kBz2 };
+  using Compression = BagCompression;
   // Creates (truncates) the bag; throws std::runtime_error naming the file.
   MarkerBagWriter(const std::string& file, Compression compression);
   ~MarkerBagWriter();

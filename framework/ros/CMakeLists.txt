@@ -1,0 +1,3 @@
+# What the plugins' ROS 1 libraries share (C++17, cmake/CombmapRos.cmake).
+combmap_add_ros_library(combmap_ros_bag SOURCES bag_writing.cpp)
+target_include_directories(combmap_ros_bag PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/../include)
