@@ -112,6 +112,24 @@ NccSearch SearchShifts(const cv::Mat& fixed, const cv::Mat& moving, cv::Point lo
 }
 
 // Offset of the true peak from the sampled one along one axis, in (-0.5, 0.5).
+// What both registrations start from: the tiles checked, both images preprocessed at the fixed
+// tile's scale, and the shift odometry predicts between them. Empty when either has no image.
+struct TilePair {
+  cv::Mat fixed, moving;
+  Eigen::Vector2d prior_px{0, 0};
+};
+
+TilePair PrepareTilePair(const Tile& fixed, const Tile& moving, bool equalize) {
+  CheckImage(fixed, "fixed");
+  CheckImage(moving, "moving");
+  TilePair p;
+  if (fixed.image.empty() || moving.image.empty()) return p;
+  p.fixed = Preprocess(fixed.image, equalize);
+  p.moving = Preprocess(AtScale(moving.image, moving.scale_mm_per_px, fixed.scale_mm_per_px), equalize);
+  p.prior_px = PriorShift_px(fixed, moving, p.fixed.size(), p.moving.size());
+  return p;
+}
+
 double ParabolicOffset(float left, float centre, float right) {
   const double denominator = left - 2.0 * centre + right;
   if (!(denominator < 0)) return 0;  // not a maximum
@@ -122,15 +140,10 @@ double ParabolicOffset(float left, float centre, float right) {
 
 ImageRegistrationResult RegisterTilesNcc(const Tile& fixed, const Tile& moving, const NccOptions& options) {
   ValidateOrThrow(options, "NccOptions");
-  CheckImage(fixed, "fixed");
-  CheckImage(moving, "moving");
+  const auto [a, b, prior] = PrepareTilePair(fixed, moving, options.equalize);
   ImageRegistrationResult result;
-  if (fixed.image.empty() || moving.image.empty()) return result;
-
+  if (a.empty() || b.empty()) return result;
   const double s = fixed.scale_mm_per_px;
-  const cv::Mat a = Preprocess(fixed.image, options.equalize);
-  const cv::Mat b = Preprocess(AtScale(moving.image, moving.scale_mm_per_px, s), options.equalize);
-  const Eigen::Vector2d prior = PriorShift_px(fixed, moving, a.size(), b.size());
   const int r = std::max(1, static_cast<int>(std::ceil(options.search_window_mm / s)));
   const cv::Point centre(static_cast<int>(std::lround(prior.x())), static_cast<int>(std::lround(prior.y())));
   const cv::Point lo = centre - cv::Point(r, r), hi = centre + cv::Point(r, r);
@@ -202,15 +215,10 @@ Keypoints DetectSift(const cv::Mat& image, const cv::Rect& region, const SiftOpt
 
 ImageRegistrationResult RegisterTilesSift(const Tile& fixed, const Tile& moving, const SiftOptions& options) {
   ValidateOrThrow(options, "SiftOptions");
-  CheckImage(fixed, "fixed");
-  CheckImage(moving, "moving");
+  const auto [a, b, prior] = PrepareTilePair(fixed, moving, options.equalize);
   ImageRegistrationResult result;
-  if (fixed.image.empty() || moving.image.empty()) return result;
-
+  if (a.empty() || b.empty()) return result;
   const double s = fixed.scale_mm_per_px;
-  const cv::Mat a = Preprocess(fixed.image, options.equalize);
-  const cv::Mat b = Preprocess(AtScale(moving.image, moving.scale_mm_per_px, s), options.equalize);
-  const Eigen::Vector2d prior = PriorShift_px(fixed, moving, a.size(), b.size());
   const double r = options.search_window_mm / s;
   // Only keypoints that can have a partner: the overlap the window allows, on each image.
   const int margin = static_cast<int>(std::ceil(r)) + 8;
