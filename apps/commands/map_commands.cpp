@@ -145,11 +145,27 @@ void AddMapCommands(CLI::App& app, Command* run) {
   auto* em = eval->add_subcommand("map", "score a saved map against the simulator's ground truth (true_cells.csv of eval.map)");
   eval_args->AddTo(em);
   em->add_option("--truth", *truth, "true_cells.csv written by an eval.map node of the same simulation")->required();
-  em->callback([run, eval_args, truth] {
-    *run = [eval_args, truth] {
+  auto anchor = std::make_shared<std::string>();
+  em->add_option("--anchor", *anchor,
+                 fmt::format("the map's anchor error, as eval.map wrote it (default: {} beside --truth, if there; "
+                             "without one the offset search starts at zero)",
+                             eval::kMapAnchorFileName));
+  em->callback([run, eval_args, truth, anchor] {
+    *run = [eval_args, truth, anchor] {
       const auto [file, m] = eval_args->Load();
       const auto t = eval::ReadTruthCsv(*truth);
-      std::cout << eval::FormatMapMetrics(eval::EvaluateMap(m, t));
+      eval::MapMetricsOptions o;
+      fs::path anchor_file = *anchor;
+      if (anchor_file.empty() && fs::exists(fs::path(*truth).parent_path() / eval::kMapAnchorFileName))
+        anchor_file = fs::path(*truth).parent_path() / eval::kMapAnchorFileName;
+      if (!anchor_file.empty()) {
+        o.prior_offset_mm = eval::ReadMapAnchorCsv(anchor_file);
+        std::cout << fmt::format("map anchor from {}: ({:.2f}, {:.2f}) mm\n", anchor_file.string(), o.prior_offset_mm->x(),
+                                 o.prior_offset_mm->y());
+      } else {
+        std::cout << "no map anchor file: the offset search starts at zero\n";
+      }
+      std::cout << eval::FormatMapMetrics(eval::EvaluateMap(m, t, o));
       return kExitOk;
     };
   });

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -169,6 +170,28 @@ std::vector<TrueCellState> ReadTruthCsv(const std::filesystem::path& path) {
     out.push_back(t);
   }
   return out;
+}
+
+void WriteMapAnchorCsv(const std::filesystem::path& path, const Eigen::Vector2d& anchor_error_mm) {
+  std::ofstream out(path);
+  out << "anchor_error_x_mm,anchor_error_y_mm\n" << fmt::format("{:.4f},{:.4f}\n", anchor_error_mm.x(), anchor_error_mm.y());
+  if (!out) throw std::runtime_error(fmt::format("cannot write '{}'", path.string()));
+}
+
+Eigen::Vector2d ReadMapAnchorCsv(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(fmt::format("cannot read map anchor '{}'", path.string()));
+  std::string header, line;
+  std::getline(in, header);
+  if (header != "anchor_error_x_mm,anchor_error_y_mm")
+    throw std::runtime_error(fmt::format("{}:1: not a map anchor file (header '{}')", path.string(), header));
+  std::getline(in, line);
+  double x = 0, y = 0;
+  char comma = 0, rest = 0;
+  std::stringstream ss(line);
+  if (!(ss >> x >> comma >> y) || comma != ',' || (ss >> rest) || !std::isfinite(x) || !std::isfinite(y))
+    throw std::runtime_error(fmt::format("{}:2: expected 'x_mm,y_mm', got '{}'", path.string(), line));
+  return {x, y};
 }
 
 }  // namespace combmap::eval

@@ -3,6 +3,11 @@
 
 #include "combmap/eval/map_metrics.hpp"
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
 using combmap::CombMap;
 using combmap::ObservationClass;
 using combmap::eval::EvaluateMap;
@@ -74,4 +79,45 @@ TEST_CASE("missing, spurious, duplicated and misplaced cells are counted as such
   CHECK(m.p95_error_mm == doctest::Approx(0.5));
   CHECK(m.recent_cells == 8);
   CHECK(m.recent_correct == 4);
+}
+
+TEST_CASE("a map anchored more than half a cell off is scored right only with its anchor error") {
+  const auto truth = Lattice(100);
+  CombMap map;
+  map.time_days = 10;
+  const Eigen::Vector2d anchor_error(5.4 + 0.3, 0);  // beyond half the 5.4 mm spacing
+  for (int i = 0; i < 90; ++i) {
+    combmap::Cell c;
+    c.id = i;
+    c.position_mm = truth[i].centre_mm + anchor_error;
+    c.summary.predicted_class = truth[i].observation;
+    c.last_observed_days = 9.5;
+    map.cells.push_back(c);
+  }
+  // Without it the nearest true cells are the neighbours: the offset snaps to 0.3 mm and every
+  // class (alternating along a row) is wrong.
+  const auto blind = EvaluateMap(map, truth);
+  CHECK(blind.map_offset_mm.x() == doctest::Approx(0.3));
+  CHECK(blind.recent_accuracy() < 0.1);
+  combmap::eval::MapMetricsOptions o;
+  o.prior_offset_mm = anchor_error;
+  const auto anchored = EvaluateMap(map, truth, o);
+  CHECK(anchored.map_offset_mm.x() == doctest::Approx(5.7));
+  CHECK(anchored.recent_accuracy() == doctest::Approx(1.0));
+}
+
+TEST_CASE("the map anchor file survives writing and reading; a malformed one is named with its line") {
+  const auto dir = std::filesystem::temp_directory_path() / ("combmap_anchor_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto file = dir / combmap::eval::kMapAnchorFileName;
+  combmap::eval::WriteMapAnchorCsv(file, {-3.25, 7.5});
+  const Eigen::Vector2d back = combmap::eval::ReadMapAnchorCsv(file);
+  CHECK(back.x() == doctest::Approx(-3.25));
+  CHECK(back.y() == doctest::Approx(7.5));
+  std::ofstream(file) << "anchor_error_x_mm,anchor_error_y_mm\n1.5;2\n";
+  CHECK_THROWS_WITH(combmap::eval::ReadMapAnchorCsv(file), doctest::Contains((file.string() + ":2: expected 'x_mm,y_mm'").c_str()));
+  std::ofstream(file) << "dx,dy\n1,2\n";
+  CHECK_THROWS_WITH(combmap::eval::ReadMapAnchorCsv(file), doctest::Contains(":1: not a map anchor file"));
+  CHECK_THROWS_WITH(combmap::eval::ReadMapAnchorCsv(dir / "missing.csv"), doctest::Contains("missing.csv"));
+  std::filesystem::remove_all(dir);
 }

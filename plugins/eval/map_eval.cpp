@@ -72,6 +72,7 @@ std::vector<eval::TrueCellState> MapEval::TruthNow(std::int64_t scan_id) const {
 void MapEval::EndOfStream(Outputs& out) {
   (void)out;
   eval::WriteTruthCsv(context_.output_dir / "true_cells.csv", TruthNow(last_map_scan_));
+  if (first_tile_error_mm_) eval::WriteMapAnchorCsv(context_.output_dir / eval::kMapAnchorFileName, *first_tile_error_mm_);
   if (!rows_.empty()) std::ofstream(context_.output_dir / "map_metrics.txt") << eval::FormatMapMetrics(rows_.back());
 }
 

@@ -68,4 +68,12 @@ std::string FormatMapMetrics(const MapMetrics& m);
 void WriteTruthCsv(const std::filesystem::path& path, const std::vector<TrueCellState>& truth);
 std::vector<TrueCellState> ReadTruthCsv(const std::filesystem::path& path);
 
+// The odometry error of the tile a map is anchored at (docs/map.md), i.e. the prior offset
+// eval.map scores with. eval.map writes it beside true_cells.csv, so that `combmap eval map`
+// scores a saved map as eval.map did even where that error exceeds half a cell (2023 odometry).
+inline constexpr const char* kMapAnchorFileName = "map_anchor.csv";
+void WriteMapAnchorCsv(const std::filesystem::path& path, const Eigen::Vector2d& anchor_error_mm);
+// Throws std::runtime_error naming the file and line when it is missing or malformed.
+Eigen::Vector2d ReadMapAnchorCsv(const std::filesystem::path& path);
+
 }  // namespace combmap::eval
