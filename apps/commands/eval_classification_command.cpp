@@ -158,7 +158,11 @@ int EvalClassification(const Args& a) {
   tab5.deployment_noise = 0;
   const filter::CellFilter tf(tab5);
   const auto filter_cm = FilterSequences(tf, rows, [&](std::size_t i, Belief& b) { tf.Observe(b, rows[i].time_days, rows[i].probabilities); });
-  const auto net_s = eval::Score(net_cm), tf_s = eval::Score(filter_cm);
+  // The ceiling the filter's biology allows on these sequences: the same filter told the true class
+  // at every observation. Where the data's colony differs from the filter's transition model
+  // (stage lengths, storage rates), even perfect observations are overruled.
+  const auto truth_cm = FilterSequences(tf, rows, [&](std::size_t i, Belief& b) { tf.Observe(b, rows[i].time_days, rows[i].truth); });
+  const auto net_s = eval::Score(net_cm), tf_s = eval::Score(filter_cm), truth_s = eval::Score(truth_cm);
 
   std::size_t sequences = rows.empty() ? 0 : 1;
   for (std::size_t i = 1; i < rows.size(); ++i) sequences += rows[i].sequence != rows[i - 1].sequence;
@@ -168,7 +172,9 @@ int EvalClassification(const Args& a) {
                            tab5.sensor_noise, tab5.confusion_matrix_path.empty() ? "identity" : tab5.confusion_matrix_path);
   std::cout << fmt::format("{:<24} {:>13} {:>10}\n", "Method", "Precision [%]", "Recall [%]");
   std::cout << fmt::format("{:<24} {:>13.1f} {:>10.1f}\n", "XResNet-18", net_s.macro_precision, net_s.macro_recall);
-  std::cout << fmt::format("{:<24} {:>13.1f} {:>10.1f}\n\n", "XResNet-18 + TF", tf_s.macro_precision, tf_s.macro_recall);
+  std::cout << fmt::format("{:<24} {:>13.1f} {:>10.1f}\n", "XResNet-18 + TF", tf_s.macro_precision, tf_s.macro_recall);
+  std::cout << fmt::format("{:<24} {:>13.1f} {:>10.1f}   (ceiling: the filter told the true class)\n\n", "true class + TF",
+                           truth_s.macro_precision, truth_s.macro_recall);
   std::cout << fmt::format("{:<14} {:>6} {:>7} {:>7} {:>10} {:>10}\n", "class", "n", "net P", "net R", "net+TF P", "net+TF R");
   for (int k = 0; k < kNumObservationClasses; ++k)
     std::cout << fmt::format("{:<14} {:>6} {:>7.1f} {:>7.1f} {:>10.1f} {:>10.1f}\n", kObservationClassNames[k],
@@ -235,6 +241,7 @@ int EvalClassification(const Args& a) {
   j["confusion_matrix_path"] = tab5.confusion_matrix_path;
   j["net"] = {{"macro_precision", net_s.macro_precision}, {"macro_recall", net_s.macro_recall}, {"accuracy", net_s.accuracy}};
   j["net_filter"] = {{"macro_precision", tf_s.macro_precision}, {"macro_recall", tf_s.macro_recall}, {"accuracy", tf_s.accuracy}};
+  j["truth_filter"] = {{"macro_precision", truth_s.macro_precision}, {"macro_recall", truth_s.macro_recall}, {"accuracy", truth_s.accuracy}};
   std::ofstream(out / "summary.json") << j.dump(1) << "\n";
   std::cout << fmt::format("\nwrote {0}/confusion_matrix.csv, {0}/confusion_matrix_filtered.csv, {0}/noise_sweep.csv, "
                            "{0}/noise_sweep.png, {0}/summary.json\n",

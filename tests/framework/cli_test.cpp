@@ -163,3 +163,58 @@ TEST_CASE("combmap register finds the shift between two crops of one texture and
   CHECK(missing.exit_code == 2);
   CHECK(missing.output.find("nope.png: cannot read the image") != std::string::npos);
 }
+
+TEST_CASE("combmap eval classification prints Tab. 5 with the filter's ceiling and writes its matrices and the noise sweep") {
+  combmap::testing::TempDir dir;
+  const std::string data = (dir.path() / "data").string(), out = (dir.path() / "eval").string();
+  const auto exported = RunCli("dataset export --kind classification --out " + data +
+                               " --seed 3 --set days=3 --set season_days=3 --set scans_per_day=1"
+                               " --set scan_region_side0_mm=[180,100,200,115] --set views_per_scan=1");
+  INFO(exported.output);
+  REQUIRE(exported.exit_code == 0);
+  const auto r = RunCli("eval classification --dataset " + data + " --split test --repeats 1 --out " + out);
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  for (const char* row : {"XResNet-18 ", "XResNet-18 + TF", "true class + TF", "noise sweep"})
+    CHECK(r.output.find(row) != std::string::npos);
+  namespace fs = std::filesystem;
+  for (const char* f : {"confusion_matrix.csv", "confusion_matrix_filtered.csv", "noise_sweep.png", "summary.json"})
+    CHECK(fs::exists(fs::path(out) / f));
+  // One sweep row per p in 0, 0.05, ..., 0.7; every observation in the confusion matrix once (a
+  // class absent from the split gets a single count on its diagonal: a valid sensor-model row).
+  std::ifstream sweep(fs::path(out) / "noise_sweep.csv");
+  int sweep_rows = -1;
+  for (std::string line; std::getline(sweep, line);) ++sweep_rows;
+  CHECK(sweep_rows == 15);
+  std::ifstream cm(fs::path(out) / "confusion_matrix.csv");
+  std::string line;
+  std::getline(cm, line);
+  long total = 0;
+  int absent_classes = 0;
+  while (std::getline(cm, line)) {
+    std::stringstream ss(line);
+    std::string cell;
+    std::getline(ss, cell, ',');  // the true class
+    const std::string cls = cell;
+    long row = 0;
+    while (std::getline(ss, cell, ',')) row += std::stol(cell);
+    // The per-class table prints n for each class: "<class>   0 " marks one absent from the split.
+    if (r.output.find("\n" + cls + std::string(14 - cls.size(), ' ') + "      0 ") != std::string::npos) {
+      CHECK(row == 1);
+      ++absent_classes;
+    } else {
+      total += row;
+    }
+  }
+  CHECK(absent_classes == 3);  // this tiny export has no pollen, nectar or honey in its test split
+  const auto n = std::stol(r.output.substr(0, r.output.find(" observations of")));
+  CHECK(n > 20);
+  CHECK(total == n);
+  std::stringstream summary;
+  summary << std::ifstream(fs::path(out) / "summary.json").rdbuf();
+  CHECK(summary.str().find("\"truth_filter\"") != std::string::npos);
+
+  const auto bad = RunCli("eval classification --dataset " + data + " --split nope --out " + out);
+  CHECK(bad.exit_code != 0);
+  CHECK(bad.output.find("nope") != std::string::npos);
+}

@@ -104,8 +104,9 @@ def main(argv=None):
     p.add_argument("--width", type=int, default=16, help="stem width; layers get 1x, 2x, 4x, 8x (64 = ResNet-18)")
     p.add_argument("--fpn-channels", type=int, default=64)
     p.add_argument("--representation-size", type=int, default=256)
-    p.add_argument("--min-size", type=int, default=378, help="torchvision min_size (short side after resize)")
-    p.add_argument("--max-size", type=int, default=672)
+    p.add_argument("--min-size", type=int, default=None,
+                   help="torchvision min_size, the short side after resize (default 378; with --init: fine-tune at this size)")
+    p.add_argument("--max-size", type=int, default=None, help="torchvision max_size (default 672; with --init as --min-size)")
     p.add_argument("--anchor-sizes", default="16,32,64,128,256")
     p.add_argument("--crop", type=int, default=288, help="train on random square windows of this side (0 = whole images)")
     p.add_argument("--max-images", type=int, default=0, help="use only the first n training images (smoke tests)")
@@ -131,31 +132,37 @@ def main(argv=None):
         log.write(msg + "\n")
         log.flush()
 
+    # The input size: the flags, or with --init the checkpoint's unless a flag names another
+    # (fine-tuning at a new resolution; the normalisation stays the checkpoint's).
+    start = torch.load(args.init, map_location="cpu") if args.init else None
+    min_size = args.min_size or (start["config"]["min_size"] if start else 378)
+    max_size = args.max_size or (start["config"]["max_size"] if start else 672)
     t0 = time.time()
-    samples = load_split(args.data, "train", args.min_size, args.max_size, args.max_images)
+    samples = load_split(args.data, "train", min_size, max_size, args.max_images)
     if not samples:
         sys.exit(f"error: {args.data}: the train split has no images")
     grey = np.concatenate([s[0].astype(np.float32).ravel()[::97] for s in samples])
     mean, std = float(grey.mean()), float(grey.std())
-    say(f"{len(samples)} training images loaded in {time.time() - t0:.0f} s; grey mean {mean:.4f} std {std:.4f}")
+    say(f"{len(samples)} training images loaded at min_size {min_size}, max_size {max_size} in {time.time() - t0:.0f} s; "
+        f"grey mean {mean:.4f} std {std:.4f}")
 
     w = args.width
     config = {
         "widths": [w, 2 * w, 4 * w, 8 * w],
         "fpn_channels": args.fpn_channels,
         "representation_size": args.representation_size,
-        "min_size": args.min_size,
-        "max_size": args.max_size,
+        "min_size": min_size,
+        "max_size": max_size,
         "image_mean": [mean] * 3,
         "image_std": [std] * 3,
         "anchor_sizes": [int(s) for s in args.anchor_sizes.split(",")],
     }
-    if args.init:
-        start = torch.load(args.init, map_location="cpu")
-        config = start["config"]
-        say(f"starting from {args.init} (iteration {start.get('iteration', '?')}); its config replaces the flags")
+    if start:
+        config = dict(start["config"], min_size=min_size, max_size=max_size)
+        say(f"starting from {args.init} (iteration {start.get('iteration', '?')}); its config replaces the flags"
+            + (f" except the input size {min_size}/{max_size}" if (min_size, max_size) != (start["config"]["min_size"], start["config"]["max_size"]) else ""))
     model, config = build_model(config)
-    if args.init:
+    if start:
         model.load_state_dict(start["state_dict"])
     # Images are already at the model's size (or windows of it): the transform must not resize
     # again, only normalise and batch.
