@@ -1,6 +1,6 @@
 # Detectors against the simulator's ground truth (METHOD §4.1 metrics), one scan of side 0 with
-# bees. `combmap compare pipelines/detection.yaml --variants base,equalize_gaussian` puts the
-# variants side by side; YOLO and Faster R-CNN join as variants when their plugins land.
+# bees. `combmap compare pipelines/detection.yaml --variants base,yolo,frcnn` runs CHT, YOLO and
+# Faster R-CNN on the same scan in one run and puts their metrics side by side.
 version: 1
 max_in_flight: 8
 nodes:
