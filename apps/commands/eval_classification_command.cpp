@@ -113,7 +113,7 @@ double StdOf(const std::vector<double>& v) {
 
 struct Args {
   std::string dataset, split = "test", model = "cell_classifier.onnx", confusion, out;
-  int batch_size = 64, repeats = 5;
+  int batch_size = 50, repeats = 5;  // 50: as the classify stage
   std::uint64_t seed = 1;
   FilterArgs filter;
 };

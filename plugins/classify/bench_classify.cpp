@@ -1,7 +1,7 @@
 // 100 cell crops through classify.xresnet's path (crop, normalise, OpenCV DNN in batches) and the
 // same model in PyTorch eager (bench_torch.py, spawned with /usr/bin/python3) in the same run.
 // Targets (issue 6): under 500 ms per 100 crops, and no slower than PyTorch.
-//   combmap_bench_classify [MODEL.onnx] [--crops 100] [--batch 64] [--threads 2] [--runs 10]
+//   combmap_bench_classify [MODEL.onnx] [--crops 100] [--batch 50] [--threads 2] [--runs 10]
 
 #include <fmt/format.h>
 
@@ -25,7 +25,7 @@ double Median(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   std::string model = COMBMAP_CLASSIFY_MODEL;
-  int crops = 100, batch = 64, threads = 2, runs = 10;
+  int crops = 100, batch = 50, threads = 2, runs = 10;  // batch: the classify stage's default
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const auto next = [&] { return i + 1 < argc ? std::stoi(argv[++i]) : throw std::invalid_argument(a + " needs a value"); };

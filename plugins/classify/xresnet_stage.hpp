@@ -8,7 +8,7 @@
 //   - id: classify
 //     stage: classify.xresnet
 //     inputs: {tile: gantry/tile, detections: detect/detections}
-//     params: {model: cell_classifier.onnx, crop_mm: 10.6, batch_size: 64}
+//     params: {model: cell_classifier.onnx, crop_mm: 10.6, batch_size: 50}
 
 #include <string>
 
@@ -21,7 +21,8 @@ namespace combmap::classify {
 struct XResNetOptions {
   std::string model = "cell_classifier.onnx";
   double crop_mm = 10.6;  // the dataset export's classification_crop_mm: ~2 cell diameters
-  int batch_size = 64;
+  // 64 hits a slow path of OpenCV 4.6 DNN with this net (1.6x the time of 50 or 100 per crop).
+  int batch_size = 50;
   template <class V>
   void VisitParams(V&& v) {
     v("model", model,

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -17,7 +18,13 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path SnapshotPath(const fs::path& dir, std::int64_t scan_id) { return dir / fmt::format("scan_{:06d}.cmap", scan_id); }
-fs::path ReferencesPath(const fs::path& dir) { return dir / "reference_tiles.bin"; }
+// Each scan's reference images, kept for the last kKeptReferenceScans scans of the side: a resume
+// goes back to the earliest scan every resumable stage saved, which may be one or two before the
+// map's last.
+fs::path ReferencesPath(const fs::path& dir, std::int64_t scan_id) {
+  return dir / fmt::format("scan_{:06d}.references.bin", scan_id);
+}
+constexpr std::size_t kKeptReferenceScans = 3;
 fs::path DiagnosticsPath(const fs::path& dir, std::int64_t scan_id) {
   return dir / fmt::format("scan_{:06d}.diagnostics.json", scan_id);
 }
@@ -163,7 +170,12 @@ void MapUpdate::EndOfScan(const ScanBoundary& scan, Outputs& out) {
   const fs::path dir = context_.output_dir / options_.history_dir;
   WriteMapFile(SnapshotPath(dir, scan.scan_id), map);
   WriteFileAtomically(DiagnosticsPath(dir, scan.scan_id), DiagnosticsJson(builder_->diagnostics(), map, offset));
-  WriteReferenceTiles(ReferencesPath(dir), scan.scan_id, builder_->references());
+  WriteReferenceTiles(ReferencesPath(dir, scan.scan_id), scan.scan_id, builder_->references());
+  reference_scans_.push_back(scan.scan_id);
+  while (reference_scans_.size() > kKeptReferenceScans) {
+    fs::remove(ReferencesPath(dir, reference_scans_.front()));
+    reference_scans_.pop_front();
+  }
   WriteMapFile(dir / "latest.cmap", map);
   out.Share(kMap, std::make_shared<const CombMap>(map));
   if (options_.forecast_days > 0) out.Share(kForecast, std::make_shared<const CombMap>(builder_->Forecast(options_.forecast_days)));
@@ -211,9 +223,9 @@ void MapUpdate::RestoreCheckpoint(std::int64_t scan_id) {
                                          DiagnosticsPath(dir, scan_id).string()));
   side_ = map.side;
   builder_ = std::make_unique<MapBuilder>(options_, side_);
-  // The reference images are those of the last complete scan; resuming from an earlier scan
-  // (another stage was behind) goes on without them: its next scan votes by detections.
-  auto saved = ReadReferenceTiles(ReferencesPath(dir));
+  // The reference images saved with that scan; without them (a run of an older version) the next
+  // scan's offset comes from detection votes.
+  auto saved = ReadReferenceTiles(ReferencesPath(dir, scan_id));
   ReferenceTiles references;
   if (saved && saved->scan_id == scan_id) references = std::move(saved->references);
   else context_.metrics->Set("resumed_without_reference_images", 1, "count", "the next scan's offset came from detection votes");
@@ -225,6 +237,12 @@ void MapUpdate::RestoreCheckpoint(std::int64_t scan_id) {
     if (std::sscanf(name.c_str(), "scan_%ld.", &id) == 1 && id > scan_id) fs::remove(e.path());
   }
   WriteMapFile(dir / "latest.cmap", builder_->map());
+  reference_scans_.clear();
+  for (const auto& e : fs::directory_iterator(dir)) {
+    std::int64_t id = 0;
+    if (std::sscanf(e.path().filename().string().c_str(), "scan_%ld.references.bin", &id) == 1) reference_scans_.push_back(id);
+  }
+  std::sort(reference_scans_.begin(), reference_scans_.end());
 }
 
 }  // namespace combmap::map

@@ -17,6 +17,7 @@
 //     params: {initial_scans: 5, update_criterion: weighted_visual,
 //              confusion_matrix_path: cell_classifier_confusion.csv}
 
+#include <deque>
 #include <memory>
 
 #include "combmap/stage.hpp"
@@ -53,6 +54,7 @@ class MapUpdate final : public Stage {
   std::unique_ptr<MapBuilder> builder_;
   int side_ = -1;
   std::vector<std::shared_ptr<const Tile>> scan_tiles_;  // tiles of the scan being buffered
+  std::deque<std::int64_t> reference_scans_;             // scans whose reference images are on disk, oldest first
 };
 
 // The map's Tab. 11 diagnostics as JSON and as a Markdown table.

@@ -151,42 +151,51 @@ TEST_CASE("map.update emits the map after each scan once M_0 exists, and writes 
   CHECK(std::filesystem::exists(runner.output_dir() / "map_diagnostics.md"));
 }
 
-TEST_CASE("map.update resumes from its last snapshot and ends with the uninterrupted map") {
+TEST_CASE("map.update resumes from its last snapshot, or an earlier one, and ends with the uninterrupted map") {
   // The 50 x 30 mm test tiles leave enough overlap for a +-5 mm image search.
   const char* kParams = "{initial_scans: 2, scan_offset_search_mm: 5}";
-  combmap::testing::TempDir straight_dir, resumed_dir;
-  combmap::map::testing::World w1, w2;
-  {
-    StageRunner straight("map.update", kParams, {}, straight_dir.path());
-    Feed(straight, w1, 0, 5);
-    straight.Close();
-  }
-  {
-    StageRunner interrupted("map.update", kParams, {}, resumed_dir.path());
-    Feed(interrupted, w2, 0, 3);
-    // The "crash" comes half-way through scan 3: some tiles were merged, the scan never ended.
-    auto tiles = w2.Scan(3, 1.5);
-    for (int j = 0; j < 4; ++j) interrupted.Process(tiles[j].key, InputsOf(tiles[j], 0, &w2));
-  }
-  combmap::map::testing::World w3;  // replays the same scans from the start
-  StageRunner resumed("map.update", kParams, {}, resumed_dir.path());
-  auto& stage = resumed.stage();
-  REQUIRE(stage.Resumable());
-  REQUIRE(stage.CheckpointedScan() == std::optional<std::int64_t>(2));
-  stage.RestoreCheckpoint(2);
-  for (int s = 0; s < 3; ++s) w3.Scan(s, s * 0.5);  // the source skips what the map holds
-  Feed(resumed, w3, 3, 2);
-  const CombMap a = combmap::ReadMapFile(straight_dir.path() / "map" / "latest.cmap");
-  const CombMap b = combmap::ReadMapFile(resumed_dir.path() / "map" / "latest.cmap");
-  // The first scan after the resume was correlated with the saved reference images.
-  CHECK(std::filesystem::exists(resumed_dir.path() / "map" / "reference_tiles.bin"));
-  std::ifstream diag(resumed_dir.path() / "map" / "scan_000003.diagnostics.json");
-  const std::string text((std::istreambuf_iterator<char>(diag)), std::istreambuf_iterator<char>());
-  CHECK(text.find("\"scan_offset_from\": \"images\"") != std::string::npos);
-  REQUIRE(a.cells.size() == b.cells.size());
-  for (std::size_t i = 0; i < a.cells.size(); ++i) {
-    CHECK(a.cells[i].id == b.cells[i].id);
-    CHECK(a.cells[i].position_mm == b.cells[i].position_mm);
+  // `combmap run --resume` goes back to the earliest scan every resumable stage saved: the map's
+  // last one, or an earlier one when another stage was behind.
+  for (const std::int64_t resume_after : {3, 2}) {
+    CAPTURE(resume_after);
+    combmap::testing::TempDir straight_dir, resumed_dir;
+    combmap::map::testing::World w1, w2;
+    {
+      StageRunner straight("map.update", kParams, {}, straight_dir.path());
+      Feed(straight, w1, 0, 5);
+      straight.Close();
+    }
+    {
+      StageRunner interrupted("map.update", kParams, {}, resumed_dir.path());
+      Feed(interrupted, w2, 0, 4);
+      // The "crash" comes half-way through scan 4: some tiles were merged, the scan never ended.
+      auto tiles = w2.Scan(4, 2.0);
+      for (int j = 0; j < 4; ++j) interrupted.Process(tiles[j].key, InputsOf(tiles[j], 0, &w2));
+    }
+    combmap::map::testing::World w3;  // replays the same scans from the start
+    StageRunner resumed("map.update", kParams, {}, resumed_dir.path());
+    auto& stage = resumed.stage();
+    REQUIRE(stage.Resumable());
+    REQUIRE(stage.CheckpointedScan() == std::optional<std::int64_t>(3));
+    stage.RestoreCheckpoint(resume_after);
+    for (int s = 0; s <= resume_after; ++s) w3.Scan(s, s * 0.5);  // the source skips what the map holds
+    Feed(resumed, w3, static_cast<int>(resume_after) + 1, 4 - static_cast<int>(resume_after));
+    const CombMap a = combmap::ReadMapFile(straight_dir.path() / "map" / "latest.cmap");
+    const CombMap b = combmap::ReadMapFile(resumed_dir.path() / "map" / "latest.cmap");
+    // The first scan after the resume was correlated with the reference images saved with the
+    // resume point, not with those of a later scan of the interrupted run.
+    const auto next = fmt::format("scan_{:06d}.diagnostics.json", resume_after + 1);
+    std::ifstream diag(resumed_dir.path() / "map" / next);
+    const std::string text((std::istreambuf_iterator<char>(diag)), std::istreambuf_iterator<char>());
+    CHECK(text.find("\"scan_offset_from\": \"images\"") != std::string::npos);
+    // Reference images are kept for the last three scans only.
+    CHECK(std::filesystem::exists(resumed_dir.path() / "map" / "scan_000004.references.bin"));
+    CHECK_FALSE(std::filesystem::exists(resumed_dir.path() / "map" / "scan_000001.references.bin"));
+    REQUIRE(a.cells.size() == b.cells.size());
+    for (std::size_t i = 0; i < a.cells.size(); ++i) {
+      CHECK(a.cells[i].id == b.cells[i].id);
+      CHECK(a.cells[i].position_mm == b.cells[i].position_mm);
+    }
   }
 }
 
