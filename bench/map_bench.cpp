@@ -47,10 +47,10 @@ nodes:
   - {{id: describe, stage: describe_cells.xresnet, inputs: {{tile: gantry/tile, detections: detect/detections}},
      concurrency: 2, params: {{model: cell_descriptor.onnx}}}}
   - {{id: classify, stage: classify.xresnet, inputs: {{tile: gantry/tile, detections: detect/detections}},
-     concurrency: 2, params: {{model: cell_classifier.onnx}}}}
+     concurrency: 2, params: {{model: cell_classifier_w16.onnx}}}}
   - {{id: map, stage: map.update, inputs: {{tile: gantry/tile, detections: detect/detections,
      descriptors: describe/descriptors, classes: classify/classes}},
-     params: {{initial_scans: {}, confusion_matrix_path: cell_classifier_confusion.csv}}}}
+     params: {{initial_scans: {}, confusion_matrix_path: cell_classifier_w16_confusion.csv}}}}
   - {{id: counts, stage: map.counts, inputs: {{map: map/map, forecast: map/forecast}}}}
 )",
                      scans / 2.0, initial);

@@ -21,17 +21,21 @@ nodes:
     inputs: {tile: gantry/tile, detections: detect/detections}
     concurrency: 2
     params: {model: cell_descriptor.onnx}
+  # The width-16 XResNet-18 (0.71 M parameters): 2.5x faster than the ~2.8 M net of METHOD
+  # (cell_classifier.onnx), which keeps a 90-tile scan under a minute on 2 cores
+  # (models/cell_classifier.md). For the full net: --set classify.model=cell_classifier.onnx
+  # --set map.confusion_matrix_path=cell_classifier_confusion.csv
   - id: classify
     stage: classify.xresnet
     inputs: {tile: gantry/tile, detections: detect/detections}
     concurrency: 2
-    params: {model: cell_classifier.onnx}
+    params: {model: cell_classifier_w16.onnx}
   - id: map
     stage: map.update
     inputs: {tile: gantry/tile, detections: detect/detections,
              descriptors: describe/descriptors, classes: classify/classes}
     params: {initial_scans: 5, update_criterion: weighted_visual,
-             confusion_matrix_path: cell_classifier_confusion.csv}
+             confusion_matrix_path: cell_classifier_w16_confusion.csv}
   - id: counts
     stage: map.counts
     inputs: {map: map/map, forecast: map/forecast}
@@ -52,5 +56,5 @@ variants:
     frcnn: {stage: detect_frcnn.onnx, params: {model: cell_frcnn_r18.yaml}}
   map:
     spatial: {params: {initial_criterion: spatial, update_criterion: spatial,
-                       confusion_matrix_path: cell_classifier_confusion.csv}}
-    visual: {params: {update_criterion: visual, confusion_matrix_path: cell_classifier_confusion.csv}}
+                       confusion_matrix_path: cell_classifier_w16_confusion.csv}}
+    visual: {params: {update_criterion: visual, confusion_matrix_path: cell_classifier_w16_confusion.csv}}
