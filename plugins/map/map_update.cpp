@@ -230,19 +230,18 @@ void MapUpdate::RestoreCheckpoint(std::int64_t scan_id) {
   if (saved && saved->scan_id == scan_id) references = std::move(saved->references);
   else context_.metrics->Set("resumed_without_reference_images", 1, "count", "the next scan's offset came from detection votes");
   builder_->Restore(std::move(map), DiagnosticsFromJson(text), std::move(references));
-  // Snapshots of scans after the resume point belong to the interrupted run.
+  // Snapshots of scans after the resume point belong to the interrupted run; the reference images
+  // up to it stay, oldest first, to be trimmed as new scans add theirs.
+  reference_scans_.clear();
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
     std::int64_t id = 0;
-    if (std::sscanf(name.c_str(), "scan_%ld.", &id) == 1 && id > scan_id) fs::remove(e.path());
-  }
-  WriteMapFile(dir / "latest.cmap", builder_->map());
-  reference_scans_.clear();
-  for (const auto& e : fs::directory_iterator(dir)) {
-    std::int64_t id = 0;
-    if (std::sscanf(e.path().filename().string().c_str(), "scan_%ld.references.bin", &id) == 1) reference_scans_.push_back(id);
+    if (std::sscanf(name.c_str(), "scan_%ld.", &id) != 1) continue;
+    if (id > scan_id) fs::remove(e.path());
+    else if (name == ReferencesPath({}, id).filename().string()) reference_scans_.push_back(id);
   }
   std::sort(reference_scans_.begin(), reference_scans_.end());
+  WriteMapFile(dir / "latest.cmap", builder_->map());
 }
 
 }  // namespace combmap::map
