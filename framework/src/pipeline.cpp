@@ -293,9 +293,16 @@ void ApplyVariant(PipelineSpec* spec, const std::string& variant, Diagnostics* d
   }
 }
 
-void ValidatePipeline(const PipelineSpec& spec, const PluginRegistry& registry, Diagnostics* d) {
-  const std::string file = spec.file.string();
-  std::map<std::string, const StageContract*> contracts;
+namespace {
+
+using ContractsByNode = std::map<std::string, const StageContract*>;
+
+std::string DidYouMean(const std::string& guess) { return guess.empty() ? "" : "did you mean '" + guess + "'?"; }
+
+// Every node's stage exists, its params fit the stage, and its concurrency is allowed. Returns
+// the contracts of the nodes whose stage exists.
+ContractsByNode CheckStages(const PipelineSpec& spec, const PluginRegistry& registry, Diagnostics* d) {
+  ContractsByNode contracts;
   const auto stage_names = registry.StageNames();
   for (const auto& node : spec.nodes) {
     if (node.stage.empty()) continue;
@@ -303,8 +310,9 @@ void ValidatePipeline(const PipelineSpec& spec, const PluginRegistry& registry, 
     if (!factory) {
       const auto guess = ClosestMatch(node.stage, stage_names);
       d->Error(node.stage_where, fmt::format("node '{}': unknown stage '{}'", node.id, node.stage),
-               (guess.empty() ? std::string() : "did you mean '" + guess + "'? ") +
-                   "no plugin in the search path provides it (searched: " + registry.SearchPathText() + ")");
+               (guess.empty() ? std::string() : DidYouMean(guess) + " ") +
+                   "no plugin in the search path provides it (searched: " + registry.SearchPathText() +
+                   "); add a plugin directory with COMBMAP_PLUGIN_PATH or the pipeline's plugin_path");
       continue;
     }
     const auto& contract = registry.ContractOf(node.stage);
@@ -318,74 +326,94 @@ void ValidatePipeline(const PipelineSpec& spec, const PluginRegistry& registry, 
                "remove 'concurrency' or set it to 1");
     }
   }
+  return contracts;
+}
+
+// Every variant names a node of the pipeline, a known stage, and params that fit that stage.
+void CheckVariants(const PipelineSpec& spec, const PluginRegistry& registry, Diagnostics* d) {
+  const auto stage_names = registry.StageNames();
   for (const auto& v : spec.variants) {
     if (!spec.FindNode(v.node_id)) {
       d->Error(v.where, fmt::format("variant '{}' is for node '{}', which the pipeline does not have", v.name, v.node_id));
     }
     if (!v.stage.empty() && !registry.Find(v.stage)) {
-      const auto guess = ClosestMatch(v.stage, stage_names);
       d->Error(v.where, fmt::format("variant '{}' of node '{}': unknown stage '{}'", v.name, v.node_id, v.stage),
-               guess.empty() ? "" : "did you mean '" + guess + "'?");
-    } else if (!v.stage.empty() || v.params) {
-      const auto* base = spec.FindNode(v.node_id);
-      // A variant without a stage of its own applies to the stage as written, even when the
-      // variant in use replaced it.
-      const std::string stage =
-          !v.stage.empty() ? v.stage : (base ? (base->written_stage.empty() ? base->stage : base->written_stage) : "");
-      if (const auto* f = registry.Find(stage)) {
-        std::vector<ParamSource> params;
-        if (v.params) params.push_back({v.params, file});
-        f->check_params(params, fmt::format("variant '{}' of node '{}'", v.name, v.node_id), d);
-      }
+               DidYouMean(ClosestMatch(v.stage, stage_names)));
+      continue;
+    }
+    if (v.stage.empty() && !v.params) continue;
+    const auto* base = spec.FindNode(v.node_id);
+    // A variant without a stage of its own applies to the stage as written, even when the
+    // variant in use replaced it.
+    const std::string stage =
+        !v.stage.empty() ? v.stage : (base ? (base->written_stage.empty() ? base->stage : base->written_stage) : "");
+    if (const auto* f = registry.Find(stage)) {
+      std::vector<ParamSource> params;
+      if (v.params) params.push_back({v.params, spec.file.string()});
+      f->check_params(params, fmt::format("variant '{}' of node '{}'", v.name, v.node_id), d);
     }
   }
+}
 
+std::vector<std::string> PortNames(const std::vector<PortSpec>& ports) {
+  std::vector<std::string> names;
+  for (const auto& p : ports) names.push_back(p.name);
+  return names;
+}
+
+// "its inputs: a, b" or "did you mean 'a'?" for a port name that is not there.
+std::string PortHint(const std::string& name, const std::vector<PortSpec>& ports, const char* what) {
+  const auto names = PortNames(ports);
+  const auto guess = ClosestMatch(name, names);
+  if (!guess.empty()) return DidYouMean(guess);
+  if (names.empty()) return fmt::format("it has no {}", what);
+  return fmt::format("its {}: {}", what, fmt::join(names, ", "));
+}
+
+// One input of `node`: the port exists, the producer and its output port exist, the types agree.
+void CheckInput(const PipelineSpec& spec, const ContractsByNode& contracts, const NodeSpec& node,
+                const StageContract& contract, const std::string& port, const PortRef& ref, Diagnostics* d) {
+  const auto* in = contract.FindInput(port);
+  if (!in) {
+    const std::string hint = contract.info.inputs.empty() ? "it takes no inputs" : PortHint(port, contract.info.inputs, "inputs");
+    d->Error(node.input_locations.at(port),
+             fmt::format("node '{}': stage '{}' has no input port '{}'", node.id, node.stage, port), hint);
+    return;
+  }
+  const NodeSpec* producer = spec.FindNode(ref.node);
+  if (!producer) {
+    d->Error(ref.where, fmt::format("node '{}': input '{}' names node '{}', which does not exist", node.id, port, ref.node),
+             DidYouMean(ClosestMatch(ref.node, NodeIds(spec))));
+    return;
+  }
+  const auto pit = contracts.find(ref.node);
+  if (pit == contracts.end()) return;  // its unknown stage is reported already
+  const auto* out = pit->second->FindOutput(ref.port);
+  if (!out) {
+    d->Error(ref.where,
+             fmt::format("node '{}': input '{}' names port '{}' of node '{}', but stage '{}' has no such output", node.id,
+                         port, ref.port, ref.node, producer->stage),
+             PortHint(ref.port, pit->second->info.outputs, "outputs"));
+    return;
+  }
+  if (out->type_name != in->type_name) {
+    d->Error(ref.where,
+             fmt::format("node '{}': input '{}' takes {}, but {}/{} produces {}", node.id, port, in->type_name, ref.node,
+                         ref.port, out->type_name),
+             "connect a port of type " + in->type_name);
+  }
+}
+
+// Every node's inputs are connected to outputs of the right type, every required input has a
+// producer, and the pipeline has exactly one source.
+void CheckConnections(const PipelineSpec& spec, const ContractsByNode& contracts, Diagnostics* d) {
   int sources = 0;
   for (const auto& node : spec.nodes) {
     auto it = contracts.find(node.id);
     if (it == contracts.end()) continue;
     const auto& c = *it->second;
     if (c.kind == StageKind::kSource) ++sources;
-    std::vector<std::string> input_names;
-    for (const auto& p : c.info.inputs) input_names.push_back(p.name);
-    for (const auto& [port, ref] : node.inputs) {
-      const auto* in = c.FindInput(port);
-      if (!in) {
-        const auto guess = ClosestMatch(port, input_names);
-        d->Error(node.input_locations.at(port),
-                 fmt::format("node '{}': stage '{}' has no input port '{}'", node.id, node.stage, port),
-                 guess.empty() ? (input_names.empty() ? "it takes no inputs" : "its inputs: " + fmt::format("{}", fmt::join(input_names, ", ")))
-                               : "did you mean '" + guess + "'?");
-        continue;
-      }
-      const NodeSpec* producer = spec.FindNode(ref.node);
-      if (!producer) {
-        const auto guess = ClosestMatch(ref.node, NodeIds(spec));
-        d->Error(ref.where, fmt::format("node '{}': input '{}' names node '{}', which does not exist", node.id, port, ref.node),
-                 guess.empty() ? "" : "did you mean '" + guess + "'?");
-        continue;
-      }
-      auto pit = contracts.find(ref.node);
-      if (pit == contracts.end()) continue;
-      const auto* out = pit->second->FindOutput(ref.port);
-      if (!out) {
-        std::vector<std::string> outs;
-        for (const auto& p : pit->second->info.outputs) outs.push_back(p.name);
-        const auto guess = ClosestMatch(ref.port, outs);
-        d->Error(ref.where,
-                 fmt::format("node '{}': input '{}' names port '{}' of node '{}', but stage '{}' has no such output", node.id,
-                             port, ref.port, ref.node, producer->stage),
-                 guess.empty() ? (outs.empty() ? "it has no outputs" : "its outputs: " + fmt::format("{}", fmt::join(outs, ", ")))
-                               : "did you mean '" + guess + "'?");
-        continue;
-      }
-      if (out->type_name != in->type_name) {
-        d->Error(ref.where,
-                 fmt::format("node '{}': input '{}' takes {}, but {}/{} produces {}", node.id, port, in->type_name, ref.node,
-                             ref.port, out->type_name),
-                 "connect a port of type " + in->type_name);
-      }
-    }
+    for (const auto& [port, ref] : node.inputs) CheckInput(spec, contracts, node, c, port, ref, d);
     for (const auto& p : c.info.inputs) {
       if (!p.optional && !node.inputs.count(p.name)) {
         d->Error(node.where, fmt::format("node '{}': input '{}' ({}) has no producer", node.id, p.name, p.type_name),
@@ -393,43 +421,67 @@ void ValidatePipeline(const PipelineSpec& spec, const PluginRegistry& registry, 
       }
     }
   }
+  const std::string file = spec.file.string();
   if (sources == 0 && !contracts.empty() && d->empty()) {
     d->Error({file, 0, 0}, "the pipeline has no source stage", "add a gantry.* node");
   } else if (sources > 1) {
     d->Error({file, 0, 0}, fmt::format("the pipeline has {} source stages; it takes exactly one", sources));
   }
+}
 
-  // Cycles: depth-first search over producer -> consumer edges.
-  std::map<std::string, int> state;  // 0 new, 1 on stack, 2 done
-  std::vector<std::string> stack;
-  std::function<bool(const NodeSpec&)> visit = [&](const NodeSpec& n) {
-    state[n.id] = 1;
-    stack.push_back(n.id);
-    for (const auto& [port, ref] : n.inputs) {
-      const NodeSpec* p = spec.FindNode(ref.node);
-      if (!p) continue;
-      if (state[p->id] == 1) {
-        std::string cycle = p->id;
-        for (auto it = std::find(stack.begin(), stack.end(), p->id) + 1; it != stack.end(); ++it) cycle += " <- " + *it;
-        d->Error(ref.where, fmt::format("node '{}': inputs form a cycle: {} <- {}", n.id, cycle, p->id),
-                 "a pipeline is a directed acyclic graph");
-        stack.pop_back();
-        state[n.id] = 2;
-        return true;
-      }
-      if (state[p->id] == 0 && visit(*p)) {
-        stack.pop_back();
-        state[n.id] = 2;
-        return true;
-      }
+// Cycles: depth-first search over consumer -> producer edges; each cycle is reported once, at
+// the input that closes it.
+class CycleCheck {
+ public:
+  CycleCheck(const PipelineSpec& spec, Diagnostics* d) : spec_(spec), d_(d) {}
+  void Run() {
+    for (const auto& n : spec_.nodes) {
+      if (state_[n.id] == kNew) Visit(n);
     }
-    stack.pop_back();
-    state[n.id] = 2;
-    return false;
-  };
-  for (const auto& n : spec.nodes) {
-    if (state[n.id] == 0) visit(n);
   }
+
+ private:
+  enum State { kNew = 0, kOnStack, kDone };
+  // True when a cycle was found below `n` (the search stops there).
+  bool Visit(const NodeSpec& n) {
+    state_[n.id] = kOnStack;
+    stack_.push_back(n.id);
+    bool found = false;
+    for (const auto& [port, ref] : n.inputs) {
+      const NodeSpec* p = spec_.FindNode(ref.node);
+      if (!p) continue;
+      if (state_[p->id] == kOnStack) {
+        Report(n, *p, ref);
+        found = true;
+      } else if (state_[p->id] == kNew) {
+        found = Visit(*p);
+      }
+      if (found) break;
+    }
+    stack_.pop_back();
+    state_[n.id] = kDone;
+    return found;
+  }
+  void Report(const NodeSpec& n, const NodeSpec& p, const PortRef& ref) {
+    std::string cycle = p.id;
+    for (auto it = std::find(stack_.begin(), stack_.end(), p.id) + 1; it != stack_.end(); ++it) cycle += " <- " + *it;
+    d_->Error(ref.where, fmt::format("node '{}': inputs form a cycle: {} <- {}", n.id, cycle, p.id),
+              "a pipeline is a directed acyclic graph");
+  }
+
+  const PipelineSpec& spec_;
+  Diagnostics* d_;
+  std::map<std::string, State> state_;
+  std::vector<std::string> stack_;
+};
+
+}  // namespace
+
+void ValidatePipeline(const PipelineSpec& spec, const PluginRegistry& registry, Diagnostics* d) {
+  const ContractsByNode contracts = CheckStages(spec, registry, d);
+  CheckVariants(spec, registry, d);
+  CheckConnections(spec, contracts, d);
+  CycleCheck(spec, d).Run();
 }
 
 std::vector<std::string> TopologicalOrder(const PipelineSpec& spec) {

@@ -126,8 +126,9 @@ const StageFactory& PluginRegistry::Get(const std::string& stage_name) const {
   if (const auto* f = Find(stage_name)) return *f;
   const auto guess = ClosestMatch(stage_name, StageNames());
   throw PluginError(PluginError::Kind::kNotFound,
-                    fmt::format("no plugin provides stage '{}'{} (searched: {})", stage_name,
-                                guess.empty() ? "" : "; did you mean '" + guess + "'?", SearchPathText()));
+                    fmt::format("no plugin provides stage '{}'{} (searched: {}); add a plugin directory with "
+                                "COMBMAP_PLUGIN_PATH or the pipeline's plugin_path",
+                                stage_name, guess.empty() ? "" : "; did you mean '" + guess + "'?", SearchPathText()));
 }
 
 const StageContract& PluginRegistry::ContractOf(const std::string& stage_name) const {

@@ -256,13 +256,39 @@ class StageNode {
   NodeSummary stats_;
 };
 
+// The run's text output (progress lines and the stages' warnings): one stream, one line at a
+// time, so that a warning never lands inside a progress line.
+class RunConsole {
+ public:
+  explicit RunConsole(const RunOptions& options)
+      : out_(options.progress ? options.progress : &std::cerr), tty_(!options.progress && isatty(STDERR_FILENO)) {}
+  bool tty() const { return tty_; }
+  // A progress line: on a terminal it overwrites the previous one.
+  void Progress(const std::string& line, bool final) {
+    std::lock_guard lock(mutex_);
+    if (tty_) *out_ << "\r" << line << (final ? "\n" : "") << std::flush;
+    else *out_ << line << "\n" << std::flush;
+  }
+  // A line of its own: on a terminal the progress line is cleared first (the next one redraws it).
+  void Line(const std::string& line) {
+    std::lock_guard lock(mutex_);
+    *out_ << (tty_ ? "\r\033[K" : "") << line << "\n" << std::flush;
+  }
+
+ private:
+  std::ostream* out_;
+  bool tty_;
+  std::mutex mutex_;
+};
+
 class ProgressReporter {
  public:
-  ProgressReporter(const RunOptions& options, std::optional<std::int64_t> expected, const InFlight& flight)
+  ProgressReporter(const RunOptions& options, RunConsole* console, std::optional<std::int64_t> expected,
+                   const InFlight& flight)
       : options_(options), expected_(expected), flight_(flight), start_(Clock::now()) {
     if (options_.quiet) return;
-    out_ = options_.progress ? options_.progress : &std::cerr;
-    tty_ = !options_.progress && isatty(STDERR_FILENO);
+    console_ = console;
+    tty_ = console->tty();
     thread_ = std::thread([this] { Loop(); });
   }
   ~ProgressReporter() {
@@ -272,7 +298,7 @@ class ProgressReporter {
     }
     cv_.notify_all();
     if (thread_.joinable()) thread_.join();
-    if (out_) Print(true);
+    if (console_) Print(true);
   }
 
  private:
@@ -293,15 +319,14 @@ class ProgressReporter {
     } else {
       line = fmt::format("tiles {}, {:.2f}/s, elapsed {:.0f} s", done, rate, elapsed);
     }
-    if (tty_) *out_ << "\r" << line << (final ? "\n" : "") << std::flush;
-    else *out_ << line << "\n" << std::flush;
+    console_->Progress(line, final);
   }
 
   const RunOptions& options_;
   std::optional<std::int64_t> expected_;
   const InFlight& flight_;
   Clock::time_point start_;
-  std::ostream* out_ = nullptr;
+  RunConsole* console_ = nullptr;
   bool tty_ = false;
   std::mutex mutex_;
   std::condition_variable cv_;
@@ -342,133 +367,136 @@ void WriteRunSummaryJson(const RunSummary& s, const fs::path& file) {
   fs::rename(tmp, file);
 }
 
-RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options) {
-  {
-    Diagnostics d;
-    ValidatePipeline(spec, registry, &d);
-    d.ThrowIfAny("pipeline " + spec.file.string() + " is not valid");
-  }
+namespace {
+
+// Every stage of the pipeline, built, with its node in the flow graph. Declared in this order so
+// that the stages go before the metrics they write to.
+struct StageGraph {
+  std::map<std::string, std::unique_ptr<MetricsRecorder>> metrics;
+  std::map<std::string, std::unique_ptr<StageNode>> nodes;
+  std::vector<std::string> order;  // topological
+  Source* source = nullptr;
+  std::string source_id;
+  StageNode& node(const std::string& id) const { return *nodes.at(id); }
+};
+
+void ThrowIfInvalid(const PipelineSpec& spec, const PluginRegistry& registry) {
+  Diagnostics d;
+  ValidatePipeline(spec, registry, &d);
+  d.ThrowIfAny("pipeline " + spec.file.string() + " is not valid");
+}
+
+// The output folder, and the effective pipeline in it before anything runs (so it is there even
+// if the run fails).
+void PrepareOutput(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options) {
   if (!options.output_dir.empty()) fs::create_directories(options.output_dir);
   if (options.write_files) {
     std::ofstream(options.output_dir / "effective_pipeline.yaml") << EffectivePipeline(spec, registry) << "\n";
   }
+}
 
-  const auto start = Clock::now();
-  tbb::flow::graph graph;
-  RunState run;
-  auto flight = std::make_shared<InFlight>();
-
-  // Build every stage first: a constructor that throws stops the run before anything starts.
-  std::map<std::string, std::unique_ptr<MetricsRecorder>> metrics;
-  std::map<std::string, std::unique_ptr<StageNode>> nodes;
-  const std::vector<std::string> order = TopologicalOrder(spec);
-  Source* source = nullptr;
-  std::string source_id;
-  for (const auto& id : order) {
+// Builds every stage first: a constructor that throws stops the run before anything starts.
+void BuildStages(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options,
+                 tbb::flow::graph& graph, RunState* run, StageGraph* stages) {
+  stages->order = TopologicalOrder(spec);
+  for (const auto& id : stages->order) {
     const NodeSpec& n = *spec.FindNode(id);
     const StageContract& contract = registry.ContractOf(n.stage);
-    auto& recorder = metrics[id] = std::make_unique<MetricsRecorder>();
+    auto& recorder = stages->metrics[id] = std::make_unique<MetricsRecorder>();
     StageContext ctx;
     ctx.node_id = id;
     ctx.output_dir = options.output_dir;
     ctx.pipeline_dir = spec.directory();
     ctx.metrics = recorder.get();
-    ctx.stop_requested = [&run] { return run.failed.load() || StopRequested(); };
+    ctx.stop_requested = [run] { return run->failed.load() || StopRequested(); };
     auto handle = registry.Create(n.stage, n.params, ctx);
     if (contract.kind == StageKind::kSource) {
-      source = dynamic_cast<Source*>(handle.get());
-      source_id = id;
+      stages->source = dynamic_cast<Source*>(handle.get());
+      stages->source_id = id;
     }
-    nodes[id] = std::make_unique<StageNode>(graph, id, n.variant, contract, std::move(handle), n.concurrency, &run);
+    stages->nodes[id] = std::make_unique<StageNode>(graph, id, n.variant, contract, std::move(handle), n.concurrency, run);
   }
+}
+
+// Every input port to the output it names; an optional input left unconnected never brings a
+// packet, so the gate must not wait for it.
+void ConnectPorts(const PipelineSpec& spec, const StageGraph& stages) {
   for (const auto& n : spec.nodes) {
-    StageNode* consumer = nodes.at(n.id).get();
-    const auto& inputs = consumer->contract().info.inputs;
+    StageNode& consumer = stages.node(n.id);
+    const auto& inputs = consumer.contract().info.inputs;
     for (std::size_t port = 0; port < inputs.size(); ++port) {
       auto it = n.inputs.find(inputs[port].name);
-      if (it == n.inputs.end()) continue;
-      StageNode* producer = nodes.at(it->second.node).get();
-      const auto& outs = producer->contract().info.outputs;
+      if (it == n.inputs.end()) {
+        consumer.MarkUnconnected();
+        continue;
+      }
+      StageNode& producer = stages.node(it->second.node);
+      const auto& outs = producer.contract().info.outputs;
       for (std::size_t o = 0; o < outs.size(); ++o) {
-        if (outs[o].name == it->second.port) producer->AddSuccessor(static_cast<int>(o), consumer, static_cast<int>(port));
+        if (outs[o].name == it->second.port) producer.AddSuccessor(static_cast<int>(o), &consumer, static_cast<int>(port));
       }
     }
   }
-  // An optional input left unconnected never brings a packet; the gate must not wait for it.
-  for (const auto& n : spec.nodes) {
-    const auto& inputs = nodes.at(n.id)->contract().info.inputs;
-    for (std::size_t port = 0; port < inputs.size(); ++port) {
-      if (!n.inputs.count(inputs[port].name)) nodes.at(n.id)->MarkUnconnected();
-    }
-  }
+}
 
-  // Resume: the earliest scan every resumable stage has saved; nothing is skipped unless all
-  // of them have state to continue from.
+// Resume: the earliest scan every resumable stage has saved; nothing is skipped unless all of
+// them have state to continue from. Each resumable stage is restored to that scan.
+std::optional<std::int64_t> RestoreCheckpoints(const StageGraph& stages) {
   std::optional<std::int64_t> resume_after;
-  if (options.resume) {
-    bool all_saved = true;
-    bool any_resumable = false;
-    for (const auto& id : order) {
-      StageBase* stage = nodes.at(id)->base();
-      if (!stage->Resumable()) continue;
-      any_resumable = true;
-      const auto saved = stage->CheckpointedScan();
-      if (!saved) {
-        all_saved = false;
-        break;
-      }
-      resume_after = resume_after ? std::min(*resume_after, *saved) : *saved;
-    }
-    if (!any_resumable || !all_saved) resume_after.reset();
-    if (resume_after) {
-      for (const auto& id : order) {
-        StageBase* stage = nodes.at(id)->base();
-        if (!stage->Resumable()) continue;
-        try {
-          stage->RestoreCheckpoint(*resume_after);
-        } catch (const std::exception& e) {
-          throw std::runtime_error(fmt::format("node '{}' cannot resume after scan {}: {}", id, *resume_after, e.what()));
-        }
-      }
+  for (const auto& id : stages.order) {
+    StageBase* stage = stages.node(id).base();
+    if (!stage->Resumable()) continue;
+    const auto saved = stage->CheckpointedScan();
+    if (!saved) return std::nullopt;
+    resume_after = resume_after ? std::min(*resume_after, *saved) : *saved;
+  }
+  if (!resume_after) return std::nullopt;  // no resumable stage
+  for (const auto& id : stages.order) {
+    StageBase* stage = stages.node(id).base();
+    if (!stage->Resumable()) continue;
+    try {
+      stage->RestoreCheckpoint(*resume_after);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(fmt::format("node '{}' cannot resume after scan {}: {}", id, *resume_after, e.what()));
     }
   }
+  return resume_after;
+}
 
-  if (resume_after) source->SkipThroughScan(*resume_after);
+// The source's side of the graph: one Work per call, numbered in source order, until the
+// source ends, fails or a stop is requested.
+class SourceReader {
+ public:
+  SourceReader(const StageGraph& stages, std::optional<std::int64_t> resume_after, RunState* run)
+      : source_(stages.source),
+        source_id_(stages.source_id),
+        contract_(stages.node(stages.source_id).contract()),
+        resume_after_(resume_after),
+        run_(run) {}
 
-  StageNode* src = nodes.at(source_id).get();
-  const StageContract& source_contract = src->contract();
-  std::uint64_t seq = 0;
-  bool ended = false;
-  ScanBoundary last_boundary;
-  tbb::flow::input_node<Work> input(graph, [&](tbb::flow_control& fc) -> Work {
+  Work Next(tbb::flow_control& fc) {
     Work w;
-    if (ended || run.failed) {
+    if (ended_ || run_->failed) {
       fc.stop();
       return w;
     }
-    w.seq = seq++;
-    SourceOutputs out(&source_contract);
+    w.seq = seq_++;
+    SourceOutputs out(&contract_);
     bool more = false;
     if (!StopRequested()) {
       try {
-        more = source->Next(out);
-        // Resuming: what the saved state already holds is not replayed.
-        while (more && resume_after &&
-               (out.boundary() ? out.boundary()->scan_id : out.key().scan) <= *resume_after && !StopRequested()) {
-          out.Reset();
-          more = source->Next(out);
-        }
+        more = ReadPastResumePoint(out);
       } catch (const std::exception& e) {
-        run.Fail({source_id, source_contract.info.name, "the message after " + out.key().ToString(), e.what()});
+        run_->Fail({source_id_, contract_.info.name, "the message after " + out.key().ToString(), e.what()});
         fc.stop();
         return w;
       }
     }
     if (!more) {
-      ended = true;
+      ended_ = true;
       w.kind = Kind::kEndOfStream;
       w.key = {std::numeric_limits<std::int64_t>::max(), MessageKey::kWholeScan};
-      w.by_port.resize(source_contract.info.outputs.size());
+      w.by_port.resize(contract_.info.outputs.size());
     } else if (out.boundary()) {
       w.kind = Kind::kEndOfScan;
       w.boundary = std::make_shared<const ScanBoundary>(*out.boundary());
@@ -480,9 +508,38 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
       w.by_port = std::move(out.by_port());
     }
     return w;
-  });
-  tbb::flow::limiter_node<Work> limiter(graph, static_cast<std::size_t>(spec.max_in_flight));
+  }
+
+ private:
+  // Resuming: what the saved state already holds is not replayed.
+  bool ReadPastResumePoint(SourceOutputs& out) {
+    bool more = source_->Next(out);
+    while (more && resume_after_ &&
+           (out.boundary() ? out.boundary()->scan_id : out.key().scan) <= *resume_after_ && !StopRequested()) {
+      out.Reset();
+      more = source_->Next(out);
+    }
+    return more;
+  }
+
+  Source* source_;
+  const std::string& source_id_;
+  const StageContract& contract_;
+  std::optional<std::int64_t> resume_after_;
+  RunState* run_;
+  std::uint64_t seq_ = 0;
+  bool ended_ = false;
+};
+
+// Source -> limiter (max_in_flight) -> fan-out to the first stages; runs until the graph is idle.
+void RunGraph(tbb::flow::graph& graph, const StageGraph& stages, int max_in_flight, const RunOptions& options,
+              RunConsole* console, std::optional<std::int64_t> resume_after, RunState* run,
+              const std::shared_ptr<InFlight>& flight) {
+  SourceReader reader(stages, resume_after, run);
+  tbb::flow::input_node<Work> input(graph, [&reader](tbb::flow_control& fc) { return reader.Next(fc); });
+  tbb::flow::limiter_node<Work> limiter(graph, static_cast<std::size_t>(max_in_flight));
   flight->limiter = &limiter;
+  StageNode& src = stages.node(stages.source_id);
   // The token is made here, past the limiter: input_node keeps a copy of the last item it
   // produced, so a token made inside it would hold its limiter place until the next item.
   tbb::flow::function_node<Work> fanout(graph, tbb::flow::serial, [&](Work w) {
@@ -492,43 +549,69 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
     const auto now = ++flight->current;
     auto peak = flight->peak.load();
     while (now > peak && !flight->peak.compare_exchange_weak(peak, now)) {}
-    src->Count(w);
-    src->Forward(w, w.by_port);
+    src.Count(w);
+    src.Forward(w, w.by_port);
   });
   tbb::flow::make_edge(input, limiter);
   tbb::flow::make_edge(limiter, fanout);
-
   {
-    ProgressReporter progress(options, source->ExpectedMessages(), *flight);
+    ProgressReporter progress(options, console, stages.source->ExpectedMessages(), *flight);
     input.activate();
     graph.wait_for_all();
   }
   // Whatever still waits in a gate (after a failure) is dropped without touching the limiter.
   flight->armed = false;
-  for (auto& [id, node] : nodes) node->Clear();
+  for (auto& [id, node] : stages.nodes) node->Clear();
+}
 
-  for (const auto& id : order) {
+// Every stage's Close() runs (sinks flush), whatever happened before.
+void CloseStages(const StageGraph& stages, RunState* run) {
+  for (const auto& id : stages.order) {
     try {
-      nodes.at(id)->base()->Close();
+      stages.node(id).base()->Close();
     } catch (const std::exception& e) {
-      run.Fail({id, nodes.at(id)->contract().info.name, "close", e.what()});
+      run->Fail({id, stages.node(id).contract().info.name, "close", e.what()});
     }
   }
+}
 
+RunSummary SummariseRun(const PipelineSpec& spec, const RunOptions& options, const StageGraph& stages,
+                        const RunState& run, const InFlight& flight, Clock::time_point start,
+                        std::optional<std::int64_t> resume_after) {
   RunSummary summary;
   summary.output_dir = options.output_dir;
   summary.resumed_after_scan = resume_after;
   summary.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
-  summary.messages_done = flight->done;
-  summary.peak_in_flight = flight->peak;
+  summary.messages_done = flight.done;
+  summary.peak_in_flight = flight.peak;
   summary.error = run.error;
   summary.status = run.error ? "failed" : (StopRequested() ? "interrupted" : "ok");
-  for (const auto& id : order) {
-    const NodeSpec& n = *spec.FindNode(id);
-    NodeSummary s = nodes.at(id)->Summary(n.stage);
-    s.metrics = metrics.at(id)->Snapshot();
+  for (const auto& id : stages.order) {
+    NodeSummary s = stages.node(id).Summary(spec.FindNode(id)->stage);
+    s.metrics = stages.metrics.at(id)->Snapshot();
     summary.nodes.push_back(std::move(s));
   }
+  return summary;
+}
+
+}  // namespace
+
+RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options) {
+  ThrowIfInvalid(spec, registry);
+  PrepareOutput(spec, registry, options);
+  const auto start = Clock::now();
+  tbb::flow::graph graph;
+  RunState run;
+  auto flight = std::make_shared<InFlight>();
+  RunConsole console(options);
+  StageGraph stages;
+  BuildStages(spec, registry, options, graph, &run, &stages);
+  ConnectPorts(spec, stages);
+  const std::optional<std::int64_t> resume_after = options.resume ? RestoreCheckpoints(stages) : std::nullopt;
+  if (resume_after) stages.source->SkipThroughScan(*resume_after);
+  RunGraph(graph, stages, spec.max_in_flight, options, &console, resume_after, &run, flight);
+  CloseStages(stages, &run);
+  RunSummary summary = SummariseRun(spec, options, stages, run, *flight, start, resume_after);
   if (options.write_files) WriteRunSummaryJson(summary, options.output_dir / "run_summary.json");
   return summary;
 }
