@@ -12,7 +12,7 @@ void PipelineArgs::AddTo(CLI::App* cmd, bool with_variant) {
   cmd->add_option("pipeline", file, "pipeline YAML file")->required();
   AddSetOption(cmd, &overrides, "override a parameter: node.param=value (repeatable)");
   if (with_variant) cmd->add_option("--variant", variant, "use the named variant of the pipeline's nodes");
-  cmd->add_option("--plugin-path", plugin_path, "also search this directory for plugins (repeatable)");
+  AddPluginPathOption(cmd, &plugin_path);
 }
 
 std::vector<fs::path> SearchPath(const std::vector<std::string>& extra_front, const std::vector<fs::path>& extra_back) {

@@ -44,6 +44,14 @@ inline CLI::Option* AddSetOption(CLI::App* cmd, std::vector<std::string>* overri
   return cmd->add_option("--set", *overrides, help)->allow_extra_args(false);
 }
 
+// A repeatable `--plugin-path DIR`: one directory per occurrence (a stage name after it stays
+// positional), and a directory that does not exist is an error naming it.
+inline CLI::Option* AddPluginPathOption(CLI::App* cmd, std::vector<std::string>* dirs) {
+  return cmd->add_option("--plugin-path", *dirs, "also search this directory for plugins (repeatable, one per flag)")
+      ->allow_extra_args(false)
+      ->check(CLI::ExistingDirectory);
+}
+
 std::vector<std::filesystem::path> SearchPath(const std::vector<std::string>& extra_front,
                                               const std::vector<std::filesystem::path>& extra_back = {});
 

@@ -133,7 +133,7 @@ void AddDetectCommand(CLI::App& app, Command* run) {
       ->check(CLI::Range(1.0, 1000.0));
   cmd->add_option("images", args->images, "image files")->required();
   cmd->add_option("--out", args->out, "output directory (default detections/)");
-  cmd->add_option("--plugin-path", args->plugin_path, "also search this directory for plugins");
+  AddPluginPathOption(cmd, &args->plugin_path);
   cmd->callback([run, args] { *run = [args] { return Detect(*args); }; });
 }
 

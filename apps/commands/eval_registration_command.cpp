@@ -569,7 +569,7 @@ void AddEvalRegistrationCommand(CLI::App& app, Command* run) {
                   "visual criteria: least share of the best count (0 = plain Algorithm 1)")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--json", args->json_out, "also write every figure to this JSON file");
-  cmd->add_option("--plugin-path", args->plugin_path, "extra plugin directories");
+  AddPluginPathOption(cmd, &args->plugin_path);
   cmd->callback([run, args] {
     *run = [args] {
       json out = {{"dataset", args->dataset}, {"split", args->split}, {"detections", args->detections}, {"model", args->model}};

@@ -11,15 +11,11 @@
 #include <set>
 #include <stdexcept>
 
+#include "combmap/detection.hpp"
+
 namespace combmap::eval {
 
 namespace {
-
-double BoxIoU(const cv::Rect2d& a, const cv::Rect2d& b) {
-  const double inter = (a & b).area();
-  const double uni = a.area() + b.area() - inter;
-  return uni > 0 ? inter / uni : 0;
-}
 
 struct Matching {
   std::vector<char> is_true_positive;  // per detection, in decreasing score order
@@ -45,7 +41,7 @@ Matching Match(const std::vector<GroundTruthBox>& gt, const std::vector<Detected
     if (it != gt_by_image.end()) {
       for (int g : it->second) {
         if (taken[g]) continue;
-        const double v = BoxIoU(dets[d].box, gt[g].box);
+        const double v = IoU(dets[d].box, gt[g].box);
         if (v >= best_iou) {
           best_iou = v;
           best = g;

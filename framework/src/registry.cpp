@@ -1,5 +1,7 @@
 #include "combmap/registry.hpp"
 
+#include "combmap/plugin_info.hpp"
+
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
@@ -173,6 +175,33 @@ StageHandle PluginRegistry::Create(const std::string& stage_name, const std::vec
   // The deleter holds the library: it stays loaded while the stage lives.
   auto library = entry.library;
   return StageHandle(stage.release(), [library](StageBase* s) { delete s; });
+}
+
+PluginInfo PluginOf(const PluginRegistry& registry, const std::string& stage_name) {
+  PluginInfo info;
+  info.file = registry.PluginFileOf(stage_name);
+  std::shared_ptr<PluginRegistry::Library> lib;
+  {
+    std::lock_guard loaded_lock(g_loaded_mutex);
+    lib = LoadedLibraries().at(fs::weakly_canonical(info.file));
+  }
+  const PluginDescriptor& d = *lib->descriptor;
+  info.name = d.plugin_name ? d.plugin_name : "";
+  info.version = d.plugin_version ? d.plugin_version : "";
+  info.abi_version = d.abi_version;
+  for (std::size_t i = 0; i < d.stage_count; ++i) info.stages.push_back(d.stages[i].contract().info.name);
+  return info;
+}
+
+std::vector<PluginInfo> PluginsOf(const PluginRegistry& registry) {
+  std::map<fs::path, PluginInfo> by_file;
+  for (const auto& stage : registry.StageNames()) {
+    const fs::path file = registry.PluginFileOf(stage);
+    if (!by_file.count(file)) by_file.emplace(file, PluginOf(registry, stage));
+  }
+  std::vector<PluginInfo> plugins;
+  for (auto& [file, info] : by_file) plugins.push_back(std::move(info));
+  return plugins;
 }
 
 }  // namespace combmap

@@ -28,10 +28,8 @@ nlohmann::json Golden() {
 }
 
 double BoxIoU(const BoxF& a, const BoxF& b) {
-  const double iw = std::max(0.0f, std::min(a.x2, b.x2) - std::max(a.x1, b.x1));
-  const double ih = std::max(0.0f, std::min(a.y2, b.y2) - std::max(a.y1, b.y1));
-  const double inter = iw * ih;
-  return inter / ((a.x2 - a.x1) * (a.y2 - a.y1) + (b.x2 - b.x1) * (b.y2 - b.y1) - inter);
+  const auto rect = [](const BoxF& f) { return cv::Rect2d(f.x1, f.y1, f.x2 - f.x1, f.y2 - f.y1); };
+  return combmap::IoU(rect(a), rect(b));
 }
 
 BoxF FromJson(const nlohmann::json& j) { return {j[0].get<float>(), j[1].get<float>(), j[2].get<float>(), j[3].get<float>()}; }

@@ -35,6 +35,25 @@ TEST_CASE("combmap inspect lists stages and shows a stage's ports and parameters
   CHECK(bad.output.find("did you mean 'example.dark_spots'?") != std::string::npos);
 }
 
+TEST_CASE("combmap inspect --plugin-path DIR STAGE shows that stage with its plugin's name and version") {
+  const auto one = RunCli("inspect " + TestPlugins() + " testing.delay");
+  CHECK(one.exit_code == 0);
+  CHECK(one.output.find("testing.delay — ") == 0);
+  CHECK(one.output.find("plugin: testing 1.0 (") != std::string::npos);
+  CHECK(one.output.find("example.dark_spots") == std::string::npos);  // not the list of every stage
+  const auto all = RunCli("inspect " + TestPlugins());
+  CHECK(all.output.find("  testing 1.0 (") != std::string::npos);
+  const auto json = RunCli("inspect " + TestPlugins() + " testing.delay --json");
+  CHECK(json.output.find("\"plugin_name\": \"testing\"") != std::string::npos);
+  CHECK(json.output.find("\"plugin_version\": \"1.0\"") != std::string::npos);
+}
+
+TEST_CASE("combmap inspect --plugin-path with a missing directory is an error naming it") {
+  const auto r = RunCli("inspect --plugin-path /no/such/plugins testing.delay");
+  CHECK(r.exit_code != 0);
+  CHECK(r.output.find("/no/such/plugins") != std::string::npos);
+}
+
 TEST_CASE("combmap compare runs two variants on the same input and prints their metrics side by side") {
   combmap::testing::TempDir dir;
   const auto r = RunCli("compare " + Fixture("pipelines/compare_spots.yaml").string() +

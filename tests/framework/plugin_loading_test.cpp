@@ -1,6 +1,7 @@
 // Plugin load errors, each with its own clear message (deliberately broken plugins).
 #include <doctest/doctest.h>
 
+#include "combmap/plugin_info.hpp"
 #include "test_util.hpp"
 
 using combmap::PluginError;
@@ -26,6 +27,17 @@ TEST_CASE("a plugin built for another ABI version is refused, naming both versio
   CHECK(msg.find("combmap_plugin_bad_abi.so") != std::string::npos);
   CHECK(msg.find("ABI version 42") != std::string::npos);
   CHECK(msg.find("this combmap uses version 1") != std::string::npos);
+}
+
+TEST_CASE("each loaded plugin reports its name, version, ABI version and stages") {
+  PluginRegistry r({TestPluginDir("testing")});
+  const auto plugins = combmap::PluginsOf(r);
+  REQUIRE(plugins.size() == 1);
+  CHECK(plugins[0].name == "testing");
+  CHECK(plugins[0].version == "1.0");
+  CHECK(plugins[0].abi_version == combmap::kPluginAbiVersion);
+  CHECK(std::find(plugins[0].stages.begin(), plugins[0].stages.end(), "testing.delay") != plugins[0].stages.end());
+  CHECK(combmap::PluginOf(r, "testing.delay").file == r.PluginFileOf("testing.delay"));
 }
 
 TEST_CASE("a shared object without a descriptor is not a combmap plugin") {
