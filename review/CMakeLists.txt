@@ -28,10 +28,24 @@ if(COMBMAP_BUILD_TESTS)
     COMMAND ${COMBMAP_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test/review_browser_test.py --cli $<TARGET_FILE:combmap>
             --run ${review_run_dir} --screenshots ${CMAKE_BINARY_DIR}/review_screenshots)
   set_tests_properties(review.browser PROPERTIES FIXTURES_REQUIRED review_run SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "review;browser")
+  set(review_corrected_dir ${CMAKE_BINARY_DIR}/review_test_corrected_run)
   add_test(NAME review.dataset
     COMMAND ${COMBMAP_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test/review_dataset_test.py --cli $<TARGET_FILE:combmap>
+            --run ${review_run_dir} --keep-corrected-run ${review_corrected_dir})
+  set_tests_properties(review.dataset PROPERTIES FIXTURES_REQUIRED review_run FIXTURES_SETUP review_corrected TIMEOUT 300
+                       LABELS "review")
+  # map.update's review_corrections through `combmap run`, resumed too (test/review_map_test.py).
+  add_test(NAME review.map_corrections
+    COMMAND ${COMBMAP_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test/review_map_test.py --cli $<TARGET_FILE:combmap>
             --run ${review_run_dir})
-  set_tests_properties(review.dataset PROPERTIES FIXTURES_REQUIRED review_run TIMEOUT 300 LABELS "review")
+  set_tests_properties(review.map_corrections PROPERTIES FIXTURES_REQUIRED review_run TIMEOUT 600 LABELS "review")
+  # The corrected run's from-review set fine-tunes the shipped classifier and YOLO (a few
+  # iterations; training/review_finetune_test.py); skipped (77) without torch.
+  add_test(NAME training.review_finetune
+    COMMAND ${COMBMAP_PYTHON3} ${CMAKE_SOURCE_DIR}/training/review_finetune_test.py --cli $<TARGET_FILE:combmap>
+            --corrected-run ${review_corrected_dir})
+  set_tests_properties(training.review_finetune PROPERTIES FIXTURES_REQUIRED review_corrected SKIP_RETURN_CODE 77 TIMEOUT 300
+                       LABELS "training")
 endif()
 
 if(COMBMAP_BUILD_BENCH)

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "cli_common.hpp"
+#include "combmap/csv.hpp"
 #include "combmap/options_yaml.hpp"
 #include "combmap/filter/filter_model.hpp"
 
@@ -35,15 +36,12 @@ struct FilterArgs {
   }
 };
 
-// Comma-separated fields, spaces and a trailing \r trimmed.
+// Comma-separated fields (RFC 4180, combmap/csv.hpp: a trailing empty field is a field), blanks
+// and a trailing \r trimmed.
 inline std::vector<std::string> SplitCsv(const std::string& line) {
   std::vector<std::string> out;
-  std::stringstream ss(line);
-  for (std::string f; std::getline(ss, f, ',');) {
-    while (!f.empty() && (f.back() == '\r' || f.back() == ' ')) f.pop_back();
-    while (!f.empty() && f.front() == ' ') f.erase(0, 1);
-    out.push_back(f);
-  }
+  csv::SplitRecord(line, &out);
+  for (std::string& f : out) f = csv::Trim(f);
   return out;
 }
 

@@ -116,7 +116,6 @@ class Page:
     def __init__(self, browser, session):
         self.browser, self.session = browser, session
         self.console_errors = []
-        self._loaded = threading.Event()
         for domain in ("Page", "Runtime", "Log"):
             self.send(f"{domain}.enable")
         self.send("Emulation.setDeviceMetricsOverride",
@@ -135,9 +134,7 @@ class Page:
             if e.get("sessionId") != self.session:
                 continue
             method, p = e.get("method"), e.get("params", {})
-            if method == "Page.loadEventFired":
-                self._loaded.set()
-            elif method == "Runtime.consoleAPICalled" and p.get("type") in ("error", "assert"):
+            if method == "Runtime.consoleAPICalled" and p.get("type") in ("error", "assert"):
                 self.console_errors.append(" ".join(str(a.get("value", a.get("description", ""))) for a in p.get("args", [])))
             elif method == "Runtime.exceptionThrown":
                 d = p.get("exceptionDetails", {})
@@ -147,14 +144,12 @@ class Page:
                 self.console_errors.append(f"{entry.get('text')} {entry.get('url', '')}".strip())
 
     def goto(self, url, timeout=60):
-        self._loaded.clear()
+        """Navigates and waits until this document is the one at `url` and has loaded. (Not on
+        Page.loadEventFired: the about:blank a new target opens with may fire its own load late,
+        on a loaded machine after the navigation was sent.)"""
         self.send("Page.navigate", {"url": url})
-        deadline = time.monotonic() + timeout
-        while not self._loaded.is_set():
-            if time.monotonic() > deadline:
-                raise CdpError(f"{url} did not load within {timeout} s")
-            time.sleep(0.05)
-            self._drain_events()
+        self.wait_for(f"document.readyState === 'complete' && location.href === {json.dumps(url)}", timeout,
+                      what=f"{url} to load", while_navigating=True)
 
     def eval(self, expression, timeout=60):
         r = self.send("Runtime.evaluate", {"expression": expression, "awaitPromise": True, "returnByValue": True}, timeout)
@@ -163,11 +158,18 @@ class Page:
             raise CdpError(f"{expression}: {d.get('exception', {}).get('description') or d.get('text')}")
         return r.get("result", {}).get("value")
 
-    def wait_for(self, expression, timeout=60, what=None):
-        """Polls until the expression is truthy (a condition on the page's state, never a delay)."""
+    def wait_for(self, expression, timeout=60, what=None, while_navigating=False):
+        """Polls until the expression is truthy (a condition on the page's state, never a delay).
+        while_navigating: an evaluation that fails because the document is being replaced counts
+        as not yet."""
         deadline = time.monotonic() + timeout
         while True:
-            value = self.eval(expression)
+            try:
+                value = self.eval(expression)
+            except CdpError:
+                if not while_navigating:
+                    raise
+                value = None
             if value:
                 return value
             if time.monotonic() > deadline:

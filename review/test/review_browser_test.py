@@ -16,7 +16,6 @@ import http.client
 import io
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -24,8 +23,8 @@ import urllib.parse
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from cdp import Browser  # noqa: E402
-from checks import check, failures  # noqa: E402
-from review_server import ReviewServer  # noqa: E402
+from checks import check, finish  # noqa: E402
+from review_server import ReviewServer, copy_run  # noqa: E402
 
 
 
@@ -95,8 +94,7 @@ def main():
         return 77
     os.makedirs(args.screenshots, exist_ok=True)
     work = tempfile.mkdtemp(prefix="combmap-review-test-")
-    run = os.path.join(work, "run")
-    shutil.copytree(args.run, run, ignore=shutil.ignore_patterns("corrections.jsonl"))
+    run = copy_run(args.run, os.path.join(work, "run"))
     with open(os.path.join(work, "secret.txt"), "w") as f:
         f.write("TOKEN-OUTSIDE-THE-RUN")
     os.symlink("/etc", os.path.join(run, "outside_link"))
@@ -207,11 +205,7 @@ def main():
     finally:
         server.stop()
         browser.close()
-    if failures:
-        print(f"{len(failures)} checks failed; server log: {log}")
-        return 1
-    shutil.rmtree(work, ignore_errors=True)
-    return 0
+    return finish(work, "; server log: " + log)
 
 
 if __name__ == "__main__":

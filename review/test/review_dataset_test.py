@@ -16,8 +16,8 @@ import tempfile
 import cv2
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, failures  # noqa: E402
-from review_server import ReviewServer  # noqa: E402
+from checks import check, finish  # noqa: E402
+from review_server import ReviewServer, copy_run, detected_cells, post_corrections  # noqa: E402
 
 
 
@@ -25,37 +25,28 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cli", required=True)
     ap.add_argument("--run", required=True)
+    ap.add_argument("--keep-corrected-run", help="leave the corrected run here (training.review_finetune reads it)")
     args = ap.parse_args()
     work = tempfile.mkdtemp(prefix="combmap-review-dataset-")
-    run = os.path.join(work, "run")
-    shutil.copytree(args.run, run, ignore=shutil.ignore_patterns("corrections.jsonl"))
+    run = copy_run(args.run, os.path.join(work, "run"))
     server = ReviewServer(args.cli, run)
     try:
-        info = server.json("/api/run")[1]
-        scan = info["snapshots"][-1]["scan"]
-        m = server.json(f"/api/map?scan={scan}")[1]
-        # Cells detected in that scan, three of them more than half a window (30 mm) apart: three windows.
-        detected = []
-        for i, cid in enumerate(m["id"]):
-            cell = server.json(f"/api/cell?id={cid}&scan={scan}")[1]
-            obs = [o for o in cell["observed"] if o["scan"] == scan]
-            if obs and all(max(abs(m["x_mm"][i] - d[1]), abs(m["y_mm"][i] - d[2])) > 31 for d in detected):
-                detected.append((cid, m["x_mm"][i], m["y_mm"][i], obs))
-            if len(detected) == 3:
-                break
+        scan = server.json("/api/run")[1]["snapshots"][-1]["scan"]
+        # Three cells detected in the last scan, more than half a window (30 mm) apart: three windows.
+        detected = detected_cells(server, scan, 3, 31)
         check(len(detected) == 3, f"three detected cells to correct ({len(detected)})")
         (a, ax, ay, aobs), (b, _, _, bobs), (c, cx, cy, _) = detected
-        posts = [
+        post_corrections(server, [
             {"kind": "relabel", "scan": scan, "cell_id": a, "tile": aobs[0]["tile"], "class": "pollen"},
             {"kind": "relabel", "scan": scan, "cell_id": b, "class": "egg"},
             {"kind": "not_a_cell", "scan": scan, "cell_id": c},
             {"kind": "add_cell", "scan": scan, "x_mm": ax + 8.0, "y_mm": ay, "r_mm": 2.6},
-        ]
-        for p in posts:
-            status, body = server.json("/api/corrections", p)
-            check(status == 200 and body["seq"] >= 1, f"posted {p['kind']} ({status}, {body})")
+        ], check)
     finally:
         server.stop()
+    if args.keep_corrected_run:
+        shutil.rmtree(args.keep_corrected_run, ignore_errors=True)
+        shutil.copytree(run, args.keep_corrected_run)
 
     out = os.path.join(work, "dataset")
     r = subprocess.run([args.cli, "dataset", "from-review", run, "--out", out], capture_output=True, text=True)
@@ -90,11 +81,7 @@ def main():
     check(a in ids and b in ids, "the relabelled cells have boxes")
     added = [bx for bx in boxes if bx["cell_id"] < 0]
     check(len(added) == 1 and abs(added[0]["bbox"][2] - 2 * 2.6 / 0.067) < 1, f"the added cell has a box of its radius ({added})")
-    if failures:
-        print(f"{len(failures)} checks failed")
-        return 1
-    shutil.rmtree(work, ignore_errors=True)
-    return 0
+    return finish(work)
 
 
 if __name__ == "__main__":

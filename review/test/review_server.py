@@ -3,6 +3,7 @@ the URL read from its first lines of output."""
 
 import json
 import re
+import shutil
 import subprocess
 import urllib.error
 import urllib.request
@@ -47,3 +48,34 @@ class ReviewServer:
         self.proc.terminate()
         out, _ = self.proc.communicate(timeout=30)
         return self.proc.returncode, out
+
+
+def copy_run(run_dir, to):
+    """A copy of a test run folder without its corrections, for a test to correct."""
+    shutil.copytree(run_dir, to, ignore=shutil.ignore_patterns("corrections.jsonl"))
+    return to
+
+
+def detected_cells(server, scan, count, min_gap_mm):
+    """`count` cells of map `scan` detected in that scan, centres more than min_gap_mm apart in x or
+    y: [(cell id, x_mm, y_mm, that scan's detections of it)], in map order."""
+    m = server.json(f"/api/map?scan={scan}")[1]
+    found = []
+    for i, cid in enumerate(m["id"]):
+        cell = server.json(f"/api/cell?id={cid}&scan={scan}")[1]
+        obs = [o for o in cell["observed"] if o["scan"] == scan]
+        if obs and cell["confirmed"] and all(max(abs(m["x_mm"][i] - d[1]), abs(m["y_mm"][i] - d[2])) > min_gap_mm for d in found):
+            found.append((cid, m["x_mm"][i], m["y_mm"][i], obs))
+        if len(found) == count:
+            break
+    return found
+
+
+def post_corrections(server, corrections, check):
+    """POSTs each correction as the page does; returns the stored ones (with seq)."""
+    stored = []
+    for c in corrections:
+        status, body = server.json("/api/corrections", c)
+        check(status == 200 and body.get("seq", 0) >= 1, f"posted {c['kind']} ({status}, {body})")
+        stored.append(body)
+    return stored

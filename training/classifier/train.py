@@ -16,6 +16,17 @@ Run with Debian's /usr/bin/python3 (torch, cv2). Deterministic for a seed on one
 Nothing is selected: the schedule is fixed by --iters (or --max-minutes) and the last weights are
 shipped; validation gives the filter's confusion matrix, and the test split is scored once, after
 training, and only reported.
+
+Fine-tuning (--init MODEL.onnx, e.g. models/cell_classifier_w16.onnx on `combmap dataset
+from-review` crops): only ONNX files are shipped, and their export folded every BatchNorm into the
+convolution before it. The folded weights and biases are put back into the torch net in graph
+order, each shape checked (an error names the first that differs); a folded bias becomes its
+BatchNorm's shift, with mean 0 and variance 1 - eps, so the BatchNorm is the identity plus the
+bias. The BatchNorms stay in eval mode while fine-tuning (their statistics are not re-estimated on
+a few corrected crops); their scale and shift train as the convolution's per-channel scale and
+bias. The normalisation (mean, std) is the model's own, from its .yaml sidecar. Before the first
+step the loaded net must give OpenCV DNN's softmax of the ONNX file on up to 32 crops of --data
+within 1e-4 (max |diff| of a probability), or the script stops.
 """
 import argparse
 import csv
@@ -93,6 +104,111 @@ class WithSoftmax(nn.Module):
         return F.softmax(self.net(x), dim=1)
 
 
+# ---------------------------------------------------------------- starting from a shipped ONNX file
+INIT_TOLERANCE = 1e-4  # max |softmax difference| between the loaded torch net and OpenCV DNN on the ONNX file
+
+
+def read_sidecar(onnx_path):
+    """mean, std and classes from the .yaml train.py wrote beside the ONNX file."""
+    path = os.path.splitext(onnx_path)[0] + ".yaml"
+    if not os.path.exists(path):
+        sys.exit(f"error: --init {onnx_path}: its sidecar {path} is missing (mean, std, classes)")
+    fields = {}
+    for line in open(path):
+        if ":" in line and not line.lstrip().startswith("#"):
+            key, value = line.split(":", 1)
+            fields[key.strip()] = value.strip()
+    for key in ("mean", "std", "classes", "input_size_px"):
+        if key not in fields:
+            sys.exit(f"error: {path}: no '{key}'")
+    classes = [c.strip() for c in fields["classes"].strip("[]").split(",")]
+    if classes != CLASSES:
+        sys.exit(f"error: {path}: classes {classes}, this script trains {CLASSES}")
+    if int(fields["input_size_px"]) != 128:
+        sys.exit(f"error: {path}: input_size_px {fields['input_size_px']}, this script trains 128")
+    return float(fields["mean"]), float(fields["std"])
+
+
+def folded_onnx_layers(onnx_path):
+    """[(name, weight, bias)] of the ONNX file's Conv nodes in graph order, and the head's Gemm."""
+    import onnx
+    from onnx import numpy_helper
+    graph = onnx.load(onnx_path).graph
+    inits = {t.name: numpy_helper.to_array(t) for t in graph.initializer}
+    convs, gemms = [], []
+    for node in graph.node:
+        if node.op_type not in ("Conv", "Gemm"):
+            continue
+        if len(node.input) < 3 or node.input[1] not in inits or node.input[2] not in inits:
+            sys.exit(f"error: --init {onnx_path}: {node.op_type} node '{node.name}' has no weight and bias initialisers "
+                     "(not a folded export of this script)")
+        (convs if node.op_type == "Conv" else gemms).append((node.name or node.output[0], inits[node.input[1]], inits[node.input[2]]))
+    if len(gemms) != 1:
+        sys.exit(f"error: --init {onnx_path}: {len(gemms)} Gemm nodes, expected the one classification head")
+    return convs, gemms[0]
+
+
+def conv_bn_pairs(model):
+    """Every Conv2d of the net with the BatchNorm2d right after it, in the order the net runs them."""
+    modules = [m for m in model.modules() if isinstance(m, (nn.Conv2d, nn.BatchNorm2d))]
+    pairs = []
+    for a, b in zip(modules, modules[1:]):
+        if isinstance(a, nn.Conv2d):
+            if not isinstance(b, nn.BatchNorm2d):
+                sys.exit("error: a convolution of the net has no BatchNorm after it")
+            pairs.append((a, b))
+    return pairs
+
+
+def width_of(onnx_path):
+    convs, _ = folded_onnx_layers(onnx_path)
+    return int(convs[0][1].shape[0])  # the first stem convolution's output channels
+
+
+def load_folded_onnx(model, onnx_path):
+    """Puts the ONNX file's folded weights into the net (see the module docstring); exits naming the
+    first layer whose shape differs."""
+    convs, (head_name, head_w, head_b) = folded_onnx_layers(onnx_path)
+    pairs = conv_bn_pairs(model)
+    if len(convs) != len(pairs):
+        sys.exit(f"error: --init {onnx_path}: {len(convs)} convolutions, the net has {len(pairs)}")
+    with torch.no_grad():
+        for i, ((name, w, b), (conv, bn)) in enumerate(zip(convs, pairs)):
+            if tuple(w.shape) != tuple(conv.weight.shape) or tuple(b.shape) != (conv.out_channels,):
+                sys.exit(f"error: --init {onnx_path}: convolution {i} ('{name}') has weight {list(w.shape)} and bias "
+                         f"{list(b.shape)}, the net's has {list(conv.weight.shape)} and [{conv.out_channels}]")
+            conv.weight.copy_(torch.from_numpy(w.copy()))
+            bn.weight.fill_(1.0)
+            bn.bias.copy_(torch.from_numpy(b.copy()))
+            bn.running_mean.zero_()
+            bn.running_var.fill_(1.0 - bn.eps)  # sqrt(var + eps) = 1
+        if tuple(head_w.shape) != tuple(model.head.weight.shape):
+            sys.exit(f"error: --init {onnx_path}: the head ('{head_name}') is {list(head_w.shape)}, the net's "
+                     f"{list(model.head.weight.shape)}")
+        model.head.weight.copy_(torch.from_numpy(head_w.copy()))
+        model.head.bias.copy_(torch.from_numpy(head_b.copy()))
+
+
+def check_against_opencv(model, onnx_path, crops, mean, std):
+    """max |softmax difference| of the net and OpenCV DNN on the ONNX file, on these crops."""
+    import cv2
+    net = cv2.dnn.readNetFromONNX(onnx_path)
+    x = ((torch.from_numpy(crops).float().unsqueeze(1) / 255.0) - mean) / std
+    model.eval()
+    with torch.no_grad():
+        ref = F.softmax(model(x), 1).numpy()
+    net.setInput(x.numpy())
+    return float(np.abs(net.forward() - ref).max())
+
+
+def freeze_batchnorm_statistics(model):
+    """Training mode for everything but the BatchNorms (see the module docstring)."""
+    model.train()
+    for m in model.modules():
+        if isinstance(m, nn.BatchNorm2d):
+            m.eval()
+
+
 # ---------------------------------------------------------------- data
 def load_split(root, split, limit=None):
     import cv2
@@ -164,8 +280,10 @@ def confusion(labels, pred):
 
 
 def macro_pr(cm):
-    """Macro precision and recall in %, over the classes present in the ground truth."""
+    """Macro precision and recall in %, over the classes present in the ground truth (None: no crops)."""
     present = cm.sum(1) > 0
+    if not present.any():
+        return None, None
     tp = np.diag(cm).astype(float)
     prec = np.divide(tp, cm.sum(0), out=np.zeros_like(tp), where=cm.sum(0) > 0)
     rec = np.divide(tp, cm.sum(1), out=np.zeros_like(tp), where=present)
@@ -193,7 +311,9 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--max-minutes", type=float, default=25.0, help="stop training early after this wall time")
-    ap.add_argument("--width", type=int, default=32, help="stem and first-stage width (32: the ~2.8 M-parameter net; 16: a quarter of the compute)")
+    ap.add_argument("--width", type=int, default=0, help="stem and first-stage width (32, the default: the ~2.8 M-parameter net; 16: a quarter of the compute); with --init, that model's")
+    ap.add_argument("--init", default="", help="fine-tune from this ONNX file this script wrote (e.g. models/cell_classifier_w16.onnx), "
+                                               "with its .yaml sidecar's normalisation (see above)")
     ap.add_argument("--limit", type=int, default=0, help="use only the first n crops of each split (smoke test)")
     ap.add_argument("--log-every", type=int, default=25)
     args = ap.parse_args()
@@ -212,15 +332,30 @@ def main():
     te_x, te_y, _ = load_split(args.data, "test", limit)
     counts = np.bincount(tr_y, minlength=len(CLASSES))
     print("train crops per class:", dict(zip(CLASSES, counts.tolist())), flush=True)
-    mean = float(tr_x.mean() / 255.0)
-    std = float(tr_x.std() / 255.0)
+    if len(tr_y) == 0:
+        sys.exit(f"error: {args.data}: the train split has no crops")
+    if args.init:
+        mean, std = read_sidecar(args.init)
+    else:
+        mean = float(tr_x.mean() / 255.0)
+        std = float(tr_x.std() / 255.0)
     by_class = [np.flatnonzero(tr_y == c) for c in range(len(CLASSES))]
     present = [c for c in range(len(CLASSES)) if len(by_class[c])]
 
-    w = args.width
+    w = args.width or (width_of(args.init) if args.init else 32)
     model = XResNet18(len(CLASSES), widths=(w, 2 * w, 4 * w, 8 * w), stem=(w, w, w))
     n_params = sum(p.numel() for p in model.parameters())
     print(f"XResNet-18: {n_params / 1e6:.2f} M parameters", flush=True)
+    init_max_diff = None
+    if args.init:
+        load_folded_onnx(model, args.init)
+        check_crops = np.concatenate([tr_x, va_x])[:32]
+        init_max_diff = check_against_opencv(model, args.init, check_crops, mean, std)
+        print(f"initialised from {args.init}: torch vs OpenCV DNN on {len(check_crops)} crops of {args.data}: "
+              f"max |diff| {init_max_diff:.2e} (tolerance {INIT_TOLERANCE:g})", flush=True)
+        if init_max_diff > INIT_TOLERANCE:
+            sys.exit(f"error: --init {args.init}: the loaded net differs from OpenCV DNN by {init_max_diff:.3g} "
+                     f"(> {INIT_TOLERANCE:g}): not the net this script trains")
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-4)
     max_s = args.max_minutes * 60
 
@@ -235,7 +370,10 @@ def main():
         progress = min(1.0, max((it - 1) / args.iters, (time.time() - t_train) / max_s))
         for g in opt.param_groups:
             g["lr"] = lr_at(progress)
-        model.train()
+        if args.init:
+            freeze_batchnorm_statistics(model)
+        else:
+            model.train()
         # class-balanced: a class uniformly, then a crop of it
         cls = rng.choice(present, args.batch)
         idx = np.array([by_class[c][rng.integers(len(by_class[c]))] for c in cls])
@@ -260,7 +398,11 @@ def main():
     va_cm, te_cm = confusion(va_y, va_p), confusion(te_y, te_p)
     vp, vr = macro_pr(va_cm)
     tp, tr = macro_pr(te_cm)
-    print(f"val macro P {vp:.1f} R {vr:.1f}; test macro P {tp:.1f} R {tr:.1f}", flush=True)
+    pct = lambda v: "-" if v is None else f"{v:.1f}"
+    print(f"val macro P {pct(vp)} R {pct(vr)} ({len(va_y)} crops); test macro P {pct(tp)} R {pct(tr)} ({len(te_y)} crops)", flush=True)
+    if len(va_y) == 0:
+        print("warning: no validation crops: the confusion matrix written is the identity, not a measurement "
+              "(keep the confusion matrix of the model you started from, or make a set with a val share)", flush=True)
     print("val confusion (rows true, cols predicted):\n", va_cm, flush=True)
 
     # ---- export and check OpenCV DNN against torch
@@ -308,6 +450,7 @@ def main():
         "val": {"macro_precision": vp, "macro_recall": vr, "confusion": va_cm.tolist(), "crops": len(va_y)},
         "test": {"macro_precision": tp, "macro_recall": tr, "confusion": te_cm.tolist(), "crops": len(te_y)},
         "opencv_max_abs_diff": max_diff, "normalisation": {"mean": mean, "std": std},
+        "init": args.init or None, "init_opencv_max_abs_diff": init_max_diff,
     }
     json.dump(metrics, open(os.path.join(args.out, "cell_classifier_metrics.json"), "w"), indent=1)
     print(f"done in {time.time() - t0:.0f} s -> {args.out}", flush=True)
