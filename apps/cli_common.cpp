@@ -2,7 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <csignal>
 #include <iostream>
+
+#include "combmap/yaml_checks.hpp"
+#include "combmap/runtime.hpp"
 
 namespace combmap::cli {
 
@@ -41,7 +45,9 @@ std::vector<ParamSource> CommandLineParams(const std::string& params_file, const
   std::vector<ParamSource> sources;
   if (!params_file.empty()) {
     try {
-      sources.push_back({YAML::LoadFile(params_file), params_file});
+      YAML::Node params = YAML::LoadFile(params_file);
+      CheckDuplicateKeys(params, params_file, d);
+      sources.push_back({params, params_file});
     } catch (const YAML::Exception& e) {
       d->Error({params_file, e.mark.line + 1, e.mark.column + 1}, "cannot read parameters: " + e.msg);
     }
@@ -64,6 +70,19 @@ std::vector<ParamSource> CommandLineParams(const std::string& params_file, const
   return sources;
 }
 
+namespace {
+void OnInterrupt(int) {
+  RequestStop();
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+}
+}  // namespace
+
+void StopRunOnInterrupt() {
+  std::signal(SIGINT, OnInterrupt);
+  std::signal(SIGTERM, OnInterrupt);
+}
+
 int Guarded(const std::function<int()>& body) {
   try {
     return body();
@@ -73,7 +92,8 @@ int Guarded(const std::function<int()>& body) {
     return kExitInvalid;
   } catch (const PluginError& e) {
     std::cerr << "error: " << e.what() << "\n";
-    return kExitPlugin;
+    // A stage whose constructor threw was loaded fine: what it was given is wrong.
+    return e.kind() == PluginError::Kind::kFactoryThrew ? kExitStageSetup : kExitPlugin;
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kExitRunFailed;

@@ -20,6 +20,7 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitRunFailed = 1;
 inline constexpr int kExitInvalid = 2;    // the pipeline, a parameter or an argument is wrong
 inline constexpr int kExitPlugin = 3;     // a plugin could not be loaded
+inline constexpr int kExitStageSetup = 4; // a stage could not be set up (its manifest, bag, model or file)
 inline constexpr int kExitInterrupted = 130;
 
 struct PipelineArgs {
@@ -59,6 +60,11 @@ std::vector<std::filesystem::path> SearchPath(const std::vector<std::string>& ex
 // `--set name=value` (the value read as YAML). Malformed ones are reported in `diagnostics`.
 std::vector<ParamSource> CommandLineParams(const std::string& params_file, const std::vector<std::string>& overrides,
                                            const std::string& example, Diagnostics* diagnostics);
+
+// From now on the first SIGINT (Ctrl-C) or SIGTERM (`kill`, systemd, container runtimes) asks a
+// running pipeline to stop: what is in flight finishes and every sink flushes. A second one ends
+// the process at once.
+void StopRunOnInterrupt();
 
 // Runs `body`, mapping combmap's exceptions to messages on stderr and exit codes.
 int Guarded(const std::function<int()>& body);

@@ -73,7 +73,7 @@ std::vector<CombSide> ReadSideTable(const std::filesystem::path& csv_file) {
   std::vector<std::string> fields;
   std::string line;
   for (int line_no = 1; std::getline(in, line); ++line_no) {
-    if (line_no == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // a spreadsheet's BOM
+    if (line_no == 1) csv::DropByteOrderMark(&line);
     if (csv::Trim(line).empty()) continue;
     const SourceLocation where{csv_file.string(), line_no, 1};
     if (!csv::SplitRecord(line, &fields)) {

@@ -5,7 +5,6 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
-#include <csignal>
 #include <iostream>
 
 #include "cli_common.hpp"
@@ -68,10 +67,7 @@ int ToBag(const ToBagArgs& args) {
   options.output_dir = bag.parent_path();
   options.quiet = args.quiet;
   options.write_files = false;  // the output directory is the user's, not a run directory
-  std::signal(SIGINT, [](int) {
-    RequestStop();
-    std::signal(SIGINT, SIG_DFL);
-  });
+  StopRunOnInterrupt();
   const RunSummary summary = RunPipeline(spec, registry, options);
   if (summary.error) {
     std::cerr << "error: " << summary.error->ToString() << "\n";

@@ -6,7 +6,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <csignal>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -20,12 +19,6 @@ namespace combmap::cli {
 namespace fs = std::filesystem;
 
 namespace {
-
-void OnInterrupt(int) {
-  // First Ctrl-C: finish what is in flight and flush. A second one ends the process.
-  RequestStop();
-  std::signal(SIGINT, SIG_DFL);
-}
 
 fs::path DefaultOutputDir(const std::string& pipeline_file) {
   return fs::path("out") / fs::path(pipeline_file).stem();
@@ -56,6 +49,21 @@ void PrintOutcome(const RunSummary& s) {
   }
 }
 
+// A run that ended before its first tile (an invalid pipeline, a stage that cannot be set up, a
+// refused resume) still leaves its summary, when the output directory can take it.
+void WriteFailedRunSummary(const fs::path& dir, const std::string& reason) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) return;
+  RunSummary s;
+  s.status = "failed";
+  s.error = RunError{"", "", "before the first tile", reason};
+  try {
+    WriteRunSummaryJson(s, dir / "run_summary.json");
+  } catch (const std::exception&) {
+  }
+}
+
 struct RunArgs {
   PipelineArgs pipeline;
   std::string out;
@@ -76,7 +84,7 @@ int Compare(const CompareArgs& args) {
   // Validate every variant before running any: a typo in the last one should not cost a run.
   std::vector<LoadedPipeline> loaded;
   for (const auto& v : args.variants) loaded.push_back(LoadPipeline(args.pipeline, v));
-  std::signal(SIGINT, OnInterrupt);
+  StopRunOnInterrupt();
   for (std::size_t i = 0; i < args.variants.size(); ++i) {
     RunOptions options;
     options.output_dir = out_root / args.variants[i];
@@ -197,15 +205,20 @@ void AddRunCommands(CLI::App& app, Command* run) {
                     "continue an interrupted run in --out after the last scan its map saved");
   run_cmd->callback([run, run_args] {
     *run = [run_args] {
-      auto loaded = LoadPipeline(run_args->pipeline);
       RunOptions options;
       options.output_dir = run_args->out.empty() ? DefaultOutputDir(run_args->pipeline.file) : fs::path(run_args->out);
       options.quiet = run_args->quiet;
       options.resume = run_args->resume;
-      std::signal(SIGINT, OnInterrupt);
-      const auto summary = RunPipeline(loaded.spec, *loaded.registry, options);
-      PrintOutcome(summary);
-      return ExitCodeOf(summary);
+      try {
+        auto loaded = LoadPipeline(run_args->pipeline);
+        StopRunOnInterrupt();
+        const auto summary = RunPipeline(loaded.spec, *loaded.registry, options);
+        PrintOutcome(summary);
+        return ExitCodeOf(summary);
+      } catch (const std::exception& e) {
+        WriteFailedRunSummary(options.output_dir, e.what());
+        throw;
+      }
     };
   });
 

@@ -37,6 +37,10 @@ std::string Trim(const std::string& text) {
   return text.substr(b, e - b + 1);
 }
 
+void DropByteOrderMark(std::string* first_line) {
+  if (first_line->starts_with("\xEF\xBB\xBF")) first_line->erase(0, 3);
+}
+
 std::string Quote(const std::string& field) {
   if (field.find_first_of(",\"\r\n") == std::string::npos) return field;
   std::string out = "\"";

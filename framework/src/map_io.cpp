@@ -1,7 +1,11 @@
-// Map snapshot files. Layout (little-endian, docs/map-format.md): header, map fields, state
-// names, cells, edges, end marker. Every count is checked against the bytes left so a truncated
-// or foreign file fails with the field it stopped at, never with a crash.
+// Map snapshot files. Layout (little-endian, docs/map-format.md): a header with its CRC-32, then
+// the state names, the cells and the edges, each a length-prefixed section with its CRC-32, then
+// an end marker. Every count is checked against the bytes left and every position, probability
+// and time must be finite, so a truncated, corrupted or foreign file fails naming the field and
+// the byte offset, never with a crash or a map of NaNs.
 #include "combmap/map_io.hpp"
+
+#include "combmap/byte_io.hpp"
 
 #include <fcntl.h>
 #include <fmt/format.h>
@@ -20,68 +24,7 @@ namespace {
 constexpr char kMagic[8] = {'C', 'O', 'M', 'B', 'M', 'A', 'P', '\0'};
 constexpr char kEndMarker[4] = {'E', 'N', 'D', '.'};
 
-class Writer {
- public:
-  template <class T>
-  void Put(const T& value) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    const auto* p = reinterpret_cast<const char*>(&value);
-    bytes_.append(p, sizeof(T));
-  }
-  void PutBytes(const void* data, std::size_t n) { bytes_.append(static_cast<const char*>(data), n); }
-  void PutString(const std::string& s) {
-    Put<std::uint32_t>(static_cast<std::uint32_t>(s.size()));
-    PutBytes(s.data(), s.size());
-  }
-  const std::string& bytes() const { return bytes_; }
-
- private:
-  std::string bytes_;
-};
-
-class Reader {
- public:
-  Reader(const std::string& bytes, const std::filesystem::path& path) : bytes_(bytes), path_(path) {}
-  template <class T>
-  T Get(const char* field) {
-    T value;
-    Need(sizeof(T), field);
-    std::memcpy(&value, bytes_.data() + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return value;
-  }
-  void GetBytes(void* out, std::size_t n, const char* field) {
-    Need(n, field);
-    std::memcpy(out, bytes_.data() + pos_, n);
-    pos_ += n;
-  }
-  std::string GetString(const char* field) {
-    const auto n = Get<std::uint32_t>(field);
-    std::string s(n, '\0');
-    GetBytes(s.data(), n, field);
-    return s;
-  }
-  // A count of items of at least `item_bytes` each: must fit in what is left.
-  std::uint64_t GetCount(const char* field, std::size_t item_bytes) {
-    const auto n = Get<std::uint64_t>(field);
-    if (item_bytes > 0 && n > (bytes_.size() - pos_) / item_bytes)
-      Fail(fmt::format("{} = {} does not fit in the {} bytes left", field, n, bytes_.size() - pos_));
-    return n;
-  }
-  [[noreturn]] void Fail(const std::string& what) const {
-    throw MapFileError(fmt::format("map file '{}': {} (at byte {})", path_.string(), what, pos_));
-  }
-
- private:
-  void Need(std::size_t n, const char* field) const {
-    if (bytes_.size() - pos_ < n) Fail(fmt::format("truncated while reading {}", field));
-  }
-  const std::string& bytes_;
-  std::filesystem::path path_;
-  std::size_t pos_ = 0;
-};
-
-void WriteCell(Writer& w, const Cell& c) {
+void WriteCell(ByteWriter& w, const Cell& c) {
   w.Put<std::int64_t>(c.id);
   w.Put<double>(c.position_mm.x());
   w.Put<double>(c.position_mm.y());
@@ -109,41 +52,47 @@ void WriteCell(Writer& w, const Cell& c) {
   w.PutBytes(c.measured_positions_mm.data(), sizeof(float) * 2 * c.measured_positions_mm.size());
 }
 
-ObservationClass ClassFrom(Reader& r, const char* field) {
+ObservationClass ClassFrom(ByteReader& r, const char* field) {
   const auto v = r.Get<std::uint8_t>(field);
   if (v >= kNumObservationClasses) r.Fail(fmt::format("{} = {} is not an observation class", field, v));
   return static_cast<ObservationClass>(v);
 }
 
-Cell ReadCell(Reader& r) {
+template <class T>
+void GetFiniteArray(ByteReader& r, T* out, std::size_t n, const char* field) {
+  for (std::size_t i = 0; i < n; ++i) out[i] = r.GetFinite<T>(field);
+}
+
+Cell ReadCell(ByteReader& r) {
   Cell c;
   c.id = r.Get<std::int64_t>("cell id");
-  c.position_mm.x() = r.Get<double>("cell x_mm");
-  c.position_mm.y() = r.Get<double>("cell y_mm");
-  for (int i = 0; i < 4; ++i) c.position_covariance_mm2.data()[i] = r.Get<double>("cell covariance");
-  c.radius_mm = r.Get<double>("cell radius_mm");
-  r.GetBytes(c.descriptor.data(), sizeof(float) * kDescriptorSize, "cell descriptor");
+  c.position_mm.x() = r.GetFinite<double>("cell x_mm");
+  c.position_mm.y() = r.GetFinite<double>("cell y_mm");
+  GetFiniteArray(r, c.position_covariance_mm2.data(), 4, "cell covariance");
+  c.radius_mm = r.GetFinite<double>("cell radius_mm");
+  GetFiniteArray(r, c.descriptor.data(), kDescriptorSize, "cell descriptor");
   const auto n = r.Get<std::uint32_t>("belief size");
+  if (n > r.left() / sizeof(float)) r.Fail(fmt::format("belief size = {} does not fit in the {} bytes left", n, r.left()));
   c.belief.state_probabilities.resize(n);
-  r.GetBytes(c.belief.state_probabilities.data(), sizeof(float) * n, "belief");
-  c.belief.last_predicted_days = r.Get<double>("belief time");
+  GetFiniteArray(r, c.belief.state_probabilities.data(), n, "belief");
+  c.belief.last_predicted_days = r.GetFinite<double>("belief time");
   c.summary.predicted_class = ClassFrom(r, "predicted class");
-  c.summary.confidence = r.Get<float>("confidence");
-  c.summary.entropy_nats = r.Get<float>("entropy");
-  r.GetBytes(c.class_probabilities.data(), sizeof(float) * kNumObservationClasses, "class probabilities");
-  c.first_observed_days = r.Get<double>("first observed");
-  c.last_observed_days = r.Get<double>("last observed");
+  c.summary.confidence = r.GetFinite<float>("confidence");
+  c.summary.entropy_nats = r.GetFinite<float>("entropy");
+  GetFiniteArray(r, c.class_probabilities.data(), kNumObservationClasses, "class probabilities");
+  c.first_observed_days = r.GetFinite<double>("first observed");
+  c.last_observed_days = r.GetFinite<double>("last observed");
   c.last_seen_scan = r.Get<std::int64_t>("last seen scan");
   c.last_observed_class = ClassFrom(r, "last observed class");
   c.observations = r.Get<std::int32_t>("observations");
   c.views = r.Get<std::int32_t>("views");
   c.confirmed = r.Get<std::uint8_t>("confirmed") != 0;
   c.matched_distances = r.Get<std::int32_t>("matched distances");
-  c.matched_distance_mean = r.Get<double>("matched distance mean");
-  c.matched_distance_m2 = r.Get<double>("matched distance m2");
+  c.matched_distance_mean = r.GetFinite<double>("matched distance mean");
+  c.matched_distance_m2 = r.GetFinite<double>("matched distance m2");
   const auto m = r.GetCount("measured positions", 2 * sizeof(float));
   c.measured_positions_mm.resize(m);
-  r.GetBytes(c.measured_positions_mm.data(), sizeof(float) * 2 * m, "measured positions");
+  for (auto& p : c.measured_positions_mm) GetFiniteArray(r, p.data(), 2, "measured positions");
   return c;
 }
 
@@ -190,9 +139,8 @@ std::optional<double> SnapshotTime(const std::filesystem::path& path) {
 
 }  // namespace
 
-void WriteMapFile(const std::filesystem::path& path, const CombMap& map) {
-  namespace fs = std::filesystem;
-  Writer w;
+std::string MapFileBytes(const CombMap& map) {
+  ByteWriter w;
   w.PutBytes(kMagic, sizeof kMagic);
   w.Put<std::uint32_t>(kMapFileVersion);
   w.Put<std::uint32_t>(0);  // reserved
@@ -201,19 +149,27 @@ void WriteMapFile(const std::filesystem::path& path, const CombMap& map) {
   w.Put<std::int64_t>(map.scans);
   w.Put<std::int64_t>(map.last_scan_id);
   w.Put<std::int64_t>(map.next_cell_id);
-  w.Put<std::uint64_t>(map.state_names.size());
-  for (const auto& s : map.state_names) w.PutString(s);
-  w.Put<std::uint64_t>(map.cells.size());
-  for (const auto& c : map.cells) WriteCell(w, c);
-  w.Put<std::uint64_t>(map.edges.size());
+  w.Put<std::uint32_t>(Crc32(w.bytes().data(), w.size()));
+  ByteWriter states;
+  states.Put<std::uint64_t>(map.state_names.size());
+  for (const auto& s : map.state_names) states.PutString(s);
+  w.PutSection(states.bytes());
+  ByteWriter cells;
+  cells.Put<std::uint64_t>(map.cells.size());
+  for (const auto& c : map.cells) WriteCell(cells, c);
+  w.PutSection(cells.bytes());
+  ByteWriter edges;
+  edges.Put<std::uint64_t>(map.edges.size());
   for (const auto& [a, b] : map.edges) {
-    w.Put<std::int64_t>(a);
-    w.Put<std::int64_t>(b);
+    edges.Put<std::int64_t>(a);
+    edges.Put<std::int64_t>(b);
   }
+  w.PutSection(edges.bytes());
   w.PutBytes(kEndMarker, sizeof kEndMarker);
-
-  WriteFileAtomically(path, w.bytes());
+  return std::move(w.bytes());
 }
+
+void WriteMapFile(const std::filesystem::path& path, const CombMap& map) { WriteFileAtomically(path, MapFileBytes(map)); }
 
 void WriteFileAtomically(const std::filesystem::path& path, const std::string& bytes) {
   namespace fs = std::filesystem;
@@ -241,7 +197,11 @@ CombMap ReadMapFile(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw MapFileError(fmt::format("map file '{}': cannot open", path.string()));
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  Reader r(bytes, path);
+  return ParseMapFile(bytes, fmt::format("map file '{}'", path.string()));
+}
+
+CombMap ParseMapFile(const std::string& bytes, const std::string& label) try {
+  ByteReader r(bytes, label);
   char magic[sizeof kMagic];
   if (bytes.size() < sizeof kMagic) r.Fail("not a combmap map file (too short)");
   r.GetBytes(magic, sizeof magic, "magic");
@@ -252,42 +212,63 @@ CombMap ReadMapFile(const std::filesystem::path& path) {
   r.Get<std::uint32_t>("reserved");
   CombMap map;
   map.side = r.Get<std::int32_t>("side");
-  map.time_days = r.Get<double>("time_days");
+  map.time_days = r.GetFinite<double>("time_days");
   map.scans = r.Get<std::int64_t>("scans");
   map.last_scan_id = r.Get<std::int64_t>("last_scan_id");
   map.next_cell_id = r.Get<std::int64_t>("next_cell_id");
-  const auto states = r.GetCount("state count", sizeof(std::uint32_t));
-  map.state_names.reserve(states);
-  for (std::uint64_t i = 0; i < states; ++i) map.state_names.push_back(r.GetString("state name"));
-  const auto cells = r.GetCount("cell count", 8);
-  map.cells.reserve(cells);
-  for (std::uint64_t i = 0; i < cells; ++i) map.cells.push_back(ReadCell(r));
-  const auto edges = r.GetCount("edge count", 16);
-  map.edges.reserve(edges);
-  for (std::uint64_t i = 0; i < edges; ++i) {
-    const auto a = r.Get<std::int64_t>("edge");
-    const auto b = r.Get<std::int64_t>("edge");
+  const std::size_t header_bytes = r.pos();
+  const auto stored = r.Get<std::uint32_t>("header CRC-32");
+  if (stored != Crc32(bytes.data(), header_bytes))
+    r.FailAt(header_bytes, fmt::format("header (bytes 0 to {}): CRC-32 {:08x}, the bytes give {:08x}: the file is corrupt",
+                                       header_bytes, stored, Crc32(bytes.data(), header_bytes)));
+  ByteReader states = r.GetSection("state names");
+  const auto n_states = states.GetCount("state count", sizeof(std::uint32_t));
+  map.state_names.reserve(n_states);
+  for (std::uint64_t i = 0; i < n_states; ++i) map.state_names.push_back(states.GetString("state name"));
+  ByteReader cells = r.GetSection("cells");
+  const auto n_cells = cells.GetCount("cell count", 8);
+  map.cells.reserve(n_cells);
+  for (std::uint64_t i = 0; i < n_cells; ++i) map.cells.push_back(ReadCell(cells));
+  ByteReader edges = r.GetSection("edges");
+  const auto n_edges = edges.GetCount("edge count", 16);
+  map.edges.reserve(n_edges);
+  for (std::uint64_t i = 0; i < n_edges; ++i) {
+    const auto a = edges.Get<std::int64_t>("edge");
+    const auto b = edges.Get<std::int64_t>("edge");
     map.edges.emplace_back(a, b);
+  }
+  for (const ByteReader* section : {&states, &cells, &edges}) {
+    if (!section->at_end()) section->Fail(fmt::format("{} bytes after the section's last item", section->left()));
   }
   char end[sizeof kEndMarker];
   r.GetBytes(end, sizeof end, "end marker");
   if (std::memcmp(end, kEndMarker, sizeof kEndMarker) != 0) r.Fail("bad end marker (file corrupt)");
   return map;
+} catch (const ByteError& e) {
+  throw MapFileError(e.what());
 }
 
 std::filesystem::path FindMapSnapshot(const std::filesystem::path& path, std::optional<double> at_days) {
   namespace fs = std::filesystem;
   if (fs::is_regular_file(path) && !at_days) return path;
+  // A snapshot named that is not there is an error, never the history's latest map instead.
   const fs::path dir = fs::is_directory(path) ? path : path.parent_path();
   if (!fs::is_directory(dir)) throw MapFileError(fmt::format("map '{}': no such file or directory", path.string()));
-  if (!at_days) {
-    if (fs::is_regular_file(dir / "latest.cmap")) return dir / "latest.cmap";
-  }
   static const std::regex kSnapshot(R"(scan_\d+\.cmap)");
   std::vector<fs::path> snapshots;
   for (const auto& e : fs::directory_iterator(dir))
     if (e.is_regular_file() && std::regex_match(e.path().filename().string(), kSnapshot)) snapshots.push_back(e.path());
   std::sort(snapshots.begin(), snapshots.end());
+  if (!fs::is_directory(path) && !fs::exists(path)) {
+    throw MapFileError(fmt::format("map file '{}' does not exist ({})", path.string(),
+                                   snapshots.empty() ? fmt::format("'{}' holds no scan_*.cmap snapshots", dir.string())
+                                                     : fmt::format("'{}' holds {} snapshots, {} to {}", dir.string(),
+                                                                   snapshots.size(), snapshots.front().filename().string(),
+                                                                   snapshots.back().filename().string())));
+  }
+  if (!at_days) {
+    if (fs::is_regular_file(dir / "latest.cmap")) return dir / "latest.cmap";
+  }
   std::optional<fs::path> best;
   std::optional<double> earliest;
   for (const auto& s : snapshots) {

@@ -1,9 +1,11 @@
 #include "combmap/options_yaml.hpp"
+#include "combmap/yaml_checks.hpp"
 
 #include <fmt/format.h>
 
 #include <charconv>
 #include <cstdlib>
+#include <map>
 
 namespace combmap {
 
@@ -14,6 +16,39 @@ SourceLocation LocationOf(const YAML::Node& node, const std::string& file) {
     loc.column = node.Mark().column + 1;
   }
   return loc;
+}
+
+namespace {
+// Bounds the walk: aliases let a short file name one map many times, and nesting this deep is no
+// pipeline.
+constexpr int kMaxDepth = 100;
+constexpr std::size_t kMaxVisited = 1'000'000;
+
+void CheckDuplicateKeysIn(const YAML::Node& node, const std::string& file, Diagnostics* d, int depth, std::size_t* visited) {
+  if (depth > kMaxDepth || ++*visited > kMaxVisited) return;
+  if (node.IsMap()) {
+    std::map<std::string, YAML::Mark> seen;
+    for (const auto& kv : node) {
+      if (kv.first.IsScalar()) {
+        const auto [it, fresh] = seen.try_emplace(kv.first.Scalar(), kv.first.Mark());
+        if (!fresh) {
+          d->Error(LocationOf(kv.first, file),
+                   fmt::format("key '{}' appears twice in the same map (first on line {})", kv.first.Scalar(),
+                               it->second.line + 1),
+                   "keep one of them: YAML readers would silently use only one");
+        }
+      }
+      CheckDuplicateKeysIn(kv.second, file, d, depth + 1, visited);
+    }
+  } else if (node.IsSequence()) {
+    for (const auto& item : node) CheckDuplicateKeysIn(item, file, d, depth + 1, visited);
+  }
+}
+}  // namespace
+
+void CheckDuplicateKeys(const YAML::Node& node, const std::string& file, Diagnostics* diagnostics) {
+  std::size_t visited = 0;
+  CheckDuplicateKeysIn(node, file, diagnostics, 0, &visited);
 }
 
 namespace detail {

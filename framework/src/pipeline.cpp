@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "combmap/options_yaml.hpp"
+#include "combmap/yaml_checks.hpp"
 #include "combmap/registry.hpp"
 
 namespace combmap {
@@ -194,7 +195,9 @@ struct Parser {
 YAML::Node LoadYaml(const std::string& text, const std::string& label, Diagnostics* d, bool* ok) {
   try {
     *ok = true;
-    return YAML::Load(text);
+    YAML::Node root = YAML::Load(text);
+    CheckDuplicateKeys(root, label, d);
+    return root;
   } catch (const YAML::Exception& e) {
     *ok = false;
     d->Error({label, e.mark.line + 1, e.mark.column + 1}, "YAML syntax: " + e.msg);
@@ -422,7 +425,7 @@ void CheckConnections(const PipelineSpec& spec, const ContractsByNode& contracts
     }
   }
   const std::string file = spec.file.string();
-  if (sources == 0 && !contracts.empty() && d->empty()) {
+  if (sources == 0 && d->empty()) {
     d->Error({file, 0, 0}, "the pipeline has no source stage", "add a gantry.* node");
   } else if (sources > 1) {
     d->Error({file, 0, 0}, fmt::format("the pipeline has {} source stages; it takes exactly one", sources));

@@ -135,6 +135,22 @@ TEST_CASE("gantry.folder reports a missing image, a corrupt image and a malforme
   }
 }
 
+std::string ReadBytes(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void WriteBytes(const fs::path& file, const std::string& bytes) { std::ofstream(file, std::ios::binary) << bytes; }
+
+TEST_CASE("gantry.folder reads a manifest that starts with a UTF-8 byte order mark") {
+  TempDir dir;
+  const Stream recorded = RecordSimulatedScans(dir.path());
+  const fs::path manifest = dir.path() / "rec" / "manifest.csv";
+  WriteBytes(manifest, "\xEF\xBB\xBF" + ReadBytes(manifest));
+  const Stream read = Drain("gantry.folder", FolderParams(manifest));
+  CheckSameStream(recorded, read);
+}
+
 TEST_CASE("gantry.folder: rows of a tile or scan seen before are reported, columns found by name") {
   TempDir dir;
   RecordSimulatedScans(dir.path());

@@ -56,8 +56,12 @@ Tile ManifestRow::ToTile() const {
 }
 
 std::vector<ManifestLine> ReadManifest(const std::filesystem::path& file) {
-  std::ifstream in(file);
+  std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error(fmt::format("{}: cannot open the manifest", file.string()));
+  return ReadManifest(in, file);
+}
+
+std::vector<ManifestLine> ReadManifest(std::istream& in, const std::filesystem::path& file) {
   std::string text;
   std::vector<std::string> fields;
   int line = 0;
@@ -68,6 +72,7 @@ std::vector<ManifestLine> ReadManifest(const std::filesystem::path& file) {
   while (std::getline(in, text)) {
     ++line;
     if (!text.empty() && text.back() == '\r') text.pop_back();
+    if (line == 1) csv::DropByteOrderMark(&text);
     if (Trim(text).empty()) continue;
     SplitRecord(text, &fields);
     for (std::size_t f = 0; f < fields.size(); ++f) {

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <istream>
 #include <optional>
 #include <string>
 #include <vector>
@@ -48,6 +49,8 @@ struct ManifestLine {
 // their order is free and extra columns are ignored. Throws std::runtime_error, naming
 // file:line, when the file cannot be read or the header lacks a column.
 std::vector<ManifestLine> ReadManifest(const std::filesystem::path& file);
+// The same from a stream; `file` names it in messages (the fuzz target reads bytes this way).
+std::vector<ManifestLine> ReadManifest(std::istream& in, const std::filesystem::path& file);
 
 // The header line and a data line, each with its newline.
 std::string ManifestHeaderLine();

@@ -3,6 +3,8 @@
 // matched to images within a tolerance; undistortion from CameraInfo.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <fstream>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -256,6 +258,33 @@ TEST_CASE("gantry.rosbag skips an image it cannot decode, or stops when strict; 
                        std::runtime_error);
   CHECK_THROWS_WITH(Drain("gantry.rosbag", "{bag: '" + file.string() + "', image_topic: /nope, position_topic: /pos}"),
                     doctest::Contains("image_topic '/nope' is not in the bag"));
+}
+
+TEST_CASE("a bag whose recording was killed before it was closed is named unindexed, with the command that recovers it") {
+  SKIP_WITHOUT_ROS();
+  TempDir dir;
+  const fs::path file = dir.path() / "killed.bag";
+  {
+    BagWriter w(file.string(), BagWriter::Compression::kNone);
+    std::vector<std::uint8_t> png;
+    cv::imencode(".png", TestImage(0), png);
+    w.WriteCompressedImage("/cam", 10, png, "mono8; png compressed", "camera");
+    w.WritePose("/pos", 10, 0, 0, 0, "hive");
+    w.Close();
+  }
+  // A writer killed mid-recording never comes back to fill in the header's index position: 0.
+  std::string bytes;
+  {
+    std::ifstream in(file, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const auto at = bytes.find("index_pos=");
+  REQUIRE(at != std::string::npos);
+  std::fill_n(bytes.begin() + static_cast<std::ptrdiff_t>(at + 10), 8, '\0');
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+  const std::string expected = "`rosbag reindex " + file.string() + "` rebuilds the index";
+  CHECK_THROWS_WITH_AS(Drain("gantry.rosbag", BagParams(file, "side: 0")), doctest::Contains(expected.c_str()),
+                       std::runtime_error);
 }
 
 TEST_CASE("gantry.rosbag and gantry.record_rosbag conform") {

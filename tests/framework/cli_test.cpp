@@ -87,6 +87,35 @@ TEST_CASE("Ctrl-C finishes what is in flight, flushes and exits 130") {
   CHECK(std::filesystem::exists(dir.path() / "run_summary.json"));
 }
 
+TEST_CASE("SIGTERM is a first Ctrl-C: what is in flight finishes, sinks flush, the summary is written, exit 130") {
+  combmap::testing::TempDir dir;
+  const auto r = RunCli("run " + Fixture("pipelines/sigterm_run.yaml").string() + " " + TestPlugins() + " --quiet --out " +
+                        dir.path().string());
+  INFO(r.output);
+  CHECK(r.exit_code == 130);
+  std::ifstream keys(dir.path() / "keys.txt");
+  std::string line, last;
+  bool saw_tile_34 = false;
+  while (std::getline(keys, line)) {
+    saw_tile_34 = saw_tile_34 || line == "3 4";
+    last = line;
+  }
+  CHECK(saw_tile_34);
+  CHECK(last == "end of stream");
+  std::ifstream summary(dir.path() / "run_summary.json");
+  const std::string json((std::istreambuf_iterator<char>(summary)), std::istreambuf_iterator<char>());
+  CHECK(json.find("\"status\": \"interrupted\"") != std::string::npos);
+}
+
+TEST_CASE("a stage that cannot be set up (here a missing manifest) exits 4, not the plugin-loading code 3") {
+  combmap::testing::TempDir dir;
+  const auto r = RunCli("run " + combmap::test::Fixture("pipelines/folder_missing_manifest.yaml").string() +
+                        " --quiet --out " + dir.path().string());
+  INFO(r.output);
+  CHECK(r.exit_code == 4);
+  CHECK(r.output.find("no_such_manifest.csv: cannot open the manifest") != std::string::npos);
+}
+
 TEST_CASE("combmap recording to-bag converts a folder recording and refuses a missing manifest") {
   combmap::testing::TempDir dir;
   const auto rec = RunCli("run " + Fixture("pipelines/record_sim.yaml").string() + " --quiet --out " + dir.path().string());
@@ -281,4 +310,18 @@ TEST_CASE("combmap eval classification prints Tab. 5 with the filter's ceiling a
   const auto bad = RunCli("eval classification --dataset " + data + " --split nope --out " + out);
   CHECK(bad.exit_code != 0);
   CHECK(bad.output.find("nope") != std::string::npos);
+}
+
+TEST_CASE("combmap run of a pipeline without nodes fails at validation and still writes run_summary.json") {
+  combmap::testing::TempDir dir;
+  const auto pipeline = dir.path() / "empty.yaml";
+  std::ofstream(pipeline) << "version: 1\nnodes: []\n";
+  const auto r = RunCli("run " + pipeline.string() + " --quiet --out " + (dir.path() / "out").string());
+  INFO(r.output);
+  CHECK(r.exit_code == 2);
+  CHECK(r.output.find("no source stage") != std::string::npos);
+  std::ifstream summary(dir.path() / "out" / "run_summary.json");
+  const std::string json((std::istreambuf_iterator<char>(summary)), std::istreambuf_iterator<char>());
+  CHECK(json.find("\"status\": \"failed\"") != std::string::npos);
+  CHECK(json.find("no source stage") != std::string::npos);
 }

@@ -1,7 +1,9 @@
 // Map files: round trip, atomic replacement, and clear errors for foreign, truncated or newer files.
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <fstream>
+#include <limits>
 
 #include "combmap/map_io.hpp"
 #include "combmap/testing/stage_runner.hpp"
@@ -43,6 +45,10 @@ CombMap SampleMap(int cells, double time_days = 3.5) {
   m.edges = {{5, 6}, {6, 7}};
   return m;
 }
+std::string FileBytes(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
 }  // namespace
 
 TEST_CASE("a map file reads back exactly what was written") {
@@ -76,11 +82,7 @@ TEST_CASE("foreign, truncated and newer files are refused with the path and the 
   combmap::testing::TempDir dir;
   const auto file = dir.path() / "m.cmap";
   combmap::WriteMapFile(file, SampleMap(5));
-  std::string bytes;
-  {
-    std::ifstream in(file, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
+  const std::string bytes = FileBytes(file);
   auto write = [&](const std::string& b) { std::ofstream(file, std::ios::binary | std::ios::trunc) << b; };
   write(bytes.substr(0, bytes.size() / 2));
   CHECK_THROWS_WITH_AS(combmap::ReadMapFile(file), doctest::Contains("truncated while reading"), MapFileError);
@@ -106,4 +108,69 @@ TEST_CASE("rewriting a map replaces it whole; the history finds the map of a giv
   CHECK(combmap::FindMapSnapshot(dir.path(), 9.0) == dir.path() / "scan_000008.cmap");
   CHECK_THROWS_WITH_AS(combmap::FindMapSnapshot(dir.path(), 0.5), doctest::Contains("no map at or before day 0.5"),
                        MapFileError);
+}
+
+TEST_CASE("a snapshot that does not exist is an error naming it, never the latest map instead") {
+  combmap::testing::TempDir dir;
+  combmap::WriteMapFile(dir.path() / "latest.cmap", SampleMap(3, 1.0));
+  combmap::WriteMapFile(dir.path() / "scan_000004.cmap", SampleMap(3, 1.0));
+  CHECK(combmap::FindMapSnapshot(dir.path() / "scan_000004.cmap") == dir.path() / "scan_000004.cmap");
+  CHECK_THROWS_WITH_AS(combmap::FindMapSnapshot(dir.path() / "scan_000003.cmap"),
+                       doctest::Contains("scan_000003.cmap' does not exist"), MapFileError);
+  CHECK_THROWS_WITH_AS(combmap::FindMapSnapshot(dir.path() / "scan_000003.cmap", 5.0),
+                       doctest::Contains("scan_000003.cmap' does not exist"), MapFileError);
+}
+
+TEST_CASE("a cell with an empty belief writes and reads back (no copy from a null pointer)") {
+  combmap::testing::TempDir dir;
+  CombMap m = SampleMap(2);
+  m.cells[0].belief.state_probabilities.resize(0);
+  m.cells[1].measured_positions_mm.clear();
+  combmap::WriteMapFile(dir.path() / "m.cmap", m);
+  const CombMap r = combmap::ReadMapFile(dir.path() / "m.cmap");
+  REQUIRE(r.cells.size() == 2);
+  CHECK(r.cells[0].belief.state_probabilities.size() == 0);
+  CHECK(r.cells[1].measured_positions_mm.empty());
+  CHECK(r.cells[1].belief.state_probabilities.size() == 3);
+}
+
+TEST_CASE("every flipped byte of a map file is refused naming a byte offset (CRC-32 per section)") {
+  combmap::testing::TempDir dir;
+  const auto file = dir.path() / "m.cmap";
+  combmap::WriteMapFile(file, SampleMap(6));
+  const std::string bytes = FileBytes(file);
+  // 30 positions spread over the header, the state names, the cells and the edges.
+  int refused = 0;
+  for (int k = 0; k < 30; ++k) {
+    const std::size_t at = 8 + (bytes.size() - 12) * k / 30;
+    std::string flipped = bytes;
+    flipped[at] = static_cast<char>(flipped[at] ^ 0x5A);
+    INFO("byte " << at);
+    try {
+      combmap::ParseMapFile(flipped, "m.cmap");
+    } catch (const MapFileError& e) {
+      ++refused;
+      CHECK(std::string(e.what()).find("(at byte ") != std::string::npos);
+    }
+  }
+  CHECK(refused == 30);
+  std::string in_cells = bytes;
+  in_cells[bytes.size() / 2] ^= 1;
+  CHECK_THROWS_WITH_AS(combmap::ParseMapFile(in_cells, "m.cmap"), doctest::Contains("cells (bytes "), MapFileError);
+  CHECK_THROWS_WITH_AS(combmap::ParseMapFile(in_cells, "m.cmap"), doctest::Contains("the file is corrupt"), MapFileError);
+}
+
+TEST_CASE("a NaN or infinite position, probability or time is refused naming the field and its offset") {
+  CombMap nan_position = SampleMap(4);
+  nan_position.cells[2].position_mm.x() = std::nan("");
+  CHECK_THROWS_WITH_AS(combmap::ParseMapFile(combmap::MapFileBytes(nan_position), "m.cmap"),
+                       doctest::Contains("cell x_mm = nan is not finite (at byte "), MapFileError);
+  CombMap inf_belief = SampleMap(4);
+  inf_belief.cells[1].belief.state_probabilities[2] = std::numeric_limits<float>::infinity();
+  CHECK_THROWS_WITH_AS(combmap::ParseMapFile(combmap::MapFileBytes(inf_belief), "m.cmap"),
+                       doctest::Contains("belief = inf is not finite"), MapFileError);
+  CombMap nan_time = SampleMap(1);
+  nan_time.time_days = std::nan("");
+  CHECK_THROWS_WITH_AS(combmap::ParseMapFile(combmap::MapFileBytes(nan_time), "m.cmap"),
+                       doctest::Contains("time_days = nan is not finite (at byte 20)"), MapFileError);
 }

@@ -32,9 +32,10 @@ struct CommandResult {
   std::string output;  // stdout and stderr
 };
 
-inline CommandResult RunCli(const std::string& args) {
+// `env`: variable assignments for the CLI's environment ("COMBMAP_TEST_KILL_AT=1.4").
+inline CommandResult RunCli(const std::string& args, const std::string& env = "") {
   CommandResult r;
-  const std::string cmd = std::string(COMBMAP_CLI) + " " + args + " 2>&1";
+  const std::string cmd = (env.empty() ? "" : env + " ") + std::string(COMBMAP_CLI) + " " + args + " 2>&1";
   FILE* pipe = ::popen(cmd.c_str(), "r");
   char buf[4096];
   std::size_t n;

@@ -151,3 +151,15 @@ TEST_CASE("with a stage-replacing variant in use, the node's other variants are 
     CHECK(d.empty());
   }
 }
+
+TEST_CASE("a key given twice in one map is an error naming both lines, in params and in a node") {
+  CheckReports("duplicate_keys.yaml", "5:34", {"key 'scans' appears twice in the same map (first on line 5)"});
+  CheckReports("duplicate_keys.yaml", "8:5", {"key 'stage' appears twice in the same map (first on line 7)"});
+}
+
+TEST_CASE("a pipeline without nodes, or without a source, is invalid at validation") {
+  combmap::Diagnostics d;
+  auto spec = combmap::ParsePipelineText("version: 1\nnodes: []\n", "empty.yaml", &d);
+  combmap::ValidatePipeline(spec, TestRegistry(), &d);
+  CHECK(d.ToString().find("the pipeline has no source stage") != std::string::npos);
+}

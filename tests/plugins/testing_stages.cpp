@@ -4,7 +4,9 @@
 
 #include <fmt/format.h>
 
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <fstream>
 #include <mutex>
 #include <random>
@@ -249,6 +251,42 @@ class JoinCheck final : public Stage {
   StageContext ctx_;
 };
 
+// Passes tiles through and sends its own process a signal when it is given one key: a
+// deterministic Ctrl-C, SIGTERM or SIGKILL at a chosen point of a run (nothing depends on timing).
+class RaiseSignal final : public Stage {
+ public:
+  struct Options {
+    int scan = 0;
+    int tile = 0;
+    std::string signal = "TERM";
+    template <class V> void VisitParams(V&& v) {
+      v("scan", scan, Param().Min(0).Doc("scan of the key"));
+      v("tile", tile, Param().Min(0).Doc("tile of the key"));
+      v("signal", signal, Param().OneOf({"INT", "TERM", "KILL"}).Doc("the signal to raise"));
+    }
+  };
+  static constexpr Input<Tile> kIn{"tile", "any tile"};
+  static constexpr Output<Tile> kOut{"tile", "the same tile"};
+  static StageInfo Info() {
+    return {.name = "testing.raise_signal",
+            .summary = "raises a signal in its own process at one key",
+            .yaml_example = "id: term\nstage: testing.raise_signal\ninputs: {tile: source/tile}\nparams: {scan: 2, tile: 3}",
+            .inputs = {kIn},
+            .outputs = {kOut}};
+  }
+  RaiseSignal(const Options& o, const StageContext&) : o_(o) {}
+  void Process(const Inputs& in, Outputs& out) override {
+    if (in.key().scan == o_.scan && in.key().tile == o_.tile && !raised_.exchange(true)) {
+      ::raise(o_.signal == "INT" ? SIGINT : o_.signal == "TERM" ? SIGTERM : SIGKILL);
+    }
+    out.Share(kOut, in.Share(kIn));
+  }
+
+ private:
+  Options o_;
+  std::atomic<bool> raised_{false};
+};
+
 // A stage whose constructor throws.
 class ThrowingConstructor final : public Stage {
  public:
@@ -271,4 +309,4 @@ class ThrowingConstructor final : public Stage {
 COMBMAP_PLUGIN("testing", "1.0", COMBMAP_STAGE(combmap::testing_stages::CounterSource),
                COMBMAP_STAGE(combmap::testing_stages::Delay), COMBMAP_STAGE(combmap::testing_stages::Busy), COMBMAP_STAGE(combmap::testing_stages::Fanout),
                COMBMAP_STAGE(combmap::testing_stages::OrderRecorder), COMBMAP_STAGE(combmap::testing_stages::JoinCheck),
-               COMBMAP_STAGE(combmap::testing_stages::ThrowingConstructor));
+               COMBMAP_STAGE(combmap::testing_stages::ThrowingConstructor), COMBMAP_STAGE(combmap::testing_stages::RaiseSignal));

@@ -12,7 +12,7 @@
 
 namespace combmap {
 
-inline constexpr int kMapFileVersion = 2;  // 2: Cell::views
+inline constexpr int kMapFileVersion = 3;  // 2: Cell::views; 3: CRC-32 per section, finite values
 
 class COMBMAP_API MapFileError : public std::runtime_error {
  public:
@@ -28,8 +28,13 @@ COMBMAP_API void WriteMapFile(const std::filesystem::path& path, const CombMap& 
 COMBMAP_API void WriteFileAtomically(const std::filesystem::path& path, const std::string& bytes);
 
 // Reads a map file. Throws MapFileError naming the path and what is wrong (not a map file,
-// unsupported version, truncated at which field).
+// unsupported version, truncated at which field, a section whose CRC-32 does not match, a value
+// that is not finite) with the byte offset.
 COMBMAP_API CombMap ReadMapFile(const std::filesystem::path& path);
+// The same from bytes in memory; `label` starts every message ("map file 'x'").
+COMBMAP_API CombMap ParseMapFile(const std::string& bytes, const std::string& label);
+// What WriteMapFile writes.
+COMBMAP_API std::string MapFileBytes(const CombMap& map);
 
 // A run's map history: `dir/scan_<NNNNNN>.cmap` per merged scan (NNNNNN = CombMap::scans) and
 // `dir/latest.cmap`. Returns the snapshot of the newest map whose time_days <= at_days (or the

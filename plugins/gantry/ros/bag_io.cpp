@@ -92,6 +92,10 @@ BagReader::BagReader(const std::string& file) : impl_(std::make_unique<Impl>()) 
   impl_->file = file;
   try {
     impl_->bag.open(file, rosbag::bagmode::Read);
+  } catch (const rosbag::BagUnindexedException& e) {
+    throw std::runtime_error(file + ": the bag has no index (" + e.what() +
+                             "): its recording was stopped before the bag was closed. `rosbag reindex " + file +
+                             "` rebuilds the index (it keeps the original as .orig.bag)");
   } catch (const rosbag::BagException& e) {
     throw std::runtime_error(file + ": not a readable ROS 1 bag: " + e.what());
   }
