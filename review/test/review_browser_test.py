@@ -62,10 +62,9 @@ def ring_colour_share(page, cells, colours, screenshot):
     import cv2
     image = cv2.imread(screenshot)
     good = total = 0
-    for c in cells:
-        if c["confirmed"] != "1":
-            continue
-        p = page.eval(f"reviewCellScreenPosition({c['id']})")
+    confirmed = [c for c in cells if c["confirmed"] == "1"]
+    positions = page.eval(f"{json.dumps([int(c['id']) for c in confirmed])}.map((id) => reviewCellScreenPosition(id))")
+    for c, p in zip(confirmed, positions):
         if not p:
             continue
         total += 1
@@ -82,27 +81,9 @@ def ring_colour_share(page, cells, colours, screenshot):
     return good / max(1, total), total
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--cli", required=True)
-    ap.add_argument("--run", required=True, help="a run folder with a viewer.review node (review.run makes one)")
-    ap.add_argument("--screenshots", required=True)
-    ap.add_argument("--chromium", default="/usr/bin/chromium")
-    args = ap.parse_args()
-    if not os.path.exists(args.chromium):
-        print(f"skipped: {args.chromium} is missing (scripts/install-deps.sh installs Debian's chromium)")
-        return 77
-    os.makedirs(args.screenshots, exist_ok=True)
-    work = tempfile.mkdtemp(prefix="combmap-review-test-")
-    run = copy_run(args.run, os.path.join(work, "run"))
-    with open(os.path.join(work, "secret.txt"), "w") as f:
-        f.write("TOKEN-OUTSIDE-THE-RUN")
-    os.symlink("/etc", os.path.join(run, "outside_link"))
-    log = os.path.join(work, "server.log")
-    snapshots = sorted(f for f in os.listdir(os.path.join(run, "map")) if f.startswith("scan_") and f.endswith(".cmap"))
-    first, last = os.path.join(run, "map", snapshots[0]), os.path.join(run, "map", snapshots[-1])
-    last_cells, first_cells = map_cells(args.cli, last), map_cells(args.cli, first)
-    browser = Browser(args.chromium, log_path=os.path.join(work, "chromium.log"))
+def first_server(args, browser, run, log, snapshots, first_cells, last_cells):
+    """The HTTP errors, the page, the slider, a filter, a cell's panel and a relabel; returns the
+    relabelled cell and its new class."""
     server = ReviewServer(args.cli, run, log)
     try:
         check_http(server, run)
@@ -126,7 +107,7 @@ def main():
         # Ring colours without the scan image under them.
         page.eval("document.getElementById('show-scan').click()")
         page.eval("new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))")
-        shot = page.screenshot(os.path.join(work, "cells-only.png"))
+        shot = page.screenshot(os.path.join(os.path.dirname(run), "cells-only.png"))
         share, confirmed = ring_colour_share(page, last_cells, colours, shot)
         check(share >= 0.95, f"{share:.1%} of {confirmed} confirmed cells drawn in their class colour (>= 95 %)")
         page.eval("document.getElementById('show-scan').click()")
@@ -184,8 +165,11 @@ def main():
     finally:
         code, _ = server.stop()
     check(code == 0, f"the server stops cleanly on SIGTERM (exit {code})")
+    return known, new_class
 
-    # After a restart the relabel is still there, on the page too.
+
+def restarted_server(args, browser, run, log, known, new_class):
+    """After a restart the relabel is still there, on the page too; a taken port is named."""
     server = ReviewServer(args.cli, run, log)
     try:
         check("1 corrections" in server.banner, f"the restarted server read 1 correction ({server.banner.strip()})")
@@ -204,6 +188,33 @@ def main():
         check(not page.console_errors, f"no console errors after the restart ({page.console_errors})")
     finally:
         server.stop()
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cli", required=True)
+    ap.add_argument("--run", required=True, help="a run folder with a viewer.review node (review.run makes one)")
+    ap.add_argument("--screenshots", required=True)
+    ap.add_argument("--chromium", default="/usr/bin/chromium")
+    args = ap.parse_args()
+    if not os.path.exists(args.chromium):
+        print(f"skipped: {args.chromium} is missing (scripts/install-deps.sh installs Debian's chromium)")
+        return 77
+    os.makedirs(args.screenshots, exist_ok=True)
+    work = tempfile.mkdtemp(prefix="combmap-review-test-")
+    run = copy_run(args.run, os.path.join(work, "run"))
+    with open(os.path.join(work, "secret.txt"), "w") as f:
+        f.write("TOKEN-OUTSIDE-THE-RUN")
+    os.symlink("/etc", os.path.join(run, "outside_link"))
+    log = os.path.join(work, "server.log")
+    snapshots = sorted(f for f in os.listdir(os.path.join(run, "map")) if f.startswith("scan_") and f.endswith(".cmap"))
+    first, last = os.path.join(run, "map", snapshots[0]), os.path.join(run, "map", snapshots[-1])
+    last_cells, first_cells = map_cells(args.cli, last), map_cells(args.cli, first)
+    browser = Browser(args.chromium, log_path=os.path.join(work, "chromium.log"))
+    try:  # the browser is closed whatever fails
+        known, new_class = first_server(args, browser, run, log, snapshots, first_cells, last_cells)
+        restarted_server(args, browser, run, log, known, new_class)
+    finally:
         browser.close()
     return finish(work, "; server log: " + log)
 
