@@ -70,6 +70,8 @@ add_subdirectory(filter)
 # What `combmap review` reads and writes in a run folder (docs/review.md): the viewer plugin, the map
 # and the CLI use it.
 add_subdirectory(review)
+# Windowed detection at a model's working scale: a library the learned detectors share.
+add_subdirectory(detection)
 file(GLOB combmap_plugin_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/plugins/*)
 # A build may take only some plugins (folder names); empty means every plugin in plugins/.
 set(COMBMAP_PLUGINS "" CACHE STRING "plugins to build, ;-separated folder names (empty: all)")

@@ -11,6 +11,7 @@ add_executable(combmap
   commands/render_command.cpp
   commands/eval_registration_command.cpp
   commands/eval_classification_command.cpp
+  commands/eval_real_command.cpp
   commands/map_commands.cpp
   commands/register_command.cpp
   commands/batch_command.cpp

@@ -8,11 +8,12 @@ add_executable(combmap_test_framework
   framework/plugin_loading_test.cpp
   framework/runtime_test.cpp
   framework/cli_test.cpp
+  framework/eval_real_cli_test.cpp
   framework/map_io_test.cpp
   framework/resume_test.cpp
   framework/shipped_pipelines_test.cpp
   framework/batch_test.cpp)
-target_link_libraries(combmap_test_framework PRIVATE combmap::testkit)
+target_link_libraries(combmap_test_framework PRIVATE combmap::testkit fmt::fmt opencv_imgcodecs opencv_imgproc)
 target_compile_definitions(combmap_test_framework PRIVATE
   COMBMAP_FIXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
   COMBMAP_CLI="$<TARGET_FILE:combmap>")
@@ -37,3 +38,11 @@ combmap_add_script_test(batch.slurm LABELS slow TIMEOUT 900
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/batch/slurm_test.sh $<TARGET_FILE:combmap>
           ${CMAKE_CURRENT_SOURCE_DIR}/fixtures/pipelines/resume_map.yaml)
 set_tests_properties(batch.slurm PROPERTIES ENVIRONMENT "COMBMAP_PLUGIN_PATH=")
+
+# The detectors' scale test (issue 15): needs the three detector plugins and the simulator.
+if(TARGET combmap_plugin_detect_yolo AND TARGET combmap_plugin_detect_frcnn AND TARGET combmap_plugin_detect_cht)
+  add_executable(combmap_test_detector_scale detectors/scale_test.cpp framework/main_test.cpp)
+  target_link_libraries(combmap_test_detector_scale PRIVATE combmap::testkit combmap::sim fmt::fmt)
+  combmap_depends_on_plugins(combmap_test_detector_scale)
+  combmap_discover_tests(combmap_test_detector_scale PREFIX detectors.scale LABELS slow ENVIRONMENT "COMBMAP_PLUGIN_PATH=")
+endif()

@@ -9,6 +9,8 @@
 
 namespace combmap::cli {
 
+void AddEvalRealCommand(CLI::App* eval, Command* run);  // eval_real_command.cpp
+
 void AddEvalCommands(CLI::App& app, Command* run) {
   auto* eval = app.add_subcommand("eval", "the thesis's metric tables");
   eval->require_subcommand(1);
@@ -43,6 +45,7 @@ void AddEvalCommands(CLI::App& app, Command* run) {
       return kExitOk;
     };
   });
+  AddEvalRealCommand(eval, run);
 }
 
 }  // namespace combmap::cli

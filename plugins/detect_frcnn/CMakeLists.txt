@@ -1,6 +1,6 @@
 combmap_add_plugin(detect_frcnn
   SOURCES frcnn_model.cpp frcnn_detector.cpp plugin.cpp
-  LIBRARIES opencv_dnn opencv_imgproc yaml-cpp fmt::fmt
+  LIBRARIES combmap::detection opencv_dnn opencv_imgproc yaml-cpp fmt::fmt
   TESTS frcnn_test.cpp
   TEST_LIBRARIES nlohmann_json::nlohmann_json opencv_imgcodecs combmap::sim)
 

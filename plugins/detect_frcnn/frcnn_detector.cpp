@@ -1,8 +1,25 @@
 #include "frcnn_detector.hpp"
 
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "combmap/detection/windows.hpp"
 #include "combmap/model_path.hpp"
 
 namespace combmap::detect_frcnn {
+
+bool FrcnnOptions::IsValid(std::string* error) const {
+  if (working_scale_mm_per_px > 0 &&
+      window_overlap_mm / working_scale_mm_per_px >= std::min(window_width_px, window_height_px) / 2.0) {
+    *error = fmt::format(
+        "window_overlap_mm = {} is {:.0f} px at working_scale_mm_per_px = {}: must be below half the smaller window side ({} px)",
+        window_overlap_mm, window_overlap_mm / working_scale_mm_per_px, working_scale_mm_per_px,
+        std::min(window_width_px, window_height_px) / 2);
+    return false;
+  }
+  return true;
+}
 
 std::vector<Detection> ToCells(const std::vector<RawDetection>& raw, double min_score, double nms_iou) {
   std::vector<Detection> found;
@@ -20,6 +37,20 @@ std::vector<Detection> ToCells(const std::vector<RawDetection>& raw, double min_
   std::vector<Detection> kept;
   for (int i : NonMaximumSuppression(found, nms_iou)) kept.push_back(found[i]);
   return kept;
+}
+
+std::vector<Detection> DetectCells(const FasterRcnn& model, const cv::Mat& image, double scale_mm_per_px,
+                                   const FrcnnOptions& options) {
+  if (options.working_scale_mm_per_px <= 0) return ToCells(model.Detect(image), options.min_score, options.nms_iou);
+  detection::WindowedDetection how;
+  how.resample_factor = detection::ResampleFactor(scale_mm_per_px, options.working_scale_mm_per_px);
+  how.window_px = cv::Size(options.window_width_px, options.window_height_px);
+  how.overlap_px = static_cast<int>(std::ceil(options.window_overlap_mm / options.working_scale_mm_per_px));
+  how.nms_iou = options.nms_iou;
+  how.area_when_shrinking = false;  // training resized bilinearly, as torchvision does
+  return detection::DetectInWindows(image, how, [&](const cv::Mat& window) {
+    return ToCells(model.Detect(window, /*torchvision_resize=*/false), options.min_score, options.nms_iou);
+  });
 }
 
 StageInfo FrcnnDetector::Info() {
@@ -43,7 +74,7 @@ void FrcnnDetector::Process(const Inputs& in, Outputs& out) {
   Detections d;
   d.key = tile.key();
   d.scale_mm_per_px = tile.scale_mm_per_px;
-  d.cells = ToCells(model_->Detect(tile.image), options_.min_score, options_.nms_iou);
+  d.cells = DetectCells(*model_, tile.image, tile.scale_mm_per_px, options_);
   out.Emit(kDetections, std::move(d));
 }
 

@@ -264,7 +264,7 @@ FasterRcnn::FasterRcnn(const std::filesystem::path& settings_file) : settings_(L
 
 FasterRcnn::~FasterRcnn() = default;
 
-std::vector<RawDetection> FasterRcnn::Detect(const cv::Mat& image) const {
+std::vector<RawDetection> FasterRcnn::Detect(const cv::Mat& image, bool torchvision_resize) const {
   const FrcnnSettings& s = settings_;
   if (image.empty()) return {};
   cv::Mat grey3;
@@ -278,7 +278,7 @@ std::vector<RawDetection> FasterRcnn::Detect(const cv::Mat& image) const {
   // 1. GeneralizedRCNNTransform: [0, 1], resize, normalise, zero-pad to a multiple of 32.
   cv::Mat unit;
   grey3.convertTo(unit, CV_32F, 1.0 / 255.0);
-  const cv::Size resized = ResizedSize(image.size(), s.min_size, s.max_size);
+  const cv::Size resized = torchvision_resize ? ResizedSize(image.size(), s.min_size, s.max_size) : image.size();
   if (resized != image.size()) cv::resize(unit, unit, resized, 0, 0, cv::INTER_LINEAR);
   const int div = s.size_divisible;
   const int ph = (resized.height + div - 1) / div * div, pw = (resized.width + div - 1) / div * div;

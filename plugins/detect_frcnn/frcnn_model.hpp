@@ -107,8 +107,10 @@ class FasterRcnn {
   explicit FasterRcnn(const std::filesystem::path& settings_file);
   ~FasterRcnn();
   const FrcnnSettings& settings() const { return settings_; }
-  // An 8-bit grey (replicated to the 3 input channels) or 8-bit BGR image.
-  std::vector<RawDetection> Detect(const cv::Mat& image) const;
+  // An 8-bit grey (replicated to the 3 input channels) or 8-bit BGR image. With
+  // `torchvision_resize` the image is first resized to min_size/max_size as torchvision does
+  // (whatever its scale); without, it is taken as it is (already at the model's working scale).
+  std::vector<RawDetection> Detect(const cv::Mat& image, bool torchvision_resize = true) const;
 
  private:
   class NetPool;

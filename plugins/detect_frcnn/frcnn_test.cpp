@@ -96,9 +96,10 @@ TEST_CASE("detect_frcnn.onnx emits torchvision's detections after class-agnostic
   for (const auto& i : golden["after_agnostic_nms_0.3"]) want.push_back(all[i.get<int>()]);
   combmap::Tile tile;
   tile.image = cv::imread((kTestdata / golden["image"].get<std::string>()).string(), cv::IMREAD_GRAYSCALE);
-  // min_score 0: the stage's extra threshold off, torchvision's box_score_thresh still applies.
-  combmap::testing::StageRunner frcnn("detect_frcnn.onnx",
-                                      "{model: " + (kTestdata / "golden_frcnn.yaml").string() + ", min_score: 0}");
+  // min_score 0: the stage's extra threshold off, torchvision's box_score_thresh still applies;
+  // working_scale_mm_per_px 0: torchvision's own resize, as the golden output was made.
+  combmap::testing::StageRunner frcnn("detect_frcnn.onnx", "{model: " + (kTestdata / "golden_frcnn.yaml").string() +
+                                                              ", min_score: 0, working_scale_mm_per_px: 0}");
   const auto out = frcnn.Process(tile.key(), {{"tile", combmap::Packet::Make(tile)}});
   const auto* dets = out.Get<combmap::Detections>("detections");
   REQUIRE(dets != nullptr);
@@ -184,7 +185,7 @@ TEST_CASE("detect_frcnn.onnx conforms") {
   combmap::testing::ConformanceSpec spec;
   spec.stage = "detect_frcnn.onnx";
   spec.params_yaml = GoldenParams();
-  spec.bad_params = {{"{min_score: 2}", "min_score"}, {"{nms_iou: -0.1}", "nms_iou"}};
+  spec.bad_params = {{"{min_score: 2}", "min_score"}, {"{nms_iou: -0.1}", "nms_iou"}, {"{window_overlap_mm: 60}", "window_overlap_mm"}};
   spec.make_inputs = [](std::uint64_t seed) {
     std::vector<combmap::testing::InputSet> in;
     in.push_back({{"tile", {combmap::Packet::Make(SimulatedTile(static_cast<int>(seed % 20)))}}});

@@ -1,6 +1,6 @@
 combmap_add_plugin(detect_yolo
   SOURCES yolo_detector.cpp plugin.cpp
-  LIBRARIES opencv_dnn opencv_imgproc
+  LIBRARIES combmap::detection opencv_dnn opencv_imgproc
   TESTS yolo_detector_test.cpp
   TEST_LIBRARIES combmap::sim)
 

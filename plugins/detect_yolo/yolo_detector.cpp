@@ -10,6 +10,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "combmap/detection/windows.hpp"
 #include "combmap/model_path.hpp"
 #include "combmap/tile.hpp"
 
@@ -18,7 +19,6 @@ namespace combmap::detect_yolo {
 namespace {
 constexpr int kStride = 32;         // the coarsest YOLOv5 head: inputs are multiples of it
 constexpr double kLetterboxGrey = 114;
-constexpr double kEdgeMarginPx = 2;  // a box this close to an inner window edge is cut by it
 }  // namespace
 
 bool YoloOptions::IsValid(std::string* error) const {
@@ -36,33 +36,6 @@ bool YoloOptions::IsValid(std::string* error) const {
     return false;
   }
   return true;
-}
-
-std::vector<Window> PlanWindows(cv::Size image, cv::Size input, int overlap_px) {
-  // Along one axis: start positions and window length.
-  const auto axis = [overlap_px](int length, int in) {
-    std::vector<int> starts;
-    if (length <= in) return std::pair(std::vector<int>{0}, length);
-    const int n = static_cast<int>(std::ceil(static_cast<double>(length - overlap_px) / (in - overlap_px)));
-    for (int k = 0; k < n; ++k) starts.push_back(static_cast<int>(std::lround(static_cast<double>(k) * (length - in) / (n - 1))));
-    return std::pair(starts, in);
-  };
-  const auto [xs, w] = axis(image.width, input.width);
-  const auto [ys, h] = axis(image.height, input.height);
-  std::vector<Window> windows;
-  for (std::size_t j = 0; j < ys.size(); ++j) {
-    for (std::size_t i = 0; i < xs.size(); ++i) {
-      Window win;
-      win.rect = cv::Rect(xs[i], ys[j], w, h);
-      win.offset = cv::Point((input.width - w) / 2, (input.height - h) / 2);
-      win.left_neighbour = i > 0;
-      win.right_neighbour = i + 1 < xs.size();
-      win.top_neighbour = j > 0;
-      win.bottom_neighbour = j + 1 < ys.size();
-      windows.push_back(win);
-    }
-  }
-  return windows;
 }
 
 namespace {
@@ -121,73 +94,49 @@ YoloCellDetector::YoloCellDetector(const std::filesystem::path& model_file, cons
 YoloCellDetector::~YoloCellDetector() = default;
 
 double YoloCellDetector::ResampleFactor(cv::Size image, double scale_mm_per_px) const {
-  if (options_.working_scale_mm_per_px > 0) return scale_mm_per_px / options_.working_scale_mm_per_px;
+  if (options_.working_scale_mm_per_px > 0) return detection::ResampleFactor(scale_mm_per_px, options_.working_scale_mm_per_px);
   return std::min(static_cast<double>(options_.input_width_px) / image.width,
                   static_cast<double>(options_.input_height_px) / image.height);
 }
 
-void YoloCellDetector::DetectWindow(cv::dnn::Net& net, const cv::Mat& resampled, const Window& w, double factor,
-                                    std::vector<Detection>& found) const {
+std::vector<Detection> YoloCellDetector::DetectWindow(cv::dnn::Net& net, const cv::Mat& window) const {
   const YoloOptions& o = options_;
+  // Letterboxed into the middle of the input, as ultralytics does.
+  const cv::Point offset((o.input_width_px - window.cols) / 2, (o.input_height_px - window.rows) / 2);
   cv::Mat input(o.input_height_px, o.input_width_px, CV_8UC1, cv::Scalar(kLetterboxGrey));
-  resampled(w.rect).copyTo(input(cv::Rect(w.offset, w.rect.size())));
+  window.copyTo(input(cv::Rect(offset, window.size())));
   cv::Mat rgb;
   cv::cvtColor(input, rgb, cv::COLOR_GRAY2BGR);  // grey in all three channels: RGB = BGR
   const cv::Mat blob = cv::dnn::blobFromImage(rgb, 1.0 / 255.0);
   const cv::Mat rows = ExportOutput(net, blob, model_file_.string(), o);
-  const double x_lo = w.rect.x + (w.left_neighbour ? kEdgeMarginPx : -1e9);
-  const double y_lo = w.rect.y + (w.top_neighbour ? kEdgeMarginPx : -1e9);
-  const double x_hi = w.rect.br().x - (w.right_neighbour ? kEdgeMarginPx : -1e9);
-  const double y_hi = w.rect.br().y - (w.bottom_neighbour ? kEdgeMarginPx : -1e9);
-  const cv::Rect2d image_rect(0, 0, resampled.cols, resampled.rows);
+  std::vector<Detection> found;
   for (int r = 0; r < rows.rows; ++r) {
     const float* p = rows.ptr<float>(r);
     if (p[4] < o.confidence_threshold) continue;  // score <= objectness
     const float* best = std::max_element(p + 5, p + 5 + o.num_classes);
     const float score = p[4] * *best;
     if (score < o.confidence_threshold) continue;
-    // input px -> resampled px, clipped to the image (letterbox grey is no comb)
-    const double cx = p[0] - w.offset.x + w.rect.x, cy = p[1] - w.offset.y + w.rect.y;
-    const cv::Rect2d box = cv::Rect2d(cx - p[2] / 2, cy - p[3] / 2, p[2], p[3]) & image_rect;
-    if (box.width <= 0 || box.height <= 0) continue;
-    if (box.x < x_lo || box.y < y_lo || box.br().x > x_hi || box.br().y > y_hi) continue;
     Detection d;
-    d.box_px = cv::Rect2d(box.x / factor, box.y / factor, box.width / factor, box.height / factor);
+    d.box_px = cv::Rect2d(p[0] - p[2] / 2 - offset.x, p[1] - p[3] / 2 - offset.y, p[2], p[3]);  // window px
     d.score = score;
     d.detection_class = best - (p + 5) == 0 ? DetectionClass::kFullyVisible : DetectionClass::kPartiallyOccluded;
-    // A cell the image border cuts has a clipped box: its larger side is still the diameter, and
-    // the centre lies one radius from the uncut edge.
-    d.radius_px = std::max(d.box_px.width, d.box_px.height) / 2;
-    double ux = d.box_px.x + d.box_px.width / 2, uy = d.box_px.y + d.box_px.height / 2;
-    if (d.box_px.width < d.box_px.height) ux = box.x <= 1 ? d.box_px.br().x - d.radius_px : box.br().x >= resampled.cols - 1 ? d.box_px.x + d.radius_px : ux;
-    if (d.box_px.height < d.box_px.width) uy = box.y <= 1 ? d.box_px.br().y - d.radius_px : box.br().y >= resampled.rows - 1 ? d.box_px.y + d.radius_px : uy;
-    d.centre_px = Eigen::Vector2d(ux, uy);
     found.push_back(d);
   }
+  return found;
 }
 
 std::vector<Detection> YoloCellDetector::Detect(const cv::Mat& image, double scale_mm_per_px) const {
   if (image.empty()) return {};
   if (image.type() != CV_8UC1) throw std::invalid_argument("detect_yolo: expected an 8-bit grayscale image");
-  const double factor = ResampleFactor(image.size(), scale_mm_per_px);
-  cv::Mat resampled;
-  if (std::abs(factor - 1.0) > 1e-6) {
-    cv::resize(image, resampled, cv::Size(), factor, factor, factor < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
-  } else {
-    resampled = image;
-  }
-  const cv::Size input(options_.input_width_px, options_.input_height_px);
-  const int overlap_px = options_.working_scale_mm_per_px > 0
-                             ? static_cast<int>(std::ceil(options_.window_overlap_mm / options_.working_scale_mm_per_px))
-                             : 0;
-  std::vector<Detection> found;
-  {
-    auto net = nets_->Borrow();
-    for (const Window& w : PlanWindows(resampled.size(), input, overlap_px)) DetectWindow(*net, resampled, w, factor, found);
-  }
-  std::vector<Detection> kept;
-  for (int i : NonMaximumSuppression(found, options_.nms_iou)) kept.push_back(found[i]);
-  return kept;
+  detection::WindowedDetection how;
+  how.resample_factor = ResampleFactor(image.size(), scale_mm_per_px);
+  how.window_px = cv::Size(options_.input_width_px, options_.input_height_px);
+  how.overlap_px = options_.working_scale_mm_per_px > 0
+                       ? static_cast<int>(std::ceil(options_.window_overlap_mm / options_.working_scale_mm_per_px))
+                       : 0;
+  how.nms_iou = options_.nms_iou;
+  auto net = nets_->Borrow();
+  return detection::DetectInWindows(image, how, [&](const cv::Mat& window) { return DetectWindow(*net, window); });
 }
 
 StageInfo YoloDetector::Info() {

@@ -56,17 +56,6 @@ struct YoloOptions {
   bool IsValid(std::string* error) const;
 };
 
-// One network input's share of the resampled tile: `rect` in resampled pixels, placed at `offset`
-// in the input (centred when the tile is smaller than the input, as ultralytics letterboxes).
-struct Window {
-  cv::Rect rect;
-  cv::Point offset;
-  bool left_neighbour = false, top_neighbour = false, right_neighbour = false, bottom_neighbour = false;
-};
-// Windows of `input` size covering `image`, neighbours overlapping by at least `overlap_px`,
-// spread evenly with the last one flush with the far edge.
-std::vector<Window> PlanWindows(cv::Size image, cv::Size input, int overlap_px);
-
 // The detector without a pipeline (combmap detect goes through the stage; benchmarks use this).
 // Thread-safe: concurrent calls each take a network of their own from a pool.
 class YoloCellDetector {
@@ -81,8 +70,8 @@ class YoloCellDetector {
   const YoloOptions& options() const { return options_; }
 
  private:
-  void DetectWindow(cv::dnn::Net& net, const cv::Mat& resampled, const Window& w, double factor,
-                    std::vector<Detection>& found) const;
+  // Cells of one window of the resampled tile, in that window's pixels.
+  std::vector<Detection> DetectWindow(cv::dnn::Net& net, const cv::Mat& window) const;
   std::filesystem::path model_file_;
   YoloOptions options_;
   std::unique_ptr<OnnxNetPool> nets_;  // one network per concurrent caller

@@ -14,7 +14,6 @@
 #include "yolo_detector.hpp"
 
 using combmap::Tile;
-using combmap::detect_yolo::PlanWindows;
 using combmap::detect_yolo::YoloCellDetector;
 using combmap::detect_yolo::YoloOptions;
 
@@ -84,38 +83,6 @@ YoloCellDetector ShippedModel(const YoloOptions& options = {}) {
   return YoloCellDetector(combmap::ResolveModelPath(std::filesystem::path(), options.model), options);
 }
 }  // namespace
-
-TEST_CASE("PlanWindows covers the image with windows overlapping by at least the overlap, flush with the edges") {
-  const cv::Size image(1536, 800), input(768, 448);
-  const auto windows = PlanWindows(image, input, 48);
-  REQUIRE(windows.size() == 6);  // 3 across (2 would overlap by 0), 2 down (overlapping by 96)
-  cv::Mat covered(image, CV_8UC1, cv::Scalar(0));
-  for (const auto& w : windows) {
-    CHECK(w.rect.size() == input);
-    CHECK(w.offset == cv::Point(0, 0));
-    covered(w.rect) = 255;
-  }
-  CHECK(cv::countNonZero(covered) == image.area());
-  CHECK(windows[0].rect.tl() == cv::Point(0, 0));
-  CHECK(windows.back().rect.br() == cv::Point(image.width, image.height));
-  CHECK(windows[1].rect.x - windows[0].rect.br().x <= -48);
-  CHECK(windows[3].rect.y - windows[0].rect.br().y <= -48);
-  CHECK(!windows[0].left_neighbour);
-  CHECK(windows[0].right_neighbour);
-  CHECK(windows[0].bottom_neighbour);
-  CHECK(windows[4].left_neighbour);
-  CHECK(windows[4].top_neighbour);
-  CHECK(!windows[4].bottom_neighbour);
-}
-
-TEST_CASE("PlanWindows letterboxes an image smaller than the input into the middle of one window") {
-  const auto windows = PlanWindows(cv::Size(700, 400), cv::Size(768, 448), 48);
-  REQUIRE(windows.size() == 1);
-  CHECK(windows[0].rect == cv::Rect(0, 0, 700, 400));
-  CHECK(windows[0].offset == cv::Point(34, 24));
-  CHECK(!windows[0].left_neighbour);
-  CHECK(!windows[0].right_neighbour);
-}
 
 TEST_CASE("detect_yolo names the file for a missing model, a wrong layout, a class count and an input size that do not fit") {
   YoloOptions o;

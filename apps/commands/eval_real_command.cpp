@@ -1,0 +1,155 @@
+// `combmap eval real`: scores a detector, and the classifier's capped-vs-open answer, on a folder
+// of real comb images whose cells were marked by hand, at each image's true scale. The detector
+// and the classifier are the pipelines' own stages, loaded from their plugins (docs/metrics.md,
+// "Real images"). Writes a table (stdout and real_metrics.txt), real_metrics.csv and an overlay
+// per image.
+
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "cli_common.hpp"
+#include "combmap/eval/real_images.hpp"
+
+namespace combmap::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::map<std::string, std::string> kDetectorStages = {
+    {"cht", "detect_cht.hough"}, {"yolo", "detect_yolo.onnx"}, {"frcnn", "detect_frcnn.onnx"}};
+
+struct EvalRealArgs {
+  std::string folder;
+  std::string detector = "yolo";
+  std::vector<std::string> detector_overrides;
+  bool classify = true;
+  std::vector<std::string> classifier_overrides;
+  double score = 0.5;
+  std::string out = "real_eval";
+  std::vector<std::string> plugin_path;
+};
+
+// One stage made from its plugin, fed one tile at a time as a pipeline would.
+class OneStage {
+ public:
+  OneStage(const PluginRegistry& registry, const std::string& stage_name, const std::string& what,
+           const std::vector<std::string>& overrides, const fs::path& out, MetricsRecorder* metrics) {
+    if (!registry.Find(stage_name))
+      throw PluginError(PluginError::Kind::kNotFound, fmt::format("{} (stage {}) is not built or not on the plugin path (searched: {})",
+                                                                  what, stage_name, registry.SearchPathText()));
+    Diagnostics d;
+    const auto params = CommandLineParams("", overrides, "name=value", &d);
+    registry.Get(stage_name).check_params(params, what, &d);
+    d.ThrowIfAny("invalid " + what + " parameters");
+    StageContext ctx;
+    ctx.node_id = what;
+    ctx.output_dir = out;
+    ctx.pipeline_dir = fs::current_path();
+    ctx.metrics = metrics;
+    handle_ = registry.Create(stage_name, params, ctx);
+    stage_ = dynamic_cast<Stage*>(handle_.get());
+    contract_ = &registry.ContractOf(stage_name);
+  }
+  ~OneStage() { stage_->Close(); }
+  // The first packet of the stage's first output for these inputs (in the contract's port order).
+  Packet Run(const MessageKey& key, std::vector<std::vector<Packet>> inputs) {
+    Outputs out(contract_);
+    stage_->Process(Inputs(contract_, key, std::move(inputs)), out);
+    return out.by_port()[0].front();
+  }
+
+ private:
+  StageHandle handle_;
+  Stage* stage_ = nullptr;
+  const StageContract* contract_ = nullptr;
+};
+
+bool CalledCapped(const ClassProbabilities& p) {
+  const auto best = static_cast<ObservationClass>(std::max_element(p.begin(), p.end()) - p.begin());
+  return best == ObservationClass::kCappedBrood || best == ObservationClass::kHoney;
+}
+
+std::string CsvValue(const std::optional<double>& v) { return v ? fmt::format("{:.4f}", *v) : ""; }
+
+int EvalReal(const EvalRealArgs& args) {
+  const auto it = kDetectorStages.find(args.detector);
+  if (it == kDetectorStages.end()) throw std::invalid_argument("unknown detector '" + args.detector + "': use cht, yolo or frcnn");
+  // Every image must have its marks before anything runs.
+  auto images = eval::ReadMarkedFolder(args.folder);
+  PluginRegistry registry(SearchPath(args.plugin_path));
+  fs::create_directories(args.out);
+  MetricsRecorder metrics;
+  OneStage detector(registry, it->second, "detector " + args.detector, args.detector_overrides, args.out, &metrics);
+  std::unique_ptr<OneStage> classifier;
+  if (args.classify)
+    classifier = std::make_unique<OneStage>(registry, "classify.xresnet", "classifier", args.classifier_overrides, args.out, &metrics);
+
+  eval::RealScoreOptions options;
+  options.score_threshold = args.score;
+  std::vector<eval::RealImageScore> scores;
+  std::ofstream csv(fs::path(args.out) / "real_metrics.csv");
+  csv << "image,format,scale_um_per_px,marked,marked_open,marked_capped,detections,outside_region,matched,false_positives,"
+         "precision,recall_all,recall_open,recall_capped,capped_called_capped,open_called_open\n";
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    auto& marks = images[i];
+    Tile tile;
+    tile.tile_index = static_cast<int>(i);
+    tile.image = cv::imread(marks.image_file.string(), cv::IMREAD_GRAYSCALE);
+    if (tile.image.empty()) throw std::runtime_error(marks.image_file.string() + ": cannot read the image");
+    if (marks.open_capped_from_grey) eval::SplitOpenCappedByGrey(tile.image, &marks);
+    tile.scale_mm_per_px = eval::ScaleMmPerPx(marks);
+    const Packet tile_packet = Packet::Make(tile);
+    const Packet found = detector.Run(tile.key(), {{tile_packet}});
+    const auto& detections = found.Get<Detections>()->cells;
+    std::vector<bool> called_capped;
+    if (classifier) {
+      const Packet classes = classifier->Run(tile.key(), {{tile_packet}, {found}});
+      for (const auto& p : classes.Get<CellClasses>()->probabilities) called_capped.push_back(CalledCapped(p));
+    }
+    eval::RealImageMatch match;
+    const auto score = eval::ScoreRealImage(marks, detections, called_capped, options, &match);
+    scores.push_back(score);
+    const fs::path overlay = fs::path(args.out) / (marks.image_file.stem().string() + "_real_eval.png");
+    cv::imwrite(overlay.string(), eval::DrawRealOverlay(tile.image, marks, detections, called_capped, match, score));
+    csv << fmt::format("{},{},{:.2f},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", score.image, marks.format, 1000 * score.scale_mm_per_px,
+                       score.marked, score.marked_open, score.marked_capped, score.detections, score.outside_region, score.matched,
+                       score.false_positives, CsvValue(score.precision()), CsvValue(score.recall_all()),
+                       CsvValue(score.recall_open()), CsvValue(score.recall_capped()), CsvValue(score.capped_agreement()),
+                       CsvValue(score.open_agreement()));
+    std::cout << fmt::format("{}: {} marks ({}, {:.1f} um/px), {} detections at score >= {} -> {}\n", marks.image_file.string(),
+                             score.marked, marks.format, 1000 * score.scale_mm_per_px, score.detections, args.score, overlay.string());
+  }
+  const std::string table = fmt::format("detector {}{}\n", args.detector, args.classify ? ", classifier classify.xresnet" : "") +
+                            eval::FormatRealScores(scores);
+  std::cout << table;
+  std::ofstream(fs::path(args.out) / "real_metrics.txt") << table;
+  return kExitOk;
+}
+
+}  // namespace
+
+// Registered by AddEvalCommands (eval_commands.cpp) on its `eval` subcommand.
+void AddEvalRealCommand(CLI::App* eval, Command* run) {
+  auto args = std::make_shared<EvalRealArgs>();
+  auto* cmd = eval->add_subcommand("real", "score a detector and the capped-vs-open answer on real images with marked cells");
+  cmd->add_option("folder", args->folder, "folder of images with their marks (biorobotics JSON, brood-counter TXT, marked_cells.json)")
+      ->required();
+  cmd->add_option("--detector", args->detector, "cht, yolo or frcnn")->check(CLI::IsMember({"cht", "yolo", "frcnn"}));
+  AddSetOption(cmd, &args->detector_overrides, "a detector parameter: name=value (repeatable)");
+  cmd->add_option("--classifier-set", args->classifier_overrides, "a classify.xresnet parameter: name=value (repeatable)")
+      ->allow_extra_args(false);
+  cmd->add_flag("!--no-classifier", args->classify, "score the detector only");
+  cmd->add_option("--score", args->score, "detections below this score are not counted")->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--out", args->out, "output directory for the table, the CSV and the overlays (default real_eval/)");
+  cmd->add_option("--plugin-path", args->plugin_path, "also search this directory for plugins");
+  cmd->callback([run, args] { *run = [args] { return EvalReal(*args); }; });
+}
+
+}  // namespace combmap::cli

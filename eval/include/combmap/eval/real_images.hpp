@@ -1,0 +1,124 @@
+#pragma once
+// Scoring a detector (and the classifier's capped-vs-open answer) on real comb images whose cells
+// were marked by hand (`combmap eval real`, docs/metrics.md "Real images"). Three marking formats
+// are read:
+//   - biorobotics: IMAGE.png + IMAGE.json, a list of {center_x, center_y, radius, label}: every
+//     cell of the comb marked, open and capped alike (the label does not say which; the interior
+//     grey does: Otsu's threshold over the marked cells' interior means, dark = open);
+//   - brood-counter: IMAGE.png + IMAGE_annotations.txt, one "x y" centre per line ('#' comments):
+//     capped cells only, so only the recall of capped cells is defined;
+//   - marked_cells.json in the folder, COCO-like, for users' own images: images [{id, file_name,
+//     scale_um_per_px (optional), every_cell_marked (optional, default true)}], annotations
+//     [{image_id, bbox [x, y, w, h] px, category_id}], categories 1 = open_cell, 2 = capped_cell.
+// The scale of an image is the one its marks file gives, else the marked lattice's median
+// nearest-neighbour spacing taken as 5.3 mm (worker cells): a detector must see real cells at
+// their true size.
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "combmap/detection.hpp"
+
+namespace combmap::eval {
+
+inline constexpr double kWorkerCellSpacingMm = 5.3;
+
+struct MarkedCell {
+  Eigen::Vector2d centre_px{0, 0};
+  double radius_px = 0;
+  bool capped = false;
+};
+
+struct MarkedImage {
+  std::filesystem::path image_file;
+  std::filesystem::path marks_file;
+  std::string format;              // "biorobotics", "brood-counter" or "marked_cells.json"
+  bool every_cell_marked = true;   // false: only capped cells are marked (precision undefined)
+  bool open_capped_from_grey = false;  // open vs capped decided by the interior grey here
+  double scale_mm_per_px = 0;      // from the marks file; 0 = measure from the lattice
+  std::vector<MarkedCell> cells;
+};
+
+// The marks of `image` (one of the formats above, looked for beside it). Throws
+// std::runtime_error naming the image and every marks file looked for when there is none, and
+// the file and line when one is malformed.
+MarkedImage ReadMarkedImage(const std::filesystem::path& image);
+// Every image (.png, .jpg, .jpeg, .tif, .tiff) of `dir` with its marks, in name order; throws as
+// ReadMarkedImage for the first image without marks, and when the folder holds no image.
+std::vector<MarkedImage> ReadMarkedFolder(const std::filesystem::path& dir);
+
+// Median distance from each marked cell to its nearest marked neighbour, px (0 for < 2 cells).
+double MedianSpacingPx(const std::vector<MarkedCell>& cells);
+// The image's pixel size: the marks file's, else kWorkerCellSpacingMm over the median spacing.
+double ScaleMmPerPx(const MarkedImage& marks);
+// Open vs capped of every cell by its interior's mean grey (within 0.6 radius): Otsu's threshold
+// over the cells, lighter = capped (capped brood and honey are light wax, open cells dark holes).
+void SplitOpenCappedByGrey(const cv::Mat& grey, MarkedImage* marks);
+
+struct RealScoreOptions {
+  double score_threshold = 0.5;  // detections below it are not counted
+  double match_spacing = 0.3;    // a detection matches a mark within this share of the spacing
+  double region_spacing = 0.75;  // detections farther than this share from every mark are outside the marked region
+};
+
+struct RealImageScore {
+  std::string image;
+  double scale_mm_per_px = 0;
+  double spacing_px = 0;
+  int marked = 0, marked_open = 0, marked_capped = 0;
+  int detections = 0;           // at score >= threshold
+  int outside_region = 0;       // not scored: no cell marked there
+  int matched = 0, matched_open = 0, matched_capped = 0;
+  int false_positives = 0;      // in the marked region, on no mark (scored only where every cell is marked)
+  bool every_cell_marked = true;
+  // Classifier on matched cells: capped marks called capped_brood or honey, open marks called neither.
+  int classified_capped = 0, capped_called_capped = 0;
+  int classified_open = 0, open_called_open = 0;
+  std::optional<double> precision() const {
+    if (!every_cell_marked || matched + false_positives == 0) return std::nullopt;
+    return double(matched) / (matched + false_positives);
+  }
+  std::optional<double> recall_all() const {
+    if (!every_cell_marked || marked == 0) return std::nullopt;
+    return double(matched) / marked;
+  }
+  std::optional<double> recall_open() const { return marked_open ? std::optional(double(matched_open) / marked_open) : std::nullopt; }
+  std::optional<double> recall_capped() const {
+    return marked_capped ? std::optional(double(matched_capped) / marked_capped) : std::nullopt;
+  }
+  std::optional<double> capped_agreement() const {
+    return classified_capped ? std::optional(double(capped_called_capped) / classified_capped) : std::nullopt;
+  }
+  std::optional<double> open_agreement() const {
+    return classified_open ? std::optional(double(open_called_open) / classified_open) : std::nullopt;
+  }
+};
+
+// What the scoring decided per mark and per detection, for the overlay.
+struct RealImageMatch {
+  std::vector<int> detection_of_mark;  // -1: missed
+  std::vector<int> mark_of_detection;  // -1: false positive or outside (see outside), -2: below threshold
+  std::vector<bool> outside;           // per detection
+};
+
+// Scores `detections` (tile px) against the marks; `called_capped[i]` is the classifier's answer
+// for detection i (empty: no classifier).
+RealImageScore ScoreRealImage(const MarkedImage& marks, const std::vector<Detection>& detections,
+                              const std::vector<bool>& called_capped, const RealScoreOptions& options,
+                              RealImageMatch* match = nullptr);
+
+// The image with every mark and detection drawn: matched cells green (yellow where the classifier
+// disagrees with the mark), false positives red, missed marks blue, unscored detections grey;
+// the figures in a legend.
+cv::Mat DrawRealOverlay(const cv::Mat& grey, const MarkedImage& marks, const std::vector<Detection>& detections,
+                        const std::vector<bool>& called_capped, const RealImageMatch& match, const RealImageScore& score);
+
+// One line per image and the totals (pooled over images), as `combmap eval real` prints them.
+std::string FormatRealScores(const std::vector<RealImageScore>& scores);
+
+}  // namespace combmap::eval
