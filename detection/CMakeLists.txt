@@ -5,7 +5,7 @@ file(GLOB combmap_detection_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR
 add_library(combmap_detection SHARED ${combmap_detection_sources})
 add_library(combmap::detection ALIAS combmap_detection)
 target_include_directories(combmap_detection PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(combmap_detection PUBLIC combmap::framework opencv_core PRIVATE opencv_imgproc)
+target_link_libraries(combmap_detection PUBLIC combmap::framework opencv_core PRIVATE opencv_imgproc fmt::fmt)
 if(COMBMAP_BUILD_TESTS)
   file(GLOB combmap_detection_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
   add_executable(combmap_test_detection ${combmap_detection_tests} ${CMAKE_SOURCE_DIR}/tests/framework/main_test.cpp)

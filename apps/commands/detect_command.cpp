@@ -13,16 +13,13 @@
 #include <opencv2/imgproc.hpp>
 
 #include "cli_common.hpp"
+#include "detector_stages.hpp"
 
 namespace combmap::cli {
 
 namespace fs = std::filesystem;
 
 namespace {
-
-// The user-facing detector names and the stages that implement them.
-const std::map<std::string, std::string> kDetectorStages = {
-    {"cht", "detect_cht.hough"}, {"yolo", "detect_yolo.onnx"}, {"frcnn", "detect_frcnn.onnx"}};
 
 struct DetectArgs {
   std::string detector = "cht";

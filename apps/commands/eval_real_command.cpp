@@ -15,15 +15,13 @@
 
 #include "cli_common.hpp"
 #include "combmap/eval/real_images.hpp"
+#include "detector_stages.hpp"
 
 namespace combmap::cli {
 
 namespace fs = std::filesystem;
 
 namespace {
-
-const std::map<std::string, std::string> kDetectorStages = {
-    {"cht", "detect_cht.hough"}, {"yolo", "detect_yolo.onnx"}, {"frcnn", "detect_frcnn.onnx"}};
 
 struct EvalRealArgs {
   std::string folder;

@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include <fmt/format.h>
+
 #include <opencv2/imgproc.hpp>
 
 namespace combmap::detection {
@@ -58,6 +60,13 @@ Detection ToTilePixels(Detection d, double factor, cv::Size resampled) {
 }
 
 }  // namespace
+
+std::string CheckWindowOverlap(double window_overlap_mm, double working_scale_mm_per_px, cv::Size window_px) {
+  const int half = std::min(window_px.width, window_px.height) / 2;
+  if (working_scale_mm_per_px <= 0 || window_overlap_mm / working_scale_mm_per_px < half) return {};
+  return fmt::format("window_overlap_mm = {} is {:.0f} px at working_scale_mm_per_px = {}: must be below half the smaller window side ({} px)",
+                     window_overlap_mm, window_overlap_mm / working_scale_mm_per_px, working_scale_mm_per_px, half);
+}
 
 std::vector<Window> PlanWindows(cv::Size image, cv::Size window, int overlap_px) {
   const auto [xs, w] = AxisWindows(image.width, window.width, overlap_px);

@@ -10,15 +10,8 @@
 namespace combmap::detect_frcnn {
 
 bool FrcnnOptions::IsValid(std::string* error) const {
-  if (working_scale_mm_per_px > 0 &&
-      window_overlap_mm / working_scale_mm_per_px >= std::min(window_width_px, window_height_px) / 2.0) {
-    *error = fmt::format(
-        "window_overlap_mm = {} is {:.0f} px at working_scale_mm_per_px = {}: must be below half the smaller window side ({} px)",
-        window_overlap_mm, window_overlap_mm / working_scale_mm_per_px, working_scale_mm_per_px,
-        std::min(window_width_px, window_height_px) / 2);
-    return false;
-  }
-  return true;
+  *error = detection::CheckWindowOverlap(window_overlap_mm, working_scale_mm_per_px, cv::Size(window_width_px, window_height_px));
+  return error->empty();
 }
 
 std::vector<Detection> ToCells(const std::vector<RawDetection>& raw, double min_score, double nms_iou) {

@@ -27,15 +27,8 @@ bool YoloOptions::IsValid(std::string* error) const {
                          input_width_px, input_height_px, kStride);
     return false;
   }
-  if (working_scale_mm_per_px > 0 &&
-      window_overlap_mm / working_scale_mm_per_px >= std::min(input_width_px, input_height_px) / 2.0) {
-    *error = fmt::format(
-        "window_overlap_mm = {} is {:.0f} px at working_scale_mm_per_px = {}: must be below half the smaller input side ({} px)",
-        window_overlap_mm, window_overlap_mm / working_scale_mm_per_px, working_scale_mm_per_px,
-        std::min(input_width_px, input_height_px) / 2);
-    return false;
-  }
-  return true;
+  *error = detection::CheckWindowOverlap(window_overlap_mm, working_scale_mm_per_px, cv::Size(input_width_px, input_height_px));
+  return error->empty();
 }
 
 namespace {

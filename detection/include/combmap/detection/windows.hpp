@@ -7,6 +7,7 @@
 // detect_yolo and detect_frcnn both run through here, so a tile's scale means the same to both.
 
 #include <functional>
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -44,6 +45,10 @@ using WindowDetector = std::function<std::vector<Detection>(const cv::Mat& windo
 // the image, maps them back to tile pixels, places a border-cut cell's centre one radius from its
 // uncut edge (its larger box side is still the diameter) and merges by class-agnostic NMS.
 std::vector<Detection> DetectInWindows(const cv::Mat& image, const WindowedDetection& how, const WindowDetector& detect);
+
+// The options check both learned detectors make: an overlap of `window_overlap_mm` at the working
+// scale must stay below half the smaller window side; empty when it does, else the message.
+std::string CheckWindowOverlap(double window_overlap_mm, double working_scale_mm_per_px, cv::Size window_px);
 
 // The resample factor for a tile of `scale_mm_per_px` when the model works at
 // `working_scale_mm_per_px`.
