@@ -145,8 +145,7 @@ void AddBatchCommand(CLI::App& app, Command* run) {
   cmd->add_option("--pipeline,-p", args->pipeline, "pipeline YAML every side runs")->required()->check(CLI::ExistingFile);
   cmd->add_option("--out", args->out, "output directory: one folder per side, batch_summary.json (default out/batch_<table>)");
   AddSetOption(cmd, &args->overrides, "override a parameter for every side: node.param=value (repeatable)");
-  cmd->add_option("--plugin-path", args->plugin_path, "also search this directory for plugins (repeatable)")
-      ->allow_extra_args(false);
+  AddPluginPathOption(cmd, &args->plugin_path);
   cmd->add_option("--jobs,-j", args->jobs, "sides run at once on this machine")->check(CLI::Range(1, 256));
   cmd->add_flag("--resume", args->resume, "skip sides that finished, resume the ones left unfinished");
   cmd->add_flag("--slurm", args->slurm, "write a Slurm job array (one task per side) and a summary job instead of running");

@@ -146,7 +146,7 @@ void AddEvalRealCommand(CLI::App* eval, Command* run) {
   cmd->add_flag("!--no-classifier", args->classify, "score the detector only");
   cmd->add_option("--score", args->score, "detections below this score are not counted")->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--out", args->out, "output directory for the table, the CSV and the overlays (default real_eval/)");
-  cmd->add_option("--plugin-path", args->plugin_path, "also search this directory for plugins");
+  AddPluginPathOption(cmd, &args->plugin_path);
   cmd->callback([run, args] { *run = [args] { return EvalReal(*args); }; });
 }
 

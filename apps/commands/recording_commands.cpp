@@ -118,7 +118,7 @@ void AddRecordingCommands(CLI::App& app, Command* run) {
       ->capture_default_str();
   to_bag->add_flag("--strict", args->strict, "stop at the first unusable manifest row instead of skipping it");
   to_bag->add_flag("--quiet,-q", args->quiet, "no progress lines");
-  to_bag->add_option("--plugin-path", args->plugin_path, "also search this directory for plugins (repeatable)");
+  AddPluginPathOption(to_bag, &args->plugin_path);
   to_bag->callback([run, args] { *run = [args] { return ToBag(*args); }; });
 }
 

@@ -262,7 +262,7 @@ void AddRegisterCommand(CLI::App& app, Command* run) {
   AddSetOption(cmd, &args->overrides, "a parameter of the method: name=value (repeatable; see docs/registration.md)");
   cmd->add_option("--detect-set", args->detect_overrides, "cell methods: a CHT detector parameter, name=value (repeatable)");
   cmd->add_option("--model", args->model, "cells-visual: the descriptor net (ONNX with its .yaml sidecar)");
-  cmd->add_option("--plugin-path", args->plugin_path, "also search this directory for plugins");
+  AddPluginPathOption(cmd, &args->plugin_path);
   cmd->callback([run, args] { *run = [args] { return Register(*args); }; });
 }
 
