@@ -310,33 +310,37 @@ cv::Mat DrawRealOverlay(const cv::Mat& grey, const MarkedImage& marks, const std
   return out;
 }
 
+namespace {
+
+// The counts of several images as one (the pooled row); every_cell_marked only if every image is.
+RealImageScore Pooled(const std::vector<RealImageScore>& scores) {
+  RealImageScore all;
+  all.image = "all images (pooled)";
+  for (const auto& s : scores) {
+    for (auto field : {&RealImageScore::marked, &RealImageScore::marked_open, &RealImageScore::marked_capped,
+                       &RealImageScore::detections, &RealImageScore::outside_region, &RealImageScore::matched,
+                       &RealImageScore::matched_open, &RealImageScore::matched_capped, &RealImageScore::false_positives,
+                       &RealImageScore::classified_capped, &RealImageScore::capped_called_capped,
+                       &RealImageScore::classified_open, &RealImageScore::open_called_open})
+      all.*field += s.*field;
+    all.every_cell_marked = all.every_cell_marked && s.every_cell_marked;
+  }
+  return all;
+}
+
+std::string ScoreRow(const RealImageScore& s, const std::string& um_per_px) {
+  return fmt::format("{:<28} {:>6} {:>6} {:>5} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}\n", s.image, um_per_px, s.marked,
+                     s.marked_open, s.marked_capped, s.detections, Pct(s.precision()), Pct(s.recall_all()), Pct(s.recall_open()),
+                     Pct(s.recall_capped()), Pct(s.capped_agreement()), Pct(s.open_agreement()));
+}
+
+}  // namespace
+
 std::string FormatRealScores(const std::vector<RealImageScore>& scores) {
   std::string t = fmt::format("{:<28} {:>6} {:>6} {:>5} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}\n", "image", "um/px", "marked",
                               "open", "capd", "dets", "prec%", "rec%", "open%", "capd%", "c->c%", "o->o%");
-  RealImageScore all;
-  bool every = true;
-  for (const auto& s : scores) {
-    t += fmt::format("{:<28} {:>6.1f} {:>6} {:>5} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}\n", s.image, 1000 * s.scale_mm_per_px,
-                     s.marked, s.marked_open, s.marked_capped, s.detections, Pct(s.precision()), Pct(s.recall_all()),
-                     Pct(s.recall_open()), Pct(s.recall_capped()), Pct(s.capped_agreement()), Pct(s.open_agreement()));
-    every = every && s.every_cell_marked;
-    all.marked += s.marked;
-    all.marked_open += s.marked_open;
-    all.marked_capped += s.marked_capped;
-    all.detections += s.detections;
-    all.matched += s.matched;
-    all.matched_open += s.matched_open;
-    all.matched_capped += s.matched_capped;
-    all.false_positives += s.false_positives;
-    all.classified_capped += s.classified_capped;
-    all.capped_called_capped += s.capped_called_capped;
-    all.classified_open += s.classified_open;
-    all.open_called_open += s.open_called_open;
-  }
-  all.every_cell_marked = every;
-  t += fmt::format("{:<28} {:>6} {:>6} {:>5} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}\n", "all images (pooled)", "", all.marked,
-                   all.marked_open, all.marked_capped, all.detections, Pct(all.precision()), Pct(all.recall_all()),
-                   Pct(all.recall_open()), Pct(all.recall_capped()), Pct(all.capped_agreement()), Pct(all.open_agreement()));
+  for (const auto& s : scores) t += ScoreRow(s, fmt::format("{:.1f}", 1000 * s.scale_mm_per_px));
+  t += ScoreRow(Pooled(scores), "");
   t += "prec: matched / (matched + detections on no mark in the marked region), images with every cell marked;\n"
        "rec: matched / marked (all, open, capped); c->c: capped marks the classifier calls capped_brood or honey;\n"
        "o->o: open marks it calls neither. n/a: not defined for the image's marks.\n";
