@@ -60,7 +60,8 @@ def finetune_classifier(cli, data, work):
     if not os.path.exists(model):
         return
     metrics = json.load(open(os.path.join(out, "cell_classifier_metrics.json")))
-    check(metrics["iterations"] == 4 and metrics["init"] == CLASSIFIER, f"4 iterations from the shipped model ({metrics['iterations']})")
+    check(metrics["iterations"] == 4 and metrics["init"] == CLASSIFIER and metrics["width"] == 16,
+          f"4 iterations from the shipped model, at its width 16 ({metrics['iterations']}, {metrics['width']})")
     changed = max(float(np.abs(a - b).max()) for a, b in zip(onnx_weights(model), onnx_weights(CLASSIFIER)))
     check(changed > 0, f"fine-tuning changed the weights (max |change| {changed:.2e})")
     shipped, tuned = (evaluate_classifier(cli, data, m, os.path.join(work, name)) for m, name in ((CLASSIFIER, "eval_shipped"), (model, "eval_tuned")))

@@ -444,7 +444,7 @@ def main():
         f.write("output: probabilities\n")
     write_confusion_csv(os.path.join(args.out, "cell_classifier_confusion.csv"), va_cm)
     metrics = {
-        "parameters": n_params, "width": args.width, "iterations": it, "batch": args.batch, "lr": args.lr, "seed": args.seed,
+        "parameters": n_params, "width": w, "iterations": it, "batch": args.batch, "lr": args.lr, "seed": args.seed,
         "threads": args.threads, "train_wall_s": round(train_s, 1), "total_wall_s": round(time.time() - t0, 1),
         "train_counts": dict(zip(CLASSES, counts.tolist())),
         "val": {"macro_precision": vp, "macro_recall": vr, "confusion": va_cm.tolist(), "crops": len(va_y)},
