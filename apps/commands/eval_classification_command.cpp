@@ -213,8 +213,12 @@ void Sweep(FilterReport& report, const filter::FilterOptions& options, const std
 }
 
 // The sensor model's noise as a fitted choice: net + filter (Tab. 5 setting) for each candidate
-// sensor_noise on this split; the best mean of macro P and R is reported (run on --split val to
-// choose, docs/filter.md).
+// sensor_noise on this split (run on --split val to choose, docs/filter.md). The choice is the
+// largest noise whose mean of macro P and R is within kNoiseFitTolerance points of the best: a
+// split shows only the classifier errors it happens to hold, and a larger noise keeps the filter
+// from trusting an observation the split never contradicted.
+constexpr double kNoiseFitTolerance = 0.1;
+
 void FitSensorNoise(FilterReport& report, const std::vector<Observation>& rows) {
   double best = -1;
   for (double noise : {0.0, 0.005, 0.01, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3}) {
@@ -224,7 +228,11 @@ void FitSensorNoise(FilterReport& report, const std::vector<Observation>& rows) 
     const auto s = eval::Score(
         FilterSequences(tf, rows, [&](std::size_t i, Belief& b) { tf.Observe(b, rows[i].time_days, rows[i].probabilities); }));
     report.noise_fit.push_back({noise, s.macro_precision, s.macro_recall});
-    if (s.macro_precision + s.macro_recall > best + 1e-9) best = s.macro_precision + s.macro_recall, report.best_fit = report.noise_fit.size() - 1;
+    best = std::max(best, (s.macro_precision + s.macro_recall) / 2);
+  }
+  for (std::size_t i = 0; i < report.noise_fit.size(); ++i) {
+    const NoiseFitPoint& f = report.noise_fit[i];
+    if ((f.macro_precision + f.macro_recall) / 2 >= best - kNoiseFitTolerance) report.best_fit = i;
   }
 }
 
@@ -254,6 +262,7 @@ void PrintTab5(const eval::ClassConfusion& net_cm, const std::vector<FilterRepor
   }
   std::cout << fmt::format("\n{:<14} {:>6} {:>7} {:>7}", "class", "n", "net P", "net R");
   for (const FilterReport& r : reports) std::cout << fmt::format(" {:>10} {:>10}", r.model + " P", r.model + " R");
+  for (const FilterReport& r : reports) std::cout << fmt::format(" {:>15}", "ceiling " + r.model + " R");
   std::cout << "\n";
   for (int k = 0; k < kNumObservationClasses; ++k) {
     std::cout << fmt::format("{:<14} {:>6} {:>7.1f} {:>7.1f}", kObservationClassNames[k], net_cm.row(k).sum(), net_s.precision[k],
@@ -262,6 +271,7 @@ void PrintTab5(const eval::ClassConfusion& net_cm, const std::vector<FilterRepor
       const auto tf = eval::Score(r.filtered);
       std::cout << fmt::format(" {:>10.1f} {:>10.1f}", tf.precision[k], tf.recall[k]);
     }
+    for (const FilterReport& r : reports) std::cout << fmt::format(" {:>15.1f}", eval::Score(r.ceiling).recall[k]);
     std::cout << "\n";
   }
 }
@@ -328,7 +338,7 @@ void WriteNoiseFit(const fs::path& out, const std::vector<FilterReport>& reports
       const NoiseFitPoint& f = r.noise_fit[i];
       csv << fmt::format("{},{},{:.3f},{:.3f}\n", r.model, f.sensor_noise, f.macro_precision, f.macro_recall);
       std::cout << fmt::format("  {:<9} {:<6} {:5.1f} / {:5.1f}{}\n", r.model, f.sensor_noise, f.macro_precision, f.macro_recall,
-                               i == r.best_fit ? "   <- best" : "");
+                               i == r.best_fit ? "   <- chosen (largest within 0.1 of the best mean)" : "");
     }
   }
 }
@@ -356,7 +366,7 @@ void WriteSummary(const fs::path& out, const Args& a, const fs::path& dir, const
     j["filters"][r.model] = {{"net_filter", ScoresJson(r.filtered)},
                              {"truth_filter", ScoresJson(r.ceiling)},
                              {"sensor_noise", r.tab5.sensor_noise},
-                             {"best_sensor_noise_on_split", r.noise_fit[r.best_fit].sensor_noise}};
+                             {"chosen_sensor_noise_on_split", r.noise_fit[r.best_fit].sensor_noise}};
   }
   std::ofstream(out / "summary.json") << j.dump(1) << "\n";
 }
@@ -391,13 +401,15 @@ int EvalClassification(const Args& a) {
   const fs::path out = a.out;
   filter::WriteConfusionMatrixCsv((out / "confusion_matrix.csv").string(), ToFilterMatrix(net_cm));
   filter::WriteConfusionMatrixCsv((out / "confusion_matrix_filtered.csv").string(), ToFilterMatrix(reports.front().filtered));
-  for (const FilterReport& r : reports)
+  for (const FilterReport& r : reports) {
     filter::WriteConfusionMatrixCsv((out / ("confusion_matrix_filtered_" + r.model + ".csv")).string(), ToFilterMatrix(r.filtered));
+    filter::WriteConfusionMatrixCsv((out / ("confusion_matrix_ceiling_" + r.model + ".csv")).string(), ToFilterMatrix(r.ceiling));
+  }
   WriteSweep(out, reports, a.repeats);
   PlotSweep(out, reports);
   WriteNoiseFit(out, reports, a.split);
   WriteSummary(out, a, dir, model, rows.size(), CountSequences(rows), net_cm, reports);
-  std::cout << fmt::format("\nwrote {0}/confusion_matrix.csv, {0}/confusion_matrix_filtered[_<model>].csv, {0}/noise_sweep.csv, "
+  std::cout << fmt::format("\nwrote {0}/confusion_matrix.csv, {0}/confusion_matrix_filtered[_<model>].csv, {0}/confusion_matrix_ceiling_<model>.csv, {0}/noise_sweep.csv, "
                            "{0}/noise_sweep.png, {0}/sensor_noise_fit.csv, {0}/summary.json\n",
                            out.string());
   return kExitOk;
