@@ -12,3 +12,8 @@ if(COMBMAP_BUILD_TESTS)
   target_link_libraries(combmap_test_eval PRIVATE combmap::eval doctest::doctest)
   combmap_discover_tests(combmap_test_eval PREFIX eval)
 endif()
+if(COMBMAP_BUILD_TESTS)
+  # coco_eval_test.cpp checks COCO mode against coco_reference.py run by Debian's python (numpy).
+  target_compile_definitions(combmap_test_eval PRIVATE COMBMAP_PYTHON="/usr/bin/python3"
+                             COMBMAP_EVAL_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests")
+endif()

@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "cli_common.hpp"
+#include "combmap/eval/detection_metrics.hpp"
 #include "detector_stages.hpp"
 
 namespace combmap::cli {
@@ -27,6 +28,7 @@ struct DetectArgs {
   double scale_um_per_px = 0;
   std::vector<std::string> images;
   std::string out = "detections";
+  std::string gt;  // COCO ground truth whose image ids the results take
   std::vector<std::string> plugin_path;
 };
 
@@ -48,6 +50,24 @@ void DrawLegend(cv::Mat& img, int full, int partial) {
   text(2, fmt::format("partially occluded: {}", partial), kPartiallyOccludedColour);
 }
 
+// Image ids: the ground truth's (matched by file name) with --gt, else 1, 2, ... in argument order.
+std::vector<std::int64_t> ImageIds(const DetectArgs& args) {
+  std::vector<std::int64_t> ids;
+  if (args.gt.empty()) {
+    for (std::size_t i = 0; i < args.images.size(); ++i) ids.push_back(static_cast<std::int64_t>(i) + 1);
+    return ids;
+  }
+  const auto gt = eval::ReadCocoGroundTruth(args.gt);
+  for (const auto& file : args.images) {
+    try {
+      ids.push_back(eval::ImageIdOfFile(gt, file));
+    } catch (const std::runtime_error& e) {
+      throw std::invalid_argument(fmt::format("--gt {}: image {}: {}", args.gt, file, e.what()));
+    }
+  }
+  return ids;
+}
+
 int Detect(const DetectArgs& args) {
   auto it = kDetectorStages.find(args.detector);
   if (it == kDetectorStages.end()) throw std::invalid_argument("unknown detector '" + args.detector + "': use cht, yolo or frcnn");
@@ -63,6 +83,7 @@ int Detect(const DetectArgs& args) {
   registry.Get(stage_name).check_params(params, "detector " + args.detector, &d);
   d.ThrowIfAny("invalid detector parameters");
 
+  const std::vector<std::int64_t> image_ids = ImageIds(args);
   fs::create_directories(args.out);
   MetricsRecorder metrics;
   StageContext ctx;
@@ -91,14 +112,14 @@ int Detect(const DetectArgs& args) {
     Outputs out(&contract);
     stage->Process(Inputs(&contract, tile.key(), {{Packet::Make(tile)}}), out);
     const Detections& found = *out.by_port()[0].front().Get<Detections>();
-    images.push_back({{"id", i}, {"file_name", file}, {"width", tile.image.cols}, {"height", tile.image.rows}});
+    images.push_back({{"id", image_ids[i]}, {"file_name", file}, {"width", tile.image.cols}, {"height", tile.image.rows}});
     cv::Mat overlay;
     cv::cvtColor(tile.image, overlay, cv::COLOR_GRAY2BGR);
     int full = 0, partial = 0;
     for (const auto& c : found.cells) {
       const bool is_full = c.detection_class == DetectionClass::kFullyVisible;
       (is_full ? full : partial)++;
-      results.push_back({{"image_id", i}, {"file_name", file}, {"category_id", static_cast<int>(c.detection_class) + 1},
+      results.push_back({{"image_id", image_ids[i]}, {"file_name", file}, {"category_id", static_cast<int>(c.detection_class) + 1},
                          {"bbox", {c.box_px.x, c.box_px.y, c.box_px.width, c.box_px.height}}, {"score", c.score},
                          {"centre_px", {c.centre_px.x(), c.centre_px.y()}}, {"radius_px", c.radius_px}});
       cv::circle(overlay, cv::Point(cvRound(c.centre_px.x()), cvRound(c.centre_px.y())), cvRound(c.radius_px),
@@ -113,7 +134,11 @@ int Detect(const DetectArgs& args) {
   stage->Close();
   const auto results_file = fs::path(args.out) / "results.json";
   std::ofstream(results_file) << results.dump(1) << "\n";
-  std::ofstream(fs::path(args.out) / "images.json") << images.dump(1) << "\n";
+  // COCO's image-info shape (as image_info_test2017.json): the images and the categories the results use.
+  const nlohmann::json image_info = {
+      {"images", images},
+      {"categories", {{{"id", 1}, {"name", "fully_visible"}}, {{"id", 2}, {"name", "partially_occluded"}}}}};
+  std::ofstream(fs::path(args.out) / "images.json") << image_info.dump(1) << "\n";
   std::cout << "COCO-style results: " << results_file.string() << "\n";
   return failures == 0 ? kExitOk : kExitRunFailed;
 }
@@ -130,6 +155,8 @@ void AddDetectCommand(CLI::App& app, Command* run) {
       ->check(CLI::Range(1.0, 1000.0));
   cmd->add_option("images", args->images, "image files")->required();
   cmd->add_option("--out", args->out, "output directory (default detections/)");
+  cmd->add_option("--gt", args->gt, "COCO ground truth: results take its image ids (matched by file name)")
+      ->check(CLI::ExistingFile);
   AddPluginPathOption(cmd, &args->plugin_path);
   cmd->callback([run, args] { *run = [args] { return Detect(*args); }; });
 }

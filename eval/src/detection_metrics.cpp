@@ -1,5 +1,7 @@
 #include "combmap/eval/detection_metrics.hpp"
 
+#include "combmap/eval/coco_eval.hpp"
+
 #include <fmt/format.h>
 
 #include <filesystem>
@@ -71,12 +73,13 @@ double AveragePrecision(const std::vector<GroundTruthBox>& gt, const std::vector
   // Precision envelope: the best precision at any recall at least as high.
   for (std::size_t i = n; i-- > 1;) precision[i - 1] = std::max(precision[i - 1], precision[i]);
   double sum = 0;
-  for (int k = 0; k <= 100; ++k) {
-    const double r = k / 100.0;
-    const auto it = std::lower_bound(recall.begin(), recall.end(), r - 1e-12);
+  // pycocotools' recall points (numpy.linspace(0, 1, 101)), so AP reads as any COCO tool's would.
+  const auto& points = CocoRecallThresholds();
+  for (double r : points) {
+    const auto it = std::lower_bound(recall.begin(), recall.end(), r);
     if (it != recall.end()) sum += precision[static_cast<std::size_t>(it - recall.begin())];
   }
-  return sum / 101.0;
+  return sum / static_cast<double>(points.size());
 }
 
 std::vector<ClassDetectionMetrics> EvaluateDetections(const std::vector<GroundTruthBox>& gt_in,
@@ -104,13 +107,14 @@ std::vector<ClassDetectionMetrics> EvaluateDetections(const std::vector<GroundTr
     m.detections = static_cast<std::int64_t>(d.size());
     if (!g.empty()) {
       double sum = 0;
-      for (int k = 0; k < 10; ++k) {
-        const double ap = AveragePrecision(g, d, 0.5 + 0.05 * k);
+      const auto& thresholds = CocoIouThresholds();
+      for (std::size_t k = 0; k < thresholds.size(); ++k) {
+        const double ap = AveragePrecision(g, d, thresholds[k]);
         sum += ap;
         if (k == 0) m.ap50 = ap;
         if (k == 5) m.ap75 = ap;
       }
-      m.ap = sum / 10;
+      m.ap = sum / static_cast<double>(thresholds.size());
     }
     std::vector<DetectedBox> confident;
     for (const auto& b : d) if (b.score >= options.score_threshold) confident.push_back(b);
@@ -159,6 +163,8 @@ CocoGroundTruth ReadCocoGroundTruth(const std::string& path) {
       if (!gt.image_files.count(b.image_id)) throw std::runtime_error(fmt::format("{}: image_id {} is not in 'images'", where, b.image_id));
       if (!gt.categories.count(b.category_id)) throw std::runtime_error(fmt::format("{}: category_id {} is not in 'categories'", where, b.category_id));
       b.box = ReadBox(anns[i].at("bbox"), where);
+      b.area_px2 = anns[i].value("area", b.box.width * b.box.height);
+      b.is_crowd = anns[i].value("iscrowd", 0) != 0;
       gt.boxes.push_back(b);
     }
   } catch (const nlohmann::json::exception& e) {
@@ -167,37 +173,41 @@ CocoGroundTruth ReadCocoGroundTruth(const std::string& path) {
   return gt;
 }
 
+std::int64_t ImageIdOfFile(const CocoGroundTruth& gt, const std::string& file) {
+  std::vector<std::int64_t> same_name;
+  const auto base = std::filesystem::path(file).filename();
+  for (const auto& [id, f] : gt.image_files) {
+    if (f == file) return id;
+    if (std::filesystem::path(f).filename() == base) same_name.push_back(id);
+  }
+  if (same_name.size() == 1) return same_name.front();
+  throw std::runtime_error("file_name '" + file + "' is " +
+                           (same_name.empty() ? "not in the ground truth" : "ambiguous in the ground truth"));
+}
+
 std::vector<DetectedBox> ReadCocoResults(const std::string& path, const CocoGroundTruth& gt) {
   const auto j = ReadJson(path);
   if (!j.is_array()) throw std::runtime_error(path + ": a COCO results file is a JSON list of detections");
   // Results name their image by file (what `combmap detect` writes: the path it was given) or by
-  // id. A file name is matched exactly, else by its last component when that is unique; it wins
-  // over image_id, which only numbers the images of the run that wrote the results.
-  std::map<std::string, std::int64_t> by_file;
-  std::map<std::string, std::vector<std::int64_t>> by_basename;
-  for (const auto& [id, f] : gt.image_files) {
-    by_file[f] = id;
-    by_basename[std::filesystem::path(f).filename().string()].push_back(id);
-  }
+  // id. A file name wins over image_id, which only matches the ground truth's when `combmap
+  // detect` was given it (--gt).
   std::vector<DetectedBox> out;
   for (std::size_t i = 0; i < j.size(); ++i) {
     const auto where = fmt::format("{}: [{}]", path, i);
     try {
       DetectedBox d;
       if (j[i].contains("file_name")) {
-        const auto f = j[i].at("file_name").get<std::string>();
-        auto it = by_file.find(f);
-        const auto& same_name = by_basename[std::filesystem::path(f).filename().string()];
-        if (it != by_file.end()) {
-          d.image_id = it->second;
-        } else if (same_name.size() == 1) {
-          d.image_id = same_name.front();
-        } else {
-          throw std::runtime_error(where + ": file_name '" + f + "' is " +
-                                   (same_name.empty() ? "not in the ground truth" : "ambiguous in the ground truth"));
+        try {
+          d.image_id = ImageIdOfFile(gt, j[i].at("file_name").get<std::string>());
+        } catch (const std::runtime_error& e) {
+          throw std::runtime_error(where + ": " + e.what());
         }
       } else {
         d.image_id = j[i].at("image_id").get<std::int64_t>();
+        if (!gt.image_files.count(d.image_id)) {
+          throw std::runtime_error(fmt::format("{}: image_id {} is not in the ground truth's images (give `combmap detect` "
+                                               "--gt, or name the image by file_name)", where, d.image_id));
+        }
       }
       d.category_id = j[i].at("category_id").get<int>();
       d.box = ReadBox(j[i].at("bbox"), where);

@@ -18,6 +18,8 @@ struct GroundTruthBox {
   std::int64_t image_id = 0;
   int category_id = 0;
   cv::Rect2d box;
+  double area_px2 = -1;   // the annotation's `area` (COCO mode's area ranges); -1: box width x height
+  bool is_crowd = false;  // `iscrowd`: COCO mode ignores detections on it; the thesis's metrics do not
 };
 
 struct DetectedBox {
@@ -62,6 +64,9 @@ struct CocoGroundTruth {
   std::vector<GroundTruthBox> boxes;
 };
 CocoGroundTruth ReadCocoGroundTruth(const std::string& path);
+// The ground truth's id of an image file: its file_name exactly, else the one image whose
+// file_name has the same last component. Throws naming the file when none or several match.
+std::int64_t ImageIdOfFile(const CocoGroundTruth& gt, const std::string& file);
 std::vector<DetectedBox> ReadCocoResults(const std::string& path, const CocoGroundTruth& gt);
 
 // The thesis's Tab. 3/4 layout: one row per class, AP / AP50 / P / R in percent.
