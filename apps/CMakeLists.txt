@@ -13,6 +13,7 @@ add_executable(combmap
   commands/eval_classification_command.cpp
   commands/eval_real_command.cpp
   commands/map_commands.cpp
+  commands/map_sqlite.cpp
   commands/register_command.cpp
   commands/batch_command.cpp
   batch/side_table.cpp
@@ -26,6 +27,7 @@ target_link_libraries(combmap PRIVATE combmap::framework combmap::filter combmap
 target_link_libraries(combmap PRIVATE combmap::registration)  # eval registration, register
 target_link_libraries(combmap PRIVATE combmap_classify_objects)  # eval classification
 target_link_libraries(combmap PRIVATE combmap::viewer)  # render
+target_link_libraries(combmap PRIVATE SQLite::SQLite3 yaml-cpp)  # map export --format sqlite (docs/map-data.md)
 target_compile_definitions(combmap PRIVATE COMBMAP_VERSION="${PROJECT_VERSION}")
 combmap_depends_on_plugins(combmap)
 

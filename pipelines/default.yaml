@@ -9,6 +9,7 @@
 # (map_metrics.txt). `combmap compare pipelines/default.yaml --variants base,cht,spatial`
 # swaps the detector or the registration criterion on the same scans.
 version: 1
+season_epoch: 2026-05-01T00:00:00Z   # time_days 0 (combmap map export prints times as ISO-8601 UTC from it)
 description: simulated comb patch, 5 days, full method -> semantic map, counts, pictures
 max_in_flight: 8
 nodes:

@@ -5,6 +5,7 @@
 # About 1,260 tiles; on a 2-core machine it takes a while — progress is shown, and
 # `combmap run pipelines/week.yaml --resume` continues it after an interruption.
 version: 1
+season_epoch: 2026-05-01T00:00:00Z   # time_days 0 (combmap map export prints times as ISO-8601 UTC from it)
 description: a simulated week of one full comb side, full method, scored against the truth
 max_in_flight: 8
 nodes:

@@ -8,7 +8,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git ccache
   # C++ libraries
   libopencv-dev libeigen3-dev libyaml-cpp-dev libboost-dev libboost-filesystem-dev
-  libtbb-dev libfmt-dev doctest-dev libcli11-dev nlohmann-json3-dev libnanoflann-dev
+  libtbb-dev libfmt-dev doctest-dev libcli11-dev nlohmann-json3-dev libnanoflann-dev libsqlite3-dev
   zlib1g-dev
   # ROS 1 (file-level bags, live publishing, RViz) — found without catkin by cmake/CombmapRos.cmake
   librosbag-storage-dev libsensor-msgs-dev libgeometry-msgs-dev libvisualization-msgs-dev

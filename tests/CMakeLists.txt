@@ -12,7 +12,9 @@ add_executable(combmap_test_framework
   framework/map_io_test.cpp
   framework/resume_test.cpp
   framework/shipped_pipelines_test.cpp
-  framework/batch_test.cpp)
+  framework/batch_test.cpp
+  framework/coco_cli_test.cpp
+  framework/map_export_test.cpp)
 target_link_libraries(combmap_test_framework PRIVATE combmap::testkit fmt::fmt opencv_imgcodecs opencv_imgproc)
 target_compile_definitions(combmap_test_framework PRIVATE
   COMBMAP_FIXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"

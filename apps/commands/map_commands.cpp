@@ -3,15 +3,20 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include <yaml-cpp/yaml.h>
+
 #include "cli_common.hpp"
 #include "combmap/eval/map_metrics.hpp"
 #include "combmap/map_io.hpp"
+#include "combmap/season_time.hpp"
+#include "commands/map_sqlite.hpp"
 
 namespace combmap::cli {
 
@@ -54,29 +59,56 @@ std::string MapSummary(const fs::path& file, const CombMap& m) {
   return s + "\n";
 }
 
-void ExportCsv(std::ostream& out, const CombMap& m) {
-  out << "id,x_mm,y_mm,r_mm,class,confidence,entropy,last_observed_class,first_observed_days,last_seen_days,"
-         "last_seen_scan,observations,views,confirmed\n";
-  for (const Cell& c : m.cells)
-    out << fmt::format("{},{:.4f},{:.4f},{:.4f},{},{:.4f},{:.4f},{},{:.4f},{:.4f},{},{},{},{}\n", c.id, c.position_mm.x(),
-                       c.position_mm.y(), c.radius_mm, ToString(c.summary.predicted_class), c.summary.confidence,
-                       c.summary.entropy_nats, ToString(c.last_observed_class), c.first_observed_days, c.last_observed_days,
-                       c.last_seen_scan, c.observations, c.views, int(c.confirmed));
+// The season's epoch a map's times count from: --epoch, else the `season_epoch` of the run's
+// effective_pipeline.yaml beside the map's history directory, else the Unix epoch.
+double SeasonEpochOf(const fs::path& map_path, const std::string& epoch_arg) {
+  if (!epoch_arg.empty()) return ParseIsoUtc(epoch_arg);
+  const fs::path dir = fs::is_directory(map_path) ? map_path : map_path.parent_path();
+  const fs::path effective = fs::absolute(dir).parent_path() / "effective_pipeline.yaml";
+  if (!fs::exists(effective)) return 0;
+  try {
+    const YAML::Node root = YAML::LoadFile(effective.string());
+    return root["season_epoch"] ? ParseIsoUtc(root["season_epoch"].as<std::string>()) : 0;
+  } catch (const std::exception& e) {
+    throw std::runtime_error(fmt::format("{}: season_epoch: {}", effective.string(), e.what()));
+  }
 }
 
-void ExportJson(std::ostream& out, const CombMap& m) {
+void ExportCsv(std::ostream& out, const CombMap& m, double epoch_unix_s) {
+  out << "id,x_mm,y_mm,cov_xx_mm2,cov_xy_mm2,cov_yy_mm2,r_mm,class,confidence,entropy";
+  for (const auto name : kObservationClassNames) out << ",p_" << name;
+  out << ",last_observed_class,first_observed_days,first_observed_utc,last_seen_days,last_seen_utc,"
+         "last_seen_scan,observations,views,confirmed\n";
+  for (const Cell& c : m.cells) {
+    const auto& cov = c.position_covariance_mm2;
+    out << fmt::format("{},{:.4f},{:.4f},{:.6g},{:.6g},{:.6g},{:.4f},{},{:.4f},{:.4f}", c.id, c.position_mm.x(),
+                       c.position_mm.y(), cov(0, 0), cov(0, 1), cov(1, 1), c.radius_mm, ToString(c.summary.predicted_class),
+                       c.summary.confidence, c.summary.entropy_nats);
+    for (const float p : c.class_probabilities) out << fmt::format(",{:.6g}", p);
+    out << fmt::format(",{},{:.4f},{},{:.4f},{},{},{},{},{}\n", ToString(c.last_observed_class), c.first_observed_days,
+                       SeasonTimeUtc(c.first_observed_days, epoch_unix_s), c.last_observed_days,
+                       SeasonTimeUtc(c.last_observed_days, epoch_unix_s), c.last_seen_scan, c.observations, c.views,
+                       int(c.confirmed));
+  }
+}
+
+void ExportJson(std::ostream& out, const CombMap& m, double epoch_unix_s) {
   nlohmann::json j;
   j["side"] = m.side;
   j["time_days"] = m.time_days;
+  j["time_utc"] = SeasonTimeUtc(m.time_days, epoch_unix_s);
+  j["season_epoch_utc"] = FormatIsoUtc(epoch_unix_s);
   j["scans"] = m.scans;
   j["last_scan_id"] = m.last_scan_id;
   j["cells"] = nlohmann::json::array();
   for (const Cell& c : m.cells) {
     nlohmann::json probabilities;
     for (int k = 0; k < kNumObservationClasses; ++k) probabilities[std::string(kObservationClassNames[k])] = c.class_probabilities[k];
+    const auto& cov = c.position_covariance_mm2;
     j["cells"].push_back({{"id", c.id},
                           {"x_mm", c.position_mm.x()},
                           {"y_mm", c.position_mm.y()},
+                          {"covariance_mm2", {{cov(0, 0), cov(0, 1)}, {cov(1, 0), cov(1, 1)}}},
                           {"r_mm", c.radius_mm},
                           {"class", ToString(c.summary.predicted_class)},
                           {"confidence", c.summary.confidence},
@@ -84,7 +116,9 @@ void ExportJson(std::ostream& out, const CombMap& m) {
                           {"class_probabilities", probabilities},
                           {"last_observed_class", ToString(c.last_observed_class)},
                           {"first_observed_days", c.first_observed_days},
+                          {"first_observed_utc", SeasonTimeUtc(c.first_observed_days, epoch_unix_s)},
                           {"last_seen_days", c.last_observed_days},
+                          {"last_seen_utc", SeasonTimeUtc(c.last_observed_days, epoch_unix_s)},
                           {"last_seen_scan", c.last_seen_scan},
                           {"observations", c.observations},
                           {"views", c.views},
@@ -92,6 +126,24 @@ void ExportJson(std::ostream& out, const CombMap& m) {
   }
   j["edges"] = m.edges;
   out << j.dump(1) << "\n";
+}
+
+// The snapshots of a history directory up to `current` (by scans merged), oldest first; a
+// single map file is its own history.
+std::vector<MapSnapshotFile> HistoryUpTo(const fs::path& path, const MapSnapshotFile& current) {
+  if (!fs::is_directory(path)) return {current};
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(path)) {
+    const std::string name = e.path().filename().string();
+    if (name.starts_with("scan_") && e.path().extension() == ".cmap") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  std::vector<MapSnapshotFile> history;
+  for (const auto& f : files) {
+    CombMap m = ReadMapFile(f);
+    if (m.scans <= current.map.scans) history.push_back({f, std::move(m)});
+  }
+  return history;
 }
 
 }  // namespace
@@ -114,21 +166,35 @@ void AddMapCommands(CLI::App& app, Command* run) {
   auto export_args = std::make_shared<MapArgs>();
   auto format = std::make_shared<std::string>("csv");
   auto out_file = std::make_shared<std::string>();
-  auto* exp = map->add_subcommand("export", "write a map's cells as CSV or JSON");
+  auto epoch = std::make_shared<std::string>();
+  auto* exp = map->add_subcommand("export", "write a map's cells as CSV, JSON or SQLite (docs/map-data.md)");
   export_args->AddTo(exp);
-  exp->add_option("--format", *format, "csv or json")->check(CLI::IsMember({"csv", "json"}));
-  exp->add_option("--out", *out_file, "output file (default: standard output)");
-  exp->callback([run, export_args, format, out_file] {
-    *run = [export_args, format, out_file] {
+  exp->add_option("--format", *format, "csv, json or sqlite (cells, observations per scan, beliefs, edges, scans)")
+      ->check(CLI::IsMember({"csv", "json", "sqlite"}));
+  exp->add_option("--out", *out_file, "output file (default: standard output; sqlite needs one)");
+  exp->add_option("--epoch", *epoch,
+                  "the season's epoch, ISO-8601 (default: season_epoch of the run's effective_pipeline.yaml, else 1970-01-01)");
+  exp->callback([run, export_args, format, out_file, epoch] {
+    if (*format == "sqlite" && out_file->empty()) throw CLI::ValidationError("--out", "--format sqlite needs --out FILE");
+    *run = [export_args, format, out_file, epoch] {
       const auto [file, m] = export_args->Load();
+      const double epoch_unix_s = SeasonEpochOf(export_args->path, *epoch);
+      if (*format == "sqlite") {
+        const MapSnapshotFile current{file, m};
+        const auto history = HistoryUpTo(export_args->path, current);
+        WriteMapSqlite(*out_file, history, current, epoch_unix_s);
+        std::cerr << fmt::format("{} cells and {} scans of {} written to {}\n", m.cells.size(), history.size(),
+                                 export_args->path, *out_file);
+        return kExitOk;
+      }
       std::ofstream f;
       if (!out_file->empty()) {
         f.open(*out_file);
         if (!f) throw std::runtime_error(fmt::format("cannot write '{}'", *out_file));
       }
       std::ostream& out = out_file->empty() ? std::cout : f;
-      if (*format == "csv") ExportCsv(out, m);
-      else ExportJson(out, m);
+      if (*format == "csv") ExportCsv(out, m, epoch_unix_s);
+      else ExportJson(out, m, epoch_unix_s);
       if (!out_file->empty()) std::cerr << fmt::format("{} cells of {} written to {}\n", m.cells.size(), file.string(), *out_file);
       return kExitOk;
     };

@@ -1,5 +1,7 @@
 #include "combmap/pipeline.hpp"
 
+#include "combmap/season_time.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -155,6 +157,16 @@ struct Parser {
     }
   }
 
+  void ReadSeasonEpoch(const YAML::Node& e, PipelineSpec* spec) {
+    try {
+      if (!e.IsScalar()) throw std::invalid_argument("must be an ISO-8601 time, e.g. 2026-05-01T00:00:00Z");
+      spec->season_epoch_unix_s = ParseIsoUtc(e.Scalar());
+      spec->season_epoch = FormatIsoUtc(spec->season_epoch_unix_s);
+    } catch (const std::invalid_argument& x) {
+      d->Error(At(e), std::string("season_epoch: ") + x.what());
+    }
+  }
+
   PipelineSpec Parse(const YAML::Node& root, const fs::path& path) {
     PipelineSpec spec;
     spec.file = path;
@@ -162,7 +174,8 @@ struct Parser {
       d->Error(At(root), "a pipeline is a YAML map with 'version' and 'nodes'");
       return spec;
     }
-    CheckKeys(root, {"version", "description", "plugin_path", "max_in_flight", "nodes", "variants"}, "pipeline");
+    CheckKeys(root, {"version", "description", "plugin_path", "max_in_flight", "season_epoch", "nodes", "variants"},
+              "pipeline");
     if (!root["version"]) {
       d->Error(At(root), "pipeline: no 'version'", fmt::format("add 'version: {}'", kPipelineVersion));
     } else if (ReadInt(root["version"], "version", 1, 1000, &spec.version) && spec.version != kPipelineVersion) {
@@ -179,6 +192,7 @@ struct Parser {
       }
     }
     if (const auto m = root["max_in_flight"]) ReadInt(m, "max_in_flight", 1, 100000, &spec.max_in_flight);
+    if (const auto e = root["season_epoch"]) ReadSeasonEpoch(e, &spec);
     std::set<std::string> ids;
     if (!root["nodes"]) {
       d->Error(At(root), "pipeline: no 'nodes'");
@@ -515,6 +529,7 @@ YAML::Node EffectivePipeline(const PipelineSpec& spec, const PluginRegistry& reg
   root["description"] = description;
   for (const auto& p : spec.plugin_path) root["plugin_path"].push_back(p.string());
   root["max_in_flight"] = spec.max_in_flight;
+  root["season_epoch"] = spec.season_epoch;
   for (const auto& n : spec.nodes) {
     YAML::Node node;
     node["id"] = n.id;

@@ -64,6 +64,10 @@ struct PipelineSpec {
   int version = 1;
   std::vector<std::filesystem::path> plugin_path;  // resolved against the file's directory
   int max_in_flight = 8;
+  // The season's epoch (`season_epoch:`, ISO-8601 UTC): every time_days counts from it, and
+  // outputs print times as epoch + time_days (season_time.hpp). Default: the Unix epoch.
+  std::string season_epoch = "1970-01-01T00:00:00Z";
+  double season_epoch_unix_s = 0;
   std::vector<NodeSpec> nodes;
   std::vector<VariantSpec> variants;
 
