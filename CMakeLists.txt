@@ -24,10 +24,16 @@ if(COMBMAP_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# One level under the prefix (not Debian's multiarch lib/<triplet>): plugins and models are found
+# relative to the framework library (framework/include/combmap/install_paths.hpp).
+set(CMAKE_INSTALL_LIBDIR lib CACHE PATH "libraries, one level under the prefix")
+include(GNUInstallDirs)
+
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
-# Where every plugin .so lands; the framework searches it first.
-set(COMBMAP_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/plugins)
+# Where every plugin .so lands; the framework searches it first. The same place relative to the
+# libraries as installed (framework/include/combmap/install_paths.hpp).
+set(COMBMAP_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/lib/combmap/plugins)
 # Test-only plugins (some deliberately broken), one directory each, never on the default path.
 set(COMBMAP_TEST_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/test-plugins)
 
@@ -40,6 +46,7 @@ find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(SQLite3 REQUIRED)  # the map's open export (libsqlite3-dev)
 if(COMBMAP_BUILD_TESTS)
   find_package(doctest REQUIRED)
   enable_testing()
@@ -101,3 +108,4 @@ endif()
 if(COMBMAP_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+include(CombmapInstall)

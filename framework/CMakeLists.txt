@@ -2,6 +2,7 @@ add_library(combmap_framework SHARED
   src/byte_io.cpp
   src/csv.cpp
   src/diagnostics.cpp
+  src/install_paths.cpp
   src/map_io.cpp
   src/metrics.cpp
   src/model_path.cpp
@@ -10,15 +11,19 @@ add_library(combmap_framework SHARED
   src/pipeline.cpp
   src/registry.cpp
   src/runtime.cpp
+  src/season_time.cpp
   src/stage.cpp
   src/vocabulary.cpp)
 add_library(combmap::framework ALIAS combmap_framework)
-target_include_directories(combmap_framework PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(combmap_framework PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(combmap_framework
   PUBLIC Eigen3::Eigen opencv_core yaml-cpp fmt::fmt Boost::headers Boost::filesystem ${CMAKE_DL_LIBS}
   PRIVATE TBB::tbb nlohmann_json::nlohmann_json ZLIB::ZLIB)
-target_compile_definitions(combmap_framework PRIVATE COMBMAP_BUILD_PLUGIN_DIR="${COMBMAP_PLUGIN_OUTPUT_DIR}"
-  COMBMAP_SOURCE_MODEL_DIR="${CMAKE_SOURCE_DIR}/models")
+# Plugins and models are found relative to this library (install_paths.hpp): the build tree has
+# the installed layout, its models a link to the source's.
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/combmap)
+file(CREATE_LINK ${CMAKE_SOURCE_DIR}/models ${CMAKE_BINARY_DIR}/share/combmap/models SYMBOLIC)
 
 if(COMBMAP_HAVE_ROS)
   add_subdirectory(ros)

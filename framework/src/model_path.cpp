@@ -1,5 +1,7 @@
 #include "combmap/model_path.hpp"
 
+#include "combmap/install_paths.hpp"
+
 #include <fmt/format.h>
 
 #include <cstdlib>
@@ -31,7 +33,7 @@ std::filesystem::path ResolveModelPath(const std::filesystem::path& base_dir, co
       start = end + 1;
     }
   }
-  if (found(COMBMAP_SOURCE_MODEL_DIR)) return tried.back();
+  if (found(InstalledModelDir())) return tried.back();
   std::string list;
   for (const auto& t : tried) list += "\n  " + t.string();
   throw std::runtime_error(fmt::format("model '{}' not found; looked in:{}", model.string(), list));

@@ -1,5 +1,6 @@
 #include "combmap/registry.hpp"
 
+#include "combmap/install_paths.hpp"
 #include "combmap/plugin_info.hpp"
 
 #include <fmt/format.h>
@@ -23,7 +24,7 @@ struct PluginRegistry::Library {
 };
 
 std::vector<fs::path> PluginRegistry::DefaultSearchPath() {
-  std::vector<fs::path> path{fs::path(COMBMAP_BUILD_PLUGIN_DIR)};
+  std::vector<fs::path> path{InstalledPluginDir()};
   if (const char* env = std::getenv("COMBMAP_PLUGIN_PATH")) {
     std::string_view rest(env);
     while (!rest.empty()) {
