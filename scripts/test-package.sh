@@ -26,7 +26,9 @@ combmap=$prefix/bin/combmap
 export COMBMAP_PLUGIN_PATH=
 unset COMBMAP_MODEL_PATH
 "$combmap" version | tee "$work/version.txt"
-grep -q "plugin dir: $prefix/lib/combmap/plugins" "$work/version.txt" || { echo "the installed CLI does not look in its own prefix"; exit 1; }
+plugin_dir=$(sed -n 's/^plugin dir: //p' "$work/version.txt" | head -1)
+[ "$(realpath -m "$plugin_dir")" = "$(realpath -m "$prefix/lib/combmap/plugins")" ] ||
+  { echo "the installed CLI does not look in its own prefix for plugins"; exit 1; }
 readelf -d "$combmap" | grep -q 'R\(UN\)\?PATH.*\$ORIGIN' || { echo "bin/combmap has no \$ORIGIN-relative RUNPATH"; exit 1; }
 if readelf -d "$combmap" "$prefix"/lib/*.so "$prefix"/lib/combmap/plugins/*.so | grep 'R\(UN\)\?PATH' | grep -F "$build"; then
   echo "an installed file has the build tree in its RUNPATH"; exit 1

@@ -78,8 +78,13 @@ TEST_CASE("map export --format sqlite: Python's sqlite3 reads cells, beliefs, ed
   CHECK(j["edges"][0][0] == m.edges.front().first);
   CHECK(j["belief_states"].size() == m.cells.size() * m.state_names.size());
 
-  // One row per scan merged: the history's snapshots; each scan's observations are the cells it detected.
-  REQUIRE(j["scans"].size() == static_cast<std::size_t>(m.scans));
+  // One row per snapshot of the history; each scan's observations are the cells it detected.
+  std::size_t snapshots = 0;
+  for (const auto& e : fs::directory_iterator(run / "map")) {
+    snapshots += e.path().filename().string().starts_with("scan_") && e.path().extension() == ".cmap";
+  }
+  REQUIRE(snapshots >= 2);
+  REQUIRE(j["scans"].size() == snapshots);
   for (const auto& scan : j["scans"]) {
     const fs::path snapshot = run / "map" / scan["snapshot"].get<std::string>();
     const combmap::CombMap s = combmap::ReadMapFile(snapshot);
