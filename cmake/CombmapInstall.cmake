@@ -3,6 +3,7 @@
 #
 #   bin/combmap                              the CLI
 #   lib/libcombmap_*.so                      the framework (plugin SDK) and the libraries the CLI and plugins use
+#                                            (a new shared library goes on the list below; the package test runs the CLI)
 #   lib/combmap/plugins/combmap_plugin_*.so  every plugin but the example (docs/writing-a-plugin.md builds that one)
 #   include/combmap/                         the framework's headers
 #   lib/cmake/combmap/                       combmapConfig.cmake, the exported combmap::framework, CombmapPlugin.cmake
@@ -21,14 +22,14 @@ set_target_properties(combmap PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTA
 set_target_properties(combmap_framework PROPERTIES EXPORT_NAME framework INSTALL_RPATH "$ORIGIN")
 install(TARGETS combmap_framework EXPORT combmapTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/framework/include/combmap DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-foreach(lib combmap_eval combmap_sim combmap_registration combmap_filter combmap_viewer)
+foreach(lib combmap_eval combmap_sim combmap_registration combmap_filter combmap_viewer combmap_review)
   if(TARGET ${lib})
     set_target_properties(${lib} PROPERTIES INSTALL_RPATH "$ORIGIN")
     install(TARGETS ${lib} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
   endif()
 endforeach()
 
-get_property(combmap_all_plugins GLOBAL PROPERTY COMBMAP_PLUGINS)
+get_property(combmap_all_plugins GLOBAL PROPERTY COMBMAP_DEFAULT_DIR_PLUGINS)
 foreach(plugin IN LISTS combmap_all_plugins)
   if(NOT plugin STREQUAL "combmap_plugin_example")
     set_target_properties(${plugin} PROPERTIES INSTALL_RPATH "$ORIGIN/../..")
@@ -69,5 +70,5 @@ include(CPack)
 
 if(COMBMAP_BUILD_TESTS)
   # The package built, installed (unpacked under a temporary prefix) and used: scripts/test-package.sh.
-  add_test(NAME package COMMAND ${PROJECT_SOURCE_DIR}/scripts/test-package.sh ${PROJECT_BINARY_DIR})
+  combmap_add_script_test(package COMMAND ${PROJECT_SOURCE_DIR}/scripts/test-package.sh ${PROJECT_BINARY_DIR} LABELS slow)
 endif()

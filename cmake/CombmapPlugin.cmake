@@ -18,13 +18,18 @@ function(combmap_add_plugin name)
   # Benchmarks and tools that link the objects include the plugin's headers by name.
   target_include_directories(${objs} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   # Only the descriptor leaves the .so; a test that links the same objects sees no clash.
-  set_target_properties(${objs} PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  set_target_properties(${objs} PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+                        POSITION_INDEPENDENT_CODE ON)  # also where the consumer of the package did not ask for it
 
   set(plugin combmap_plugin_${name})
   add_library(${plugin} MODULE $<TARGET_OBJECTS:${objs}>)
   target_link_libraries(${plugin} PRIVATE ${objs})
   set_target_properties(${plugin} PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${P_OUTPUT_DIR})
   set_property(GLOBAL APPEND PROPERTY COMBMAP_PLUGINS ${plugin})
+  if(P_DEFAULT_DIR)
+    # Installed with the package (cmake/CombmapInstall.cmake); test-only plugins have their own dirs.
+    set_property(GLOBAL APPEND PROPERTY COMBMAP_DEFAULT_DIR_PLUGINS ${plugin})
+  endif()
 
   if(P_TESTS AND COMBMAP_BUILD_TESTS)
     set(test combmap_test_plugin_${name})

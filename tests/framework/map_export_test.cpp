@@ -41,6 +41,9 @@ const fs::path& MapRun() {
 
 }  // namespace
 
+// Both exports read the one map run MapRun() makes per process: ctest runs them as one test.
+TEST_SUITE_BEGIN("one process: map export");
+
 TEST_CASE("map export --format sqlite: Python's sqlite3 reads cells, beliefs, edges, scans and observations as in the map") {
   const fs::path run = MapRun();
   const fs::path db = run / "map.sqlite", dump = run / "map_sqlite.json";
@@ -139,6 +142,8 @@ TEST_CASE("map export --format csv carries class probabilities, position covaria
   CHECK(no_out.exit_code == 2);
   CHECK(no_out.output.find("--out") != std::string::npos);
 }
+
+TEST_SUITE_END();
 
 TEST_CASE("ISO-8601 UTC: parsed with offsets and fractions, printed to the millisecond") {
   CHECK(combmap::ParseIsoUtc("1970-01-02") == 86400);
