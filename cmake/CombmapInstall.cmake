@@ -8,6 +8,7 @@
 #   include/combmap/                         the framework's headers
 #   lib/cmake/combmap/                       combmapConfig.cmake, the exported combmap::framework, CombmapPlugin.cmake
 #   share/combmap/{models,pipelines,config}  models with their cards, the shipped pipelines, RViz config
+#   share/combmap/{package.xml,launch,scripts}  the ROS package (roslaunch combmap live.launch)
 #
 # Everything is found relative to libcombmap_framework.so (install_paths.hpp), so the tree works
 # under any prefix: no build or source path is compiled in.
@@ -42,6 +43,10 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/models/ DESTINATION ${CMAKE_INSTALL_DATA
         FILES_MATCHING PATTERN "*.onnx" PATTERN "*.yaml" PATTERN "*.md" PATTERN "*.csv" PATTERN "*.json")
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/pipelines/ DESTINATION ${CMAKE_INSTALL_DATADIR}/combmap/pipelines)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/combmap/config)
+# share/combmap is the ROS package "combmap" (docs/ros-live.md): roslaunch combmap live.launch.
+install(FILES ${PROJECT_SOURCE_DIR}/package.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/combmap)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/launch/ DESTINATION ${CMAKE_INSTALL_DATADIR}/combmap/launch)
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/combmap_node DESTINATION ${CMAKE_INSTALL_DATADIR}/combmap/scripts)
 
 install(EXPORT combmapTargets NAMESPACE combmap:: DESTINATION ${combmap_cmake_dir})
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/combmapConfig.cmake.in

@@ -6,6 +6,7 @@
 #include "live_source.hpp"
 #include "rosbag_recorder.hpp"
 #include "rosbag_source.hpp"
+#include "ros_live_source.hpp"
 #include "sim_source.hpp"
 
 COMBMAP_PLUGIN("gantry", "1.0",
@@ -14,4 +15,5 @@ COMBMAP_PLUGIN("gantry", "1.0",
                COMBMAP_STAGE(combmap::gantry::FolderSource),
                COMBMAP_STAGE(combmap::gantry::FolderRecorder),
                COMBMAP_STAGE(combmap::gantry::RosbagSource),
+               COMBMAP_STAGE(combmap::gantry::RosLiveSource),
                COMBMAP_STAGE(combmap::gantry::RosbagRecorder));

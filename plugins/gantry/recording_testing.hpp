@@ -1,5 +1,5 @@
 #pragma once
-// Test support shared by folder_test.cpp and rosbag_test.cpp: a small simulated recording, and
+// Test support shared by folder_test.cpp, rosbag_test.cpp and ros_live_test.cpp: a small simulated recording, and
 // comparisons of tile streams field by field and pixel by pixel.
 
 #include <doctest/doctest.h>
@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "combmap/runtime.hpp"
 #include "combmap/testing/conformance.hpp"
 
 namespace combmap::gantry::testing {
@@ -55,8 +56,8 @@ inline Stream Drain(const std::string& stage, const std::string& params,
 // Records the simulator's scans with gantry.record_folder into out_dir/folder; returns what the
 // simulator emitted.
 inline Stream RecordSimulatedScans(const std::filesystem::path& out_dir, const std::string& folder = "rec",
-                                   const std::string& format = "png") {
-  combmap::testing::StageRunner sim("gantry.sim", kSimParams);
+                                   const std::string& format = "png", const std::string& sim_params = kSimParams) {
+  combmap::testing::StageRunner sim("gantry.sim", sim_params);
   combmap::testing::StageRunner rec("gantry.record_folder", "{folder: " + folder + ", image_format: " + format + "}", {},
                                     out_dir);
   const auto items = sim.Drain();
@@ -72,6 +73,28 @@ inline Stream RecordSimulatedScans(const std::filesystem::path& out_dir, const s
   rec.EndOfStream();
   rec.Close();
   return Collect(items);
+}
+
+// The same two stages `combmap recording to-bag` runs: gantry.folder into gantry.record_rosbag.
+inline void ConvertFolderToBag(const std::filesystem::path& manifest, const std::filesystem::path& bag, const std::string& recorder_params) {
+  const std::string yaml = "version: 1\nnodes:\n"
+                           "  - id: recording\n    stage: gantry.folder\n    params: {manifest: '" +
+                           manifest.string() +
+                           "', strict: true}\n"
+                           "  - id: bag\n    stage: gantry.record_rosbag\n    inputs: {tile: recording/tile}\n"
+                           "    params: {bag: '" +
+                           bag.string() + "', " + recorder_params + "}\n";
+  combmap::Diagnostics d;
+  const auto spec = combmap::ParsePipelineText(yaml, "<to-bag>", &d);
+  combmap::PluginRegistry registry;
+  combmap::ValidatePipeline(spec, registry, &d);
+  REQUIRE_MESSAGE(d.empty(), d.ToString());
+  combmap::RunOptions options;
+  options.output_dir = bag.parent_path();
+  options.quiet = true;
+  options.write_files = false;
+  const auto summary = combmap::RunPipeline(spec, registry, options);
+  REQUIRE_MESSAGE(summary.status == "ok", (summary.error ? summary.error->ToString() : summary.status));
 }
 
 inline bool SamePixels(const cv::Mat& a, const cv::Mat& b) {

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include "scan_pairing.hpp"
+
 #include <algorithm>
 #include <iostream>
 #include <map>
@@ -9,25 +11,6 @@
 #include <stdexcept>
 
 namespace combmap::gantry {
-
-namespace {
-
-// Ranks of values along one axis, values closer than `tolerance` to their sorted neighbour
-// sharing a rank: the grid column (x) or row (y) of each tile of a scan.
-std::vector<int> AxisRanks(const std::vector<double>& values, double tolerance) {
-  std::vector<std::size_t> order(values.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return values[a] < values[b]; });
-  std::vector<int> ranks(values.size(), 0);
-  int rank = 0;
-  for (std::size_t k = 0; k < order.size(); ++k) {
-    if (k > 0 && values[order[k]] - values[order[k - 1]] > tolerance) ++rank;
-    ranks[order[k]] = rank;
-  }
-  return ranks;
-}
-
-}  // namespace
 
 bool RosbagSource::Options::IsValid(std::string* error) const {
   if (bag.empty()) {
@@ -128,15 +111,8 @@ void RosbagSource::Plan() {
       continue;
     }
     last_scan = p.scan;
-    // The position nearest in time, within the tolerance.
-    const auto it = std::lower_bound(positions.begin(), positions.end(), p.stamp_s,
-                                     [](const bag::Position& q, double t) { return q.stamp_s < t; });
-    const bag::Position* best = nullptr;
-    if (it != positions.end()) best = &*it;
-    if (it != positions.begin() && (!best || p.stamp_s - std::prev(it)->stamp_s <= best->stamp_s - p.stamp_s)) {
-      best = &*std::prev(it);
-    }
-    if (!best || std::abs(best->stamp_s - p.stamp_s) > options_.position_tolerance_s) {
+    const bag::Position* best = NearestInTime(positions, p.stamp_s, options_.position_tolerance_s);
+    if (!best) {
       p.skipped = "skipped_no_position";
       continue;
     }
@@ -149,17 +125,13 @@ void RosbagSource::Plan() {
     for (auto& p : plan_) {
       if (p.scan == s && p.skipped.empty()) tiles.push_back(&p);
     }
-    std::vector<double> xs, ys;
-    for (const auto* p : tiles) {
-      xs.push_back(p->position_mm.x());
-      ys.push_back(p->position_mm.y());
-    }
-    const auto cols = AxisRanks(xs, options_.grid_tolerance_mm);
-    const auto rows = AxisRanks(ys, options_.grid_tolerance_mm);
+    std::vector<Eigen::Vector2d> positions_mm;
+    for (const auto* p : tiles) positions_mm.push_back(p->position_mm);
+    const auto places = GridOfScan(positions_mm, options_.grid_tolerance_mm);
     for (std::size_t k = 0; k < tiles.size(); ++k) {
-      tiles[k]->tile_index = static_cast<int>(k);
-      tiles[k]->grid_col = cols[k];
-      tiles[k]->grid_row = rows[k];
+      tiles[k]->tile_index = places[k].tile_index;
+      tiles[k]->grid_col = places[k].grid_col;
+      tiles[k]->grid_row = places[k].grid_row;
     }
     expected_ += static_cast<std::int64_t>(tiles.size());
   }

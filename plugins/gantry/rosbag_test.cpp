@@ -8,7 +8,6 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "combmap/runtime.hpp"
 #include "combmap/testing/skip.hpp"
 #include "recording_testing.hpp"
 #include "ros/bag_io.hpp"
@@ -21,28 +20,6 @@ using combmap::testing::TempDir;
 using namespace combmap::gantry::testing;
 
 namespace {
-
-// The same two stages `combmap recording to-bag` runs: gantry.folder into gantry.record_rosbag.
-void ConvertFolderToBag(const fs::path& manifest, const fs::path& bag, const std::string& recorder_params) {
-  const std::string yaml = "version: 1\nnodes:\n"
-                           "  - id: recording\n    stage: gantry.folder\n    params: {manifest: '" +
-                           manifest.string() +
-                           "', strict: true}\n"
-                           "  - id: bag\n    stage: gantry.record_rosbag\n    inputs: {tile: recording/tile}\n"
-                           "    params: {bag: '" +
-                           bag.string() + "', " + recorder_params + "}\n";
-  combmap::Diagnostics d;
-  const auto spec = combmap::ParsePipelineText(yaml, "<to-bag>", &d);
-  combmap::PluginRegistry registry;
-  combmap::ValidatePipeline(spec, registry, &d);
-  REQUIRE_MESSAGE(d.empty(), d.ToString());
-  combmap::RunOptions options;
-  options.output_dir = bag.parent_path();
-  options.quiet = true;
-  options.write_files = false;
-  const auto summary = combmap::RunPipeline(spec, registry, options);
-  REQUIRE_MESSAGE(summary.status == "ok", (summary.error ? summary.error->ToString() : summary.status));
-}
 
 cv::Mat TestImage(int i) {
   cv::Mat m(24, 32, CV_8UC1);

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "ros/bag_io.hpp"
+#include "ros/topic_io.hpp"
 
 namespace combmap::gantry::bag {
 
@@ -43,5 +44,18 @@ void BagWriter::WriteCameraInfo(const std::string&, double, const Calibration&, 
 void BagWriter::Close() {}
 
 }  // namespace combmap::gantry::bag
+
+namespace combmap::gantry::topics {
+
+struct TopicSubscriber::Impl {};
+TopicSubscriber::TopicSubscriber(const std::string&, const TopicNames&, int) { bag::Unavailable(); }
+TopicSubscriber::~TopicSubscriber() = default;
+Received TopicSubscriber::Take(double) { return {}; }
+const std::string& TopicSubscriber::master_uri() const {
+  static const std::string none;
+  return none;
+}
+
+}  // namespace combmap::gantry::topics
 
 #endif  // COMBMAP_GANTRY_HAVE_ROS

@@ -26,12 +26,10 @@
 
 #include "class_colours.hpp"
 #include "combmap/testing/conformance.hpp"
+#include "combmap/testing/processes.hpp"
 #include "combmap/testing/skip.hpp"
 #include "ros/marker_io.hpp"
-#include "ros_test_util.hpp"
 #include "test_maps.hpp"
-
-extern char** environ;
 
 namespace fs = std::filesystem;
 using combmap::CombMap;
@@ -44,99 +42,16 @@ using namespace std::chrono_literals;
 
 namespace {
 
-using combmap::viewer::testing::UnusedPort;
+using combmap::testing::Child;
+using combmap::testing::OnPath;
+using combmap::testing::RosMaster;
 
-bool OnPath(const std::string& program) {
-  if (program.find('/') != std::string::npos) return access(program.c_str(), X_OK) == 0;
-  std::stringstream path(std::getenv("PATH") ? std::getenv("PATH") : "");
-  for (std::string dir; std::getline(path, dir, ':');) {
-    if (!dir.empty() && access((fs::path(dir) / program).c_str(), X_OK) == 0) return true;
-  }
-  return false;
-}
-
-// A child process, stopped by its pid (SIGTERM, then SIGKILL) when it goes out of scope.
-class Child {
- public:
-  Child(std::vector<std::string> argv, const std::map<std::string, std::string>& env, const fs::path& log) : name_(argv[0]) {
-    std::map<std::string, std::string> all;
-    for (char** e = environ; *e; ++e) {
-      const std::string kv = *e;
-      const auto eq = kv.find('=');
-      if (eq != std::string::npos) all[kv.substr(0, eq)] = kv.substr(eq + 1);
-    }
-    for (const auto& [k, v] : env) all[k] = v;
-    std::vector<std::string> env_text;
-    for (const auto& [k, v] : all) env_text.push_back(k + "=" + v);
-    std::vector<char*> envp, args;
-    for (auto& s : env_text) envp.push_back(s.data());
-    envp.push_back(nullptr);
-    for (auto& s : argv) args.push_back(s.data());
-    args.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&actions, 1, 2);
-    const int rc = posix_spawnp(&pid_, args[0], &actions, nullptr, args.data(), envp.data());
-    posix_spawn_file_actions_destroy(&actions);
-    if (rc != 0) throw std::runtime_error("cannot start " + name_ + ": " + std::strerror(rc));
-  }
-  ~Child() { Stop(); }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-
-  bool Running() {
-    if (pid_ <= 0) return false;
-    int status = 0;
-    if (waitpid(pid_, &status, WNOHANG) == pid_) pid_ = -1;
-    return pid_ > 0;
-  }
-  void Stop() {
-    if (!Running()) return;
-    kill(pid_, SIGTERM);
-    for (int i = 0; i < 100; ++i) {
-      std::this_thread::sleep_for(50ms);
-      if (!Running()) return;
-    }
-    kill(pid_, SIGKILL);
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-  }
-
- private:
-  std::string name_;
-  pid_t pid_ = -1;
-};
-
-// One roscore for this process (roscpp cannot switch masters), logging into a temporary ROS_HOME.
-struct Master {
-  TempDir home;
-  std::string uri;
-  std::unique_ptr<Child> roscore;
-  std::map<std::string, std::string> env;
-  std::string why_not;
-
-  Master() {
-    if (!combmap::viewer::ros1::Available()) {
-      why_not = "combmap was built without ROS 1";
-      return;
-    }
-    if (!OnPath("roscore")) {
-      why_not = "roscore is not installed (python3-roslaunch)";
-      return;
-    }
-    const int port = UnusedPort();
-    uri = "http://127.0.0.1:" + std::to_string(port);
-    env = {{"ROS_MASTER_URI", uri}, {"ROS_HOME", home.path().string()}, {"ROS_IP", "127.0.0.1"}};
-    roscore = std::make_unique<Child>(std::vector<std::string>{"roscore", "-p", std::to_string(port)}, env,
-                                      home.path() / "roscore.log");
-    std::string why;
-    for (int i = 0; i < 300 && !ros1::MasterReachable(uri, 0.2, &why); ++i) std::this_thread::sleep_for(50ms);
-    if (!ros1::MasterReachable(uri, 1, &why)) why_not = "roscore did not come up at " + uri + ": " + why;
+// One roscore for this process, where combmap has ROS.
+struct Master : RosMaster {
+  Master() : RosMaster(ros1::MasterReachable) {
+    if (!ros1::Available()) why_not = "combmap was built without ROS 1";
   }
 };
-
 Master& TheMaster() {
   static Master m;
   return m;

@@ -13,10 +13,10 @@
 
 #include "class_colours.hpp"
 #include "combmap/testing/conformance.hpp"
+#include "combmap/testing/processes.hpp"
 #include "combmap/testing/skip.hpp"
 #include "ros/marker_io.hpp"
 #include "rviz_markers.hpp"
-#include "ros_test_util.hpp"
 #include "test_maps.hpp"
 
 namespace fs = std::filesystem;
@@ -29,7 +29,7 @@ using namespace combmap::viewer;
 
 namespace {
 
-using combmap::viewer::testing::UnusedPort;
+using combmap::testing::UnusedPort;
 
 // Redirects std::cerr for a scope.
 struct CaptureStderr {

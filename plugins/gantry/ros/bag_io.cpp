@@ -11,11 +11,10 @@
 #include <std_msgs/Header.h>
 
 #include <algorithm>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "bag_writing.hpp"
+#include "image_conversion.hpp"
 
 namespace combmap::gantry::bag {
 
@@ -42,38 +41,6 @@ std_msgs::Header HeaderOf(double stamp_s, const std::string& frame_id, std::uint
   h.stamp = ToRosTime(stamp_s);
   h.frame_id = frame_id;
   return h;
-}
-
-// sensor_msgs/Image to 8-bit grayscale; copies, as the message's buffer goes with the message.
-cv::Mat DecodeRaw(const sensor_msgs::Image& img, std::string* error) {
-  const std::string& enc = img.encoding;
-  const int channels = enc == "mono8" || enc == "8UC1" ? 1 : enc == "rgb8" || enc == "bgr8" ? 3
-                       : enc == "rgba8" || enc == "bgra8" ? 4 : 0;
-  if (channels == 0) {
-    *error = "unsupported image encoding '" + enc + "' (mono8, 8UC1, rgb8, bgr8, rgba8, bgra8 are read)";
-    return {};
-  }
-  if (img.step < img.width * static_cast<std::uint32_t>(channels) ||
-      img.data.size() < static_cast<std::size_t>(img.step) * img.height) {
-    *error = "image data is shorter than height x step";
-    return {};
-  }
-  const cv::Mat view(static_cast<int>(img.height), static_cast<int>(img.width), CV_8UC(channels),
-                     const_cast<std::uint8_t*>(img.data.data()), img.step);
-  cv::Mat mono;
-  if (channels == 1) mono = view.clone();
-  else if (enc == "rgb8") cv::cvtColor(view, mono, cv::COLOR_RGB2GRAY);
-  else if (enc == "bgr8") cv::cvtColor(view, mono, cv::COLOR_BGR2GRAY);
-  else if (enc == "rgba8") cv::cvtColor(view, mono, cv::COLOR_RGBA2GRAY);
-  else cv::cvtColor(view, mono, cv::COLOR_BGRA2GRAY);
-  return mono;
-}
-
-cv::Mat DecodeCompressed(const sensor_msgs::CompressedImage& img, std::string* error) {
-  cv::Mat mono;
-  if (!img.data.empty()) mono = cv::imdecode(img.data, cv::IMREAD_GRAYSCALE);
-  if (mono.empty()) *error = "compressed image (format '" + img.format + "') cannot be decoded";
-  return mono;
 }
 
 }  // namespace
@@ -198,10 +165,10 @@ bool BagReader::NextImage(cv::Mat* mono, double* stamp_s, std::string* error) {
   *mono = cv::Mat();
   if (auto img = m.instantiate<sensor_msgs::CompressedImage>()) {
     *stamp_s = StampOf(img->header.stamp, m);
-    *mono = DecodeCompressed(*img, error);
+    *mono = ros1::MonoFromRos(*img, error);
   } else if (auto raw = m.instantiate<sensor_msgs::Image>()) {
     *stamp_s = StampOf(raw->header.stamp, m);
-    *mono = DecodeRaw(*raw, error);
+    *mono = ros1::MonoFromRos(*raw, error);
   } else {
     *stamp_s = m.getTime().toSec();
     *error = "message of type " + m.getDataType() + " is not an image";
@@ -230,15 +197,7 @@ BagWriter::~BagWriter() {
 
 void BagWriter::WriteImage(const std::string& topic, double stamp_s, const cv::Mat& mono, const std::string& frame_id) {
   if (mono.type() != CV_8UC1) throw std::runtime_error("WriteImage: the image must be CV_8UC1 (mono8)");
-  sensor_msgs::Image img;
-  img.header = HeaderOf(stamp_s, frame_id);
-  img.height = static_cast<std::uint32_t>(mono.rows);
-  img.width = static_cast<std::uint32_t>(mono.cols);
-  img.encoding = "mono8";
-  img.is_bigendian = 0;
-  img.step = static_cast<std::uint32_t>(mono.cols);
-  img.data.resize(static_cast<std::size_t>(mono.rows) * mono.cols);
-  for (int r = 0; r < mono.rows; ++r) std::copy_n(mono.ptr<std::uint8_t>(r), mono.cols, img.data.data() + r * img.step);
+  const sensor_msgs::Image img = ros1::RosFromMono(mono, HeaderOf(stamp_s, frame_id));
   impl_->bag.write(topic, RecordTime(img.header.stamp), img);
 }
 

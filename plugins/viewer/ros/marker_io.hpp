@@ -46,10 +46,10 @@ struct MarkerBagContents {
 };
 MarkerBagContents ReadMarkerBag(const std::string& file, const std::string& topic);
 
-// The master's URI: `uri` if not empty, else $ROS_MASTER_URI, else http://localhost:11311.
+// framework/ros/ros_node.hpp's, here also where combmap is built without ROS (ros_unavailable.cpp):
+// the master's URI (`uri`, else $ROS_MASTER_URI, else http://localhost:11311), and whether a
+// master answers there within `timeout_s`, `why` saying what failed.
 std::string MasterUri(const std::string& uri);
-// Whether a ROS master answers at `uri` within `timeout_s` (an XML-RPC getPid); `why` says what
-// failed. Touches no roscpp state, so it can be asked before deciding to start a node.
 bool MasterReachable(const std::string& uri, double timeout_s, std::string* why);
 
 // A roscpp node publishing the markers (latched) and the hive frame's static transform. roscpp
