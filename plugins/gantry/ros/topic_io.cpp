@@ -11,6 +11,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
+#include <vector>
 
 #include "ros_node.hpp"
 #include "image_conversion.hpp"
@@ -30,7 +31,7 @@ double StampOf(const ros::Time& header_stamp) {
 // however slowly the pipeline pulls them: roscpp's queue never fills and drops nothing.
 struct TopicSubscriber::Impl {
   std::string master_uri;
-  ros::CallbackQueue queue;
+  std::unique_ptr<ros::CallbackQueue> queue = std::make_unique<ros::CallbackQueue>();
   std::unique_ptr<ros::NodeHandle> node;
   ros::Subscriber image, position, scan_start;
   std::unique_ptr<ros::AsyncSpinner> spinner;
@@ -69,7 +70,7 @@ TopicSubscriber::TopicSubscriber(const std::string& master_uri, const TopicNames
   impl_->master_uri = combmap::ros1::MasterUri(master_uri);
   combmap::ros1::EnsureNode(impl_->master_uri, "combmap_gantry");
   impl_->node = std::make_unique<ros::NodeHandle>();
-  impl_->node->setCallbackQueue(&impl_->queue);
+  impl_->node->setCallbackQueue(impl_->queue.get());
   Impl* impl = impl_.get();
   const auto hints = ros::TransportHints().tcpNoDelay();
   if (names.compressed) {
@@ -89,15 +90,23 @@ TopicSubscriber::TopicSubscriber(const std::string& master_uri, const TopicNames
         names.scan_start, queue_size, [impl](const std_msgs::Header::ConstPtr& m) { impl->OnScanStart(m); },
         ros::VoidConstPtr(), hints);
   }
-  impl_->spinner = std::make_unique<ros::AsyncSpinner>(1, &impl_->queue);
+  impl_->spinner = std::make_unique<ros::AsyncSpinner>(1, impl_->queue.get());
   impl_->spinner->start();
 }
 
 TopicSubscriber::~TopicSubscriber() {
-  impl_->spinner->stop();
   impl_->image.shutdown();
   impl_->position.shutdown();
   impl_->scan_start.shutdown();
+  impl_->spinner->stop();
+  impl_->queue->disable();
+  impl_->queue->clear();
+  // roscpp's network threads can still hold the queue for a message in flight (a publisher keeps
+  // sending after we unsubscribe): it stays, disabled and empty, for the life of the process.
+  static std::mutex retired_mutex;
+  static std::vector<std::unique_ptr<ros::CallbackQueue>> retired;
+  std::lock_guard lock(retired_mutex);
+  retired.push_back(std::move(impl_->queue));
 }
 
 Received TopicSubscriber::Take(double timeout_s) {
