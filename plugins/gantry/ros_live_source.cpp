@@ -132,7 +132,8 @@ void RosLiveSource::DropImagesBeforeFirstScanStart(bool flushing) {
 std::optional<RosLiveSource::CompletedScan> RosLiveSource::TakeCompletedScan(bool flushing) {
   const bool by_scan_start = !options_.scan_start_topic.empty();
   if (by_scan_start) DropImagesBeforeFirstScanStart(flushing);
-  if (images_.empty()) return std::nullopt;
+  // Images can come before the first scan start (topics arrive independently): they wait for it.
+  if (images_.empty() || (by_scan_start && scan_starts_.empty())) return std::nullopt;
   CompletedScan scan;
   std::size_t end = images_.size();
   bool complete = flushing;
