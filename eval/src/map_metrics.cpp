@@ -25,6 +25,7 @@ double Quantile(std::vector<double> v, double q) {
 MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& truth, const MapMetricsOptions& options) {
   MapMetrics m;
   m.time_days = map.time_days;
+  m.recent_days = options.recent_days;
   std::vector<const Cell*> cells;
   for (const Cell& c : map.cells) {
     if (c.confirmed) cells.push_back(&c);
@@ -122,8 +123,10 @@ std::string FormatMapMetrics(const MapMetrics& m) {
   s += fmt::format("  spurious cells              {:>6.1f} %  ({})\n", 100 * m.spurious_share(), m.spurious_cells);
   s += fmt::format("  position error median / p95 {:>6.3f} / {:.3f} mm (map offset {:.2f}, {:.2f} mm)\n",
                    m.median_error_mm, m.p95_error_mm, m.map_offset_mm.x(), m.map_offset_mm.y());
-  s += fmt::format("  class accuracy, seen <= 2 d {:>6.1f} %  ({} cells)\n", 100 * m.recent_accuracy(), m.recent_cells);
-  s += fmt::format("  class accuracy, predicted   {:>6.1f} %  ({} cells)\n", 100 * m.predicted_accuracy(), m.predicted_cells);
+  const std::string days = fmt::format("{:g} d", m.recent_days);
+  s += fmt::format("  class accuracy, seen <= {:<5}{:>5.1f} %  ({} cells)\n", days, 100 * m.recent_accuracy(), m.recent_cells);
+  s += fmt::format("  class accuracy, unseen > {:<4}{:>5.1f} %  ({} cells, predicted by the filter)\n", days,
+                   100 * m.predicted_accuracy(), m.predicted_cells);
   s += "  counts (map expectation vs true, latest scan's view):\n";
   for (int k = 0; k < kNumObservationClasses; ++k)
     s += fmt::format("    {:<13} {:>8.1f} {:>8}\n", kObservationClassNames[k], m.expected_count[k], m.true_count[k]);

@@ -44,6 +44,7 @@ struct MapMetrics {
   Eigen::Vector2d map_offset_mm{0, 0};  // map frame minus hive frame (the first scan's odometry error)
   double median_error_mm = 0;
   double p95_error_mm = 0;
+  double recent_days = 2;  // the options' recent_days these counts were split by (for the text)
   std::int64_t recent_cells = 0, recent_correct = 0;        // observed within recent_days
   std::int64_t predicted_cells = 0, predicted_correct = 0;  // not observed for longer
   std::array<double, kNumObservationClasses> expected_count{};  // sum of the mapped cells' class probabilities
