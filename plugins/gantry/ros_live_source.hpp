@@ -22,25 +22,18 @@
 
 #include "combmap/stage.hpp"
 #include "recording_camera.hpp"
+#include "ros_scan_options.hpp"
 #include "ros/topic_io.hpp"
 
 namespace combmap::gantry {
 
 class RosLiveSource final : public Source {
  public:
-  struct Options {
+  struct Options : RosScanOptions {
     std::string master_uri;
     std::string image_topic = "/hive_2/xy_0/camera/image_mono/compressed";
     std::string image_type = "auto";
     std::string position_topic = "/hive_2/xy_0/xy_position";
-    std::string position_units = "m";
-    double position_tolerance_s = 0.5;
-    std::string scan_start_topic;
-    double scan_gap_s = 600;
-    int first_scan_id = 0;
-    int side = 0;
-    double scale_mm_per_px = 0.033;
-    double grid_tolerance_mm = 5;
     int scans = 0;
     double idle_timeout_s = 0;
     int queue_size = 1000;
@@ -54,17 +47,7 @@ class RosLiveSource final : public Source {
             .Doc("raw: sensor_msgs/Image, compressed: sensor_msgs/CompressedImage, auto: compressed when the "
                  "topic ends in /compressed (image_transport's naming)"));
       v("position_topic", position_topic, Param().Doc("geometry_msgs/PoseStamped, the camera centre in the hive frame"));
-      v("position_units", position_units, Param().OneOf({"m", "mm"}).Doc("unit of the pose messages"));
-      v("position_tolerance_s", position_tolerance_s,
-        Param().Unit("s").Min(0).Max(3600).Doc("largest time between an image and its pose"));
-      v("scan_start_topic", scan_start_topic,
-        Param().Doc("each std_msgs/Header here starts a scan (its seq is the scan id); empty: split by scan_gap_s"));
-      v("scan_gap_s", scan_gap_s, Param().Unit("s").Above(0).Max(1e7).Doc("a pause between images longer than this starts a scan"));
-      v("first_scan_id", first_scan_id, Param().Min(0).Max(1e9).Doc("id of the first scan when scans are numbered"));
-      v("side", side, Param().Min(0).Max(1).Doc("comb side the camera shows"));
-      v("scale_mm_per_px", scale_mm_per_px, Param().Unit("mm/px").Min(0.001).Max(1).Doc("pixel size on the comb"));
-      v("grid_tolerance_mm", grid_tolerance_mm,
-        Param().Unit("mm").Above(0).Max(1000).Doc("positions closer than this share a grid row or column"));
+      RosScanOptions::VisitParams(v);
       v("scans", scans, Param().Min(0).Max(1000000).Doc("scans to emit, then the stream ends; 0 = until stopped or idle"));
       v("idle_timeout_s", idle_timeout_s,
         Param().Unit("s").Min(0).Max(1e7).Doc("the stream ends after this long without a message; 0 = never"));

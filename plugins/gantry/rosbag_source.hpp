@@ -17,24 +17,17 @@
 
 #include "combmap/stage.hpp"
 #include "recording_camera.hpp"
+#include "ros_scan_options.hpp"
 #include "ros/bag_io.hpp"
 
 namespace combmap::gantry {
 
 class RosbagSource final : public Source {
  public:
-  struct Options {
+  struct Options : RosScanOptions {
     std::string bag;
     std::string image_topic = "/hive_2/xy_0/camera/image_mono/compressed";
     std::string position_topic = "/hive_2/xy_0/xy_position";
-    std::string position_units = "m";
-    double position_tolerance_s = 0.5;
-    std::string scan_start_topic;
-    double scan_gap_s = 600;
-    int first_scan_id = 0;
-    int side = 0;
-    double scale_mm_per_px = 0.033;
-    double grid_tolerance_mm = 5;
     std::string camera_info_topic;
     bool strict = false;
     UndistortOptions camera;
@@ -42,17 +35,7 @@ class RosbagSource final : public Source {
       v("bag", bag, Param().Doc("the ROS 1 bag; relative to the pipeline file's directory"));
       v("image_topic", image_topic, Param().Doc("sensor_msgs/Image (mono8) or sensor_msgs/CompressedImage"));
       v("position_topic", position_topic, Param().Doc("geometry_msgs/PoseStamped or PointStamped, hive frame"));
-      v("position_units", position_units, Param().OneOf({"m", "mm"}).Doc("unit of the position messages"));
-      v("position_tolerance_s", position_tolerance_s,
-        Param().Unit("s").Min(0).Max(3600).Doc("largest time between an image and its position"));
-      v("scan_start_topic", scan_start_topic,
-        Param().Doc("each message here starts a scan (a std_msgs/Header's seq is the scan id); empty: split by scan_gap_s"));
-      v("scan_gap_s", scan_gap_s, Param().Unit("s").Above(0).Max(1e7).Doc("a pause between images longer than this starts a scan"));
-      v("first_scan_id", first_scan_id, Param().Min(0).Max(1e9).Doc("id of the first scan when scans are numbered"));
-      v("side", side, Param().Min(0).Max(1).Doc("comb side the bag shows"));
-      v("scale_mm_per_px", scale_mm_per_px, Param().Unit("mm/px").Min(0.001).Max(1).Doc("pixel size on the comb"));
-      v("grid_tolerance_mm", grid_tolerance_mm,
-        Param().Unit("mm").Above(0).Max(1000).Doc("positions closer than this share a grid row or column"));
+      RosScanOptions::VisitParams(v);
       v("camera_info_topic", camera_info_topic,
         Param().Doc("with undistort: take K and D from this sensor_msgs/CameraInfo topic instead of the YAML"));
       v("strict", strict, Param().Doc("stop the run at an image that cannot be decoded instead of skipping it"));
