@@ -9,7 +9,7 @@ packages=(
   # C++ libraries
   libopencv-dev libeigen3-dev libyaml-cpp-dev libboost-dev libboost-filesystem-dev
   libtbb-dev libfmt-dev doctest-dev libcli11-dev nlohmann-json3-dev libnanoflann-dev libsqlite3-dev
-  zlib1g-dev
+  zlib1g-dev libjpeg62-turbo-dev
   # ROS 1 (file-level bags, live publishing, RViz) — found without catkin by cmake/CombmapRos.cmake
   librosbag-storage-dev libsensor-msgs-dev libgeometry-msgs-dev libvisualization-msgs-dev
   libstd-msgs-dev libcv-bridge-dev libroscpp-dev libtf2-msgs-dev

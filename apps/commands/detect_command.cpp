@@ -15,6 +15,8 @@
 #include "cli_common.hpp"
 #include "combmap/eval/detection_metrics.hpp"
 #include "detector_stages.hpp"
+#include "combmap/tile_bounds.hpp"
+#include "combmap/image_file.hpp"
 
 namespace combmap::cli {
 
@@ -103,14 +105,22 @@ int Detect(const DetectArgs& args) {
     Tile tile;
     tile.tile_index = static_cast<int>(i);
     tile.scale_mm_per_px = args.scale_um_per_px / 1000.0;
-    tile.image = cv::imread(file, cv::IMREAD_GRAYSCALE);
-    if (tile.image.empty()) {
-      std::cerr << "error: " << file << ": cannot read the image (missing, or not an image); skipped\n";
+    // One bad image is reported and skipped; the others are still detected.
+    Outputs out(&contract);
+    try {
+      tile.image = ReadGrayImage(file);
+      if (const auto problem = TileGeometryProblem(tile.image.cols, tile.image.rows, tile.scale_mm_per_px); !problem.empty())
+        throw std::invalid_argument(problem);
+      stage->Process(Inputs(&contract, tile.key(), {{Packet::Make(tile)}}), out);
+    } catch (const ImageFileError& e) {
+      std::cerr << "error: " << file << ": " << e.reason() << "; skipped\n";
+      ++failures;
+      continue;
+    } catch (const std::exception& e) {
+      std::cerr << "error: " << file << ": " << e.what() << "; skipped\n";
       ++failures;
       continue;
     }
-    Outputs out(&contract);
-    stage->Process(Inputs(&contract, tile.key(), {{Packet::Make(tile)}}), out);
     const Detections& found = *out.by_port()[0].front().Get<Detections>();
     images.push_back({{"id", image_ids[i]}, {"file_name", file}, {"width", tile.image.cols}, {"height", tile.image.rows}});
     cv::Mat overlay;

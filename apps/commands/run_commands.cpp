@@ -25,12 +25,18 @@ fs::path DefaultOutputDir(const std::string& pipeline_file) {
 }
 
 int ExitCodeOf(const RunSummary& s) {
+  if (s.status == "already_finished") return kExitOk;
   if (s.status == "failed") return kExitRunFailed;
   if (s.status == "interrupted") return kExitInterrupted;
   return kExitOk;
 }
 
 void PrintOutcome(const RunSummary& s) {
+  if (s.status == "already_finished") {
+    std::cout << fmt::format("the run in {} already finished with this pipeline: nothing to resume, nothing changed\n",
+                             s.output_dir.string());
+    return;
+  }
   if (s.error) {
     std::cerr << "error: " << s.error->ToString() << "\n";
     std::cerr << "everything written before the error is in " << s.output_dir.string() << "\n";
@@ -51,8 +57,10 @@ void PrintOutcome(const RunSummary& s) {
 
 // A run that ended before its first tile (an invalid pipeline, a stage that cannot be set up, a
 // refused resume) still leaves its summary, when the output directory can take it.
-void WriteFailedRunSummary(const fs::path& dir, const std::string& reason) {
+void WriteFailedRunSummary(const fs::path& dir, const std::string& reason, bool resume) {
   std::error_code ec;
+  // A refused resume leaves the run it was to continue as it was.
+  if (resume && fs::exists(dir / "effective_pipeline.yaml", ec)) return;
   fs::create_directories(dir, ec);
   if (ec) return;
   RunSummary s;
@@ -69,6 +77,7 @@ struct RunArgs {
   std::string out;
   bool quiet = false;
   bool resume = false;
+  bool force = false;
 };
 
 struct CompareArgs {
@@ -202,13 +211,16 @@ void AddRunCommands(CLI::App& app, Command* run) {
   run_cmd->add_option("--out", run_args->out, "output directory (default out/<pipeline name>)");
   run_cmd->add_flag("--quiet,-q", run_args->quiet, "no progress lines");
   run_cmd->add_flag("--resume", run_args->resume,
-                    "continue an interrupted run in --out after the last scan its map saved");
+                    "continue an interrupted run in --out after the last scan its map saved (docs/runtime.md, Resume)");
+  run_cmd->add_flag("--force", run_args->force,
+                    "with --resume: go on even when the pipeline differs from the run's in a key that changes results");
   run_cmd->callback([run, run_args] {
     *run = [run_args] {
       RunOptions options;
       options.output_dir = run_args->out.empty() ? DefaultOutputDir(run_args->pipeline.file) : fs::path(run_args->out);
       options.quiet = run_args->quiet;
       options.resume = run_args->resume;
+      options.force = run_args->force;
       try {
         auto loaded = LoadPipeline(run_args->pipeline);
         StopRunOnInterrupt();
@@ -216,7 +228,7 @@ void AddRunCommands(CLI::App& app, Command* run) {
         PrintOutcome(summary);
         return ExitCodeOf(summary);
       } catch (const std::exception& e) {
-        WriteFailedRunSummary(options.output_dir, e.what());
+        WriteFailedRunSummary(options.output_dir, e.what(), options.resume);
         throw;
       }
     };

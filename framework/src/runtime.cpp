@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "combmap/registry.hpp"
+#include "combmap/resume.hpp"
 
 namespace combmap {
 
@@ -74,10 +75,30 @@ struct RunState {
   std::atomic<bool> failed{false};
   std::mutex error_mutex;
   std::optional<RunError> error;
+  int max_failed_tiles = 0;
+  std::int64_t tiles_failed = 0;
+  std::vector<RunError> failed_tiles;  // the first kListedFailures
+  static constexpr std::size_t kListedFailures = 100;
+
   void Fail(RunError e) {
     std::lock_guard lock(error_mutex);
     if (!error) error = std::move(e);
     failed = true;
+  }
+  // A stage threw on one tile: skipped and counted while within max_failed_tiles (returns true),
+  // else the run fails naming the limit.
+  bool TileFailed(RunError e) {
+    std::lock_guard lock(error_mutex);
+    ++tiles_failed;
+    if (tiles_failed > max_failed_tiles) {
+      if (max_failed_tiles > 0) e.reason += fmt::format(" ({} tiles failed; the pipeline allows max_failed_tiles = {})", tiles_failed, max_failed_tiles);
+      if (!error) error = std::move(e);
+      failed = true;
+      return false;
+    }
+    std::cerr << fmt::format("warning: {}; tile skipped ({} of at most {})\n", e.ToString(), tiles_failed, max_failed_tiles);
+    if (failed_tiles.size() < kListedFailures) failed_tiles.push_back(std::move(e));
+    return true;
   }
 };
 
@@ -189,46 +210,57 @@ class StageNode {
     return false;
   }
 
+  // One key, or a scan's end, or the end of the stream, through the stage.
+  void Call(Work& w, Outputs& out, bool* called, bool* skipped) {
+    if (w.kind == Kind::kMessage) {
+      if (!RequiredInputsPresent(w)) {
+        *skipped = true;
+        return;
+      }
+      *called = true;
+      stage_->Process(Inputs(&contract_, w.key, std::move(w.by_port)), out);
+      return;
+    }
+    if (AnyPackets(w) && RequiredInputsPresent(w)) stage_->Process(Inputs(&contract_, w.key, std::move(w.by_port)), out);
+    *called = true;
+    if (w.kind == Kind::kEndOfScan) stage_->EndOfScan(*w.boundary, out);
+    else stage_->EndOfStream(out);
+  }
+
+  // A throw on one tile skips the tile (within max_failed_tiles): the stages after this one see
+  // nothing for its key. Any other throw ends the run. Returns whether the tile was skipped.
+  bool OnFailure(const Work& w, const std::string& reason, Outputs* out) {
+    RunError e{id_, contract_.info.name, w.key.ToString(), reason};
+    if (w.kind == Kind::kMessage && run_->TileFailed(e)) {
+      out->Clear();
+      return true;
+    }
+    run_->Fail(std::move(e));
+    return false;
+  }
+
   void Execute(Work w) {
     Outputs out(&contract_);
-    MessageKey out_key = w.key;
     if (!run_->failed) {
       const auto start = Clock::now();
-      bool called = false, skipped = false;
+      bool called = false, skipped = false, failed_tile = false;
       try {
-        if (w.kind == Kind::kMessage) {
-          if (RequiredInputsPresent(w)) {
-            called = true;
-            stage_->Process(Inputs(&contract_, w.key, std::move(w.by_port)), out);
-          } else {
-            skipped = true;
-          }
-        } else {
-          out_key = w.key;
-          if (AnyPackets(w) && RequiredInputsPresent(w)) {
-            stage_->Process(Inputs(&contract_, w.key, std::move(w.by_port)), out);
-          }
-          called = true;
-          if (w.kind == Kind::kEndOfScan) stage_->EndOfScan(*w.boundary, out);
-          else stage_->EndOfStream(out);
-        }
+        Call(w, out, &called, &skipped);
       } catch (const std::exception& e) {
-        run_->Fail({id_, contract_.info.name, w.key.ToString(), e.what()});
+        failed_tile = OnFailure(w, e.what(), &out);
       } catch (...) {
-        run_->Fail({id_, contract_.info.name, w.key.ToString(), "unknown exception"});
+        failed_tile = OnFailure(w, "unknown exception", &out);
       }
       const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
       std::lock_guard lock(stats_mutex_);
       stats_.calls += called;
       stats_.skipped += skipped;
+      stats_.failed += failed_tile;
       stats_.packets_out += static_cast<std::int64_t>(out.count());
       stats_.busy_seconds += seconds;
       stats_.max_call_seconds = std::max(stats_.max_call_seconds, seconds);
     }
-    if (!run_->failed) {
-      w.key = out_key;
-      Forward(w, out.by_port());
-    }
+    if (!run_->failed) Forward(w, out.by_port());
     w.token.reset();
     std::lock_guard lock(mutex_);
     --active_;
@@ -343,15 +375,20 @@ void WriteRunSummaryJson(const RunSummary& s, const fs::path& file) {
   j["messages_done"] = s.messages_done;
   j["peak_in_flight"] = s.peak_in_flight;
   if (s.resumed_after_scan) j["resumed_after_scan"] = *s.resumed_after_scan;
-  if (s.error) {
-    j["error"] = {{"node", s.error->node}, {"stage", s.error->stage}, {"key", s.error->key}, {"reason", s.error->reason}};
-  }
+  auto error_json = [](const RunError& e) {
+    return nlohmann::json{{"node", e.node}, {"stage", e.stage}, {"key", e.key}, {"reason", e.reason}};
+  };
+  if (s.error) j["error"] = error_json(*s.error);
+  j["tiles_failed"] = s.tiles_failed;
+  j["failed_tiles"] = nlohmann::json::array();
+  for (const auto& e : s.failed_tiles) j["failed_tiles"].push_back(error_json(e));
   for (const auto& n : s.nodes) {
     nlohmann::json node{{"id", n.id},
                         {"stage", n.stage},
                         {"concurrency", n.concurrency},
                         {"calls", n.calls},
                         {"skipped", n.skipped},
+                        {"failed", n.failed},
                         {"packets_out", n.packets_out},
                         {"busy_seconds", n.busy_seconds},
                         {"max_call_seconds", n.max_call_seconds}};
@@ -384,6 +421,82 @@ void ThrowIfInvalid(const PipelineSpec& spec, const PluginRegistry& registry) {
   Diagnostics d;
   ValidatePipeline(spec, registry, &d);
   d.ThrowIfAny("pipeline " + spec.file.string() + " is not valid");
+}
+
+// The output folder exists and takes a file: checked before the first tile rather than found
+// when the run's end writes its summary.
+void CheckOutputWritable(const RunOptions& options) {
+  if (options.output_dir.empty() || !options.write_files) return;
+  const std::string dir = options.output_dir.string();
+  auto refuse = [&](const std::string& why) {
+    Diagnostics d;
+    d.Error({"--out " + dir, 0, 0}, fmt::format("output directory '{}' {}", dir, why), "give --out a directory you can write");
+    d.ThrowIfAny("cannot run");
+  };
+  std::error_code ec;
+  fs::create_directories(options.output_dir, ec);
+  if (ec) refuse("cannot be created: " + ec.message());
+  const fs::path probe = options.output_dir / fmt::format(".combmap-write-test.{}", ::getpid());
+  {
+    std::ofstream out(probe);
+    out << "x";
+    out.close();
+    if (!out) refuse("is not writable (a test file cannot be created in it)");
+  }
+  fs::remove(probe, ec);
+}
+
+// The pipeline a run is resumed with against the one it was started with
+// (<out>/effective_pipeline.yaml), before anything is built or written: a difference that changes
+// results is refused naming every key, unless forced. Returns whether they give the same results.
+bool CheckSamePipeline(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options) {
+  const fs::path saved_file = options.output_dir / "effective_pipeline.yaml";
+  YAML::Node saved;
+  try {
+    saved = YAML::LoadFile(saved_file.string());
+  } catch (const YAML::Exception& e) {
+    if (!options.force)
+      throw std::runtime_error(fmt::format("cannot resume: '{}' cannot be read ({}); --force resumes without comparing",
+                                           saved_file.string(), e.what()));
+    return false;
+  }
+  Diagnostics d;
+  bool same = true;
+  for (const auto& diff : ComparePipelines(saved, EffectivePipeline(spec, registry))) {
+    const std::string text = fmt::format("{}: {} -> {}", diff.key, diff.saved, diff.now);
+    if (!diff.changes_results) {
+      std::cerr << "resuming with " << text << " (changes no result)\n";
+      continue;
+    }
+    same = false;
+    if (options.force) std::cerr << "warning: resuming with a changed pipeline (--force): " << text << "\n";
+    else d.Error({saved_file.string(), 0, 0}, text + " (the run was started with the first)",
+                 "resume with the pipeline the run was started with, or add --force to go on with this one");
+  }
+  d.ThrowIfAny(fmt::format("cannot resume the run in {}: its pipeline differs", options.output_dir.string()));
+  return same;
+}
+
+// Resume: whether the run in the output folder ended normally with this same pipeline (then there
+// is nothing to do). Throws when the pipeline differs (see CheckSamePipeline).
+bool ResumeFindsFinishedRun(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options) {
+  if (!options.resume || !options.write_files) return false;
+  if (!fs::is_regular_file(options.output_dir / "effective_pipeline.yaml")) {
+    std::cerr << fmt::format("nothing to resume in {}: starting from the beginning\n", options.output_dir.string());
+    return false;
+  }
+  const bool same = CheckSamePipeline(spec, registry, options);
+  std::ifstream in(options.output_dir / "run_summary.json");
+  const auto summary = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  return same && summary.is_object() && summary.value("status", "") == "ok";
+}
+
+// A resume of a run that ended normally: nothing to do, nothing touched (not even its summary).
+RunSummary AlreadyFinished(const RunOptions& options) {
+  RunSummary summary;
+  summary.status = "already_finished";
+  summary.output_dir = options.output_dir;
+  return summary;
 }
 
 // The output folder, and the effective pipeline in it before anything runs (so it is there even
@@ -486,6 +599,7 @@ class SourceReader {
     if (!StopRequested()) {
       try {
         more = ReadPastResumePoint(out);
+        if (more && !out.boundary()) KillIfTestKey(out.key().scan, out.key().tile);
       } catch (const std::exception& e) {
         run_->Fail({source_id_, contract_.info.name, "the message after " + out.key().ToString(), e.what()});
         fc.stop();
@@ -585,6 +699,8 @@ RunSummary SummariseRun(const PipelineSpec& spec, const RunOptions& options, con
   summary.messages_done = flight.done;
   summary.peak_in_flight = flight.peak;
   summary.error = run.error;
+  summary.tiles_failed = run.tiles_failed;
+  summary.failed_tiles = run.failed_tiles;
   summary.status = run.error ? "failed" : (StopRequested() ? "interrupted" : "ok");
   for (const auto& id : stages.order) {
     NodeSummary s = stages.node(id).Summary(spec.FindNode(id)->stage);
@@ -598,10 +714,13 @@ RunSummary SummariseRun(const PipelineSpec& spec, const RunOptions& options, con
 
 RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options) {
   ThrowIfInvalid(spec, registry);
+  CheckOutputWritable(options);
+  if (ResumeFindsFinishedRun(spec, registry, options)) return AlreadyFinished(options);
   PrepareOutput(spec, registry, options);
   const auto start = Clock::now();
   tbb::flow::graph graph;
   RunState run;
+  run.max_failed_tiles = spec.max_failed_tiles;
   auto flight = std::make_shared<InFlight>();
   RunConsole console(options);
   StageGraph stages;

@@ -1,9 +1,11 @@
 #include "folder_source.hpp"
+#include "combmap/tile_bounds.hpp"
+
+#include "combmap/image_file.hpp"
 
 #include <fmt/format.h>
 
 #include <iostream>
-#include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 
 namespace combmap::gantry {
@@ -83,15 +85,25 @@ bool FolderSource::Next(SourceOutputs& out) {
            fmt::format("tile {} of scan {} appears a second time", row.tile_index, row.scan_id));
       continue;
     }
+    if (const auto problem = TileGeometryProblem(kMinTileSidePx, kMinTileSidePx, row.scale_mm_per_px); !problem.empty()) {
+      Skip(ml.line, "skipped_bad_geometry", problem);
+      continue;
+    }
     const std::filesystem::path image_path = manifest_.parent_path() / row.path;
     std::error_code ec;
     if (!std::filesystem::is_regular_file(image_path, ec)) {
       Skip(ml.line, "skipped_missing_image", fmt::format("image '{}' is missing", row.path));
       continue;
     }
-    cv::Mat image = cv::imread(image_path.string(), cv::IMREAD_GRAYSCALE);
-    if (image.empty()) {
-      Skip(ml.line, "skipped_corrupt_image", fmt::format("image '{}' cannot be decoded", row.path));
+    cv::Mat image;
+    try {
+      image = ReadGrayImage(image_path);
+    } catch (const ImageFileError& e) {
+      Skip(ml.line, "skipped_corrupt_image", fmt::format("image '{}' {}", row.path, e.reason()));
+      continue;
+    }
+    if (const auto problem = TileGeometryProblem(image.cols, image.rows, row.scale_mm_per_px); !problem.empty()) {
+      Skip(ml.line, "skipped_bad_geometry", fmt::format("image '{}': {}", row.path, problem));
       continue;
     }
     Tile tile = row.ToTile();

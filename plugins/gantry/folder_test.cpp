@@ -142,6 +142,72 @@ std::string ReadBytes(const fs::path& file) {
 
 void WriteBytes(const fs::path& file, const std::string& bytes) { std::ofstream(file, std::ios::binary) << bytes; }
 
+// gantry.folder's stream and the warnings it printed.
+Stream DrainWithWarnings(const fs::path& manifest, std::map<std::string, double>* metrics, std::string* warnings) {
+  CaptureStderr capture;
+  Stream read = Drain("gantry.folder", FolderParams(manifest), metrics);
+  *warnings = capture.text();
+  return read;
+}
+
+TEST_CASE("gantry.folder skips a truncated or corrupted JPEG like a missing image, naming the file and the line") {
+  TempDir dir;
+  const Stream recorded = RecordSimulatedScans(dir.path(), "jpg_rec", "jpg");
+  const fs::path folder = dir.path() / "jpg_rec";
+  const fs::path truncated = folder / "scan_000000" / "tile_0002.jpg";  // manifest line 4
+  const fs::path corrupted = folder / "scan_000000" / "tile_0005.jpg";  // line 7
+  const std::string whole = ReadBytes(truncated);
+  WriteBytes(truncated, whole.substr(0, whole.size() / 2));
+  std::string flipped = ReadBytes(corrupted);
+  for (int i = 0; i < 30; ++i) flipped[flipped.size() / 3 + 13 * i] ^= 0x5A;
+  WriteBytes(corrupted, flipped);
+  // What OpenCV alone makes of them: images of the right size, silently.
+  CHECK_FALSE(cv::imread(truncated.string(), cv::IMREAD_GRAYSCALE).empty());
+
+  std::map<std::string, double> metrics;
+  std::string warnings;
+  const Stream read = DrainWithWarnings(folder / "manifest.csv", &metrics, &warnings);
+  INFO(warnings);
+  CHECK(read.tiles.size() == recorded.tiles.size() - 2);
+  CHECK(metrics["skipped_corrupt_image"] == 2);
+  const std::string m = (folder / "manifest.csv").string();
+  CHECK(warnings.find(m + ":4: image 'scan_000000/tile_0002.jpg' cannot be decoded: damaged JPEG: Premature end of JPEG file") !=
+        std::string::npos);
+  CHECK(warnings.find(m + ":7: image 'scan_000000/tile_0005.jpg' cannot be decoded: damaged JPEG: Corrupt JPEG data") !=
+        std::string::npos);
+  CHECK(read.tiles[2].tile_index == recorded.tiles[3].tile_index);  // the rows after a damaged one are read
+}
+
+TEST_CASE("gantry.folder skips a row whose scale or image size is absurd, with the reason and the bound") {
+  TempDir dir;
+  const Stream recorded = RecordSimulatedScans(dir.path());
+  const fs::path folder = dir.path() / "rec";
+  auto lines = ReadLines(folder / "manifest.csv");
+  auto with_scale = [](std::string line, const std::string& scale) {
+    // scale_mm_per_px is the 9th field, the path the 10th.
+    const auto path_at = line.rfind(',');
+    const auto scale_at = line.rfind(',', path_at - 1);
+    return line.substr(0, scale_at + 1) + scale + line.substr(path_at);
+  };
+  lines[2] = with_scale(lines[2], "1e-4");
+  lines[3] = with_scale(lines[3], "1e308");
+  lines[4] = with_scale(lines[4], "20");
+  cv::imwrite((folder / "scan_000000" / "tile_0004.png").string(), cv::Mat(1, 1, CV_8UC1, cv::Scalar(128)));  // line 6
+  WriteLines(folder / "manifest.csv", lines);
+  std::map<std::string, double> metrics;
+  std::string warnings;
+  const Stream read = DrainWithWarnings(folder / "manifest.csv", &metrics, &warnings);
+  INFO(warnings);
+  CHECK(read.tiles.size() == recorded.tiles.size() - 4);
+  CHECK(metrics["skipped_bad_geometry"] == 4);
+  const std::string m = (folder / "manifest.csv").string();
+  CHECK(warnings.find(m + ":3: scale_mm_per_px = 0.0001 is outside [0.005, 0.5]") != std::string::npos);
+  CHECK(warnings.find(m + ":4: scale_mm_per_px = 1e+308 is outside") != std::string::npos);
+  CHECK(warnings.find(m + ":5: scale_mm_per_px = 20 is outside") != std::string::npos);
+  CHECK(warnings.find(m + ":6: image 'scan_000000/tile_0004.png': the image is 1 x 1 px; each side must be in [16, 16384] px") !=
+        std::string::npos);
+}
+
 TEST_CASE("gantry.folder reads a manifest that starts with a UTF-8 byte order mark") {
   TempDir dir;
   const Stream recorded = RecordSimulatedScans(dir.path());

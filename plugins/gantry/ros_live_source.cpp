@@ -185,11 +185,15 @@ void RosLiveSource::QueueScan(CompletedScan scan) {
       CountSkip("skipped_no_position", &boundary);
       continue;
     }
-    if (image.mono.empty()) {
-      const std::string what = fmt::format("image at {:.9f} s on '{}': {}", image.stamp_s, options_.image_topic, image.error);
+    // An image that cannot be used is reported and skipped, or stops a strict run.
+    const std::string geometry_problem =
+        image.mono.empty() ? std::string() : TileGeometryProblem(image.mono.cols, image.mono.rows, options_.scale_mm_per_px);
+    if (image.mono.empty() || !geometry_problem.empty()) {
+      const std::string what = fmt::format("image at {:.9f} s on '{}': {}", image.stamp_s, options_.image_topic,
+                                           image.mono.empty() ? image.error : geometry_problem);
       if (options_.strict) throw std::runtime_error(fmt::format("{} ({}): {}", context_.node_id, Info().name, what));
       std::cerr << fmt::format("warning: {} ({}): {}; tile skipped\n", context_.node_id, Info().name, what);
-      CountSkip("skipped_corrupt_image", &boundary);
+      CountSkip(image.mono.empty() ? "skipped_corrupt_image" : "skipped_bad_geometry", &boundary);
       continue;
     }
     Tile tile;

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "combmap/options.hpp"
+#include "combmap/tile_bounds.hpp"
 
 namespace combmap::gantry {
 
@@ -26,7 +27,7 @@ struct RosScanOptions {
     v("scan_gap_s", scan_gap_s, Param().Unit("s").Above(0).Max(1e7).Doc("a pause between images longer than this starts a scan"));
     v("first_scan_id", first_scan_id, Param().Min(0).Max(1e9).Doc("id of the first scan when scans are numbered"));
     v("side", side, Param().Min(0).Max(1).Doc("comb side the images show"));
-    v("scale_mm_per_px", scale_mm_per_px, Param().Unit("mm/px").Min(0.001).Max(1).Doc("pixel size on the comb"));
+    v("scale_mm_per_px", scale_mm_per_px, Param().Unit("mm/px").Min(kMinTileScaleMmPerPx).Max(kMaxTileScaleMmPerPx).Doc("pixel size on the comb"));
     v("grid_tolerance_mm", grid_tolerance_mm,
       Param().Unit("mm").Above(0).Max(1000).Doc("positions closer than this share a grid row or column"));
   }

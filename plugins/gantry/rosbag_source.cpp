@@ -1,4 +1,5 @@
 #include "rosbag_source.hpp"
+#include "combmap/tile_bounds.hpp"
 
 #include <fmt/format.h>
 
@@ -180,12 +181,20 @@ bool RosbagSource::Next(SourceOutputs& out) {
       CountSkip(p.skipped);
       continue;
     }
-    if (image.empty()) {
-      const std::string what = fmt::format("{}: image at {:.9f} s on '{}': {}", file_.string(), stamp_s,
-                                           options_.image_topic, error);
+    // An image that cannot be used is reported and skipped, or stops a strict run.
+    auto skip_image = [&](const std::string& reason, const char* metric) {
+      const std::string what =
+          fmt::format("{}: image at {:.9f} s on '{}': {}", file_.string(), stamp_s, options_.image_topic, reason);
       if (options_.strict) throw std::runtime_error(what);
       std::cerr << fmt::format("warning: {} ({}): {}; tile skipped\n", context_.node_id, Info().name, what);
-      CountSkip("skipped_corrupt_image");
+      CountSkip(metric);
+    };
+    if (image.empty()) {
+      skip_image(error, "skipped_corrupt_image");
+      continue;
+    }
+    if (const auto problem = TileGeometryProblem(image.cols, image.rows, options_.scale_mm_per_px); !problem.empty()) {
+      skip_image(problem, "skipped_bad_geometry");
       continue;
     }
     Tile tile;

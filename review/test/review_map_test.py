@@ -103,7 +103,8 @@ def main():
           f"the first part stopped after scan {middle}")
     applied = json.load(open(os.path.join(resumed, "map", f"scan_{middle:06d}.review.json")))
     check(applied["applied_through_seq"] == 1, f"it applied the add only ({applied})")
-    r = combmap_run(args.cli, resumed, corrections, "--resume")
+    # The first part ran with another max_scans: a changed pipeline, which a resume takes only forced.
+    r = combmap_run(args.cli, resumed, corrections, "--resume", "--force")
     check(f"resumed after scan {middle}" in r.stdout, "the second part resumed after it")
     final = map_cells(args.cli, snapshot(resumed, last))
     check(len(near(final, *added, 1.5)) == 1, "the resumed run holds the added cell once")

@@ -2,6 +2,8 @@
 #include <doctest/doctest.h>
 
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
 #include "test_util.hpp"
@@ -324,4 +326,39 @@ TEST_CASE("combmap run of a pipeline without nodes fails at validation and still
   const std::string json((std::istreambuf_iterator<char>(summary)), std::istreambuf_iterator<char>());
   CHECK(json.find("\"status\": \"failed\"") != std::string::npos);
   CHECK(json.find("no source stage") != std::string::npos);
+}
+
+TEST_CASE("an --out that cannot be written is refused before the first tile, exit 2") {
+  const auto r = RunCli("run " + Fixture("pipelines/long_run.yaml").string() + " " + TestPlugins() + " --quiet --out /proc/self");
+  INFO(r.output);
+  CHECK(r.exit_code == 2);
+  CHECK(r.output.find("output directory '/proc/self' is not writable") != std::string::npos);
+}
+
+TEST_CASE("combmap detect on several images reports a damaged or absurd one and detects the others") {
+  combmap::testing::TempDir dir;
+  const auto rec = RunCli("run " + Fixture("pipelines/record_sim.yaml").string() + " --quiet --out " + dir.path().string());
+  REQUIRE(rec.exit_code == 0);
+  const auto tiles = dir.path() / "recording" / "scan_000000";
+  const std::string good_a = (tiles / "tile_0000.png").string(), good_b = (tiles / "tile_0001.png").string();
+  const cv::Mat image = cv::imread(good_a, cv::IMREAD_GRAYSCALE);
+  REQUIRE_FALSE(image.empty());
+  std::vector<std::uint8_t> jpeg;
+  cv::imencode(".jpg", image, jpeg);
+  const auto truncated = dir.path() / "truncated.jpg";
+  std::ofstream(truncated, std::ios::binary).write(reinterpret_cast<const char*>(jpeg.data()),
+                                                   static_cast<std::streamsize>(jpeg.size() / 2));
+  const auto tiny = dir.path() / "tiny.png";
+  cv::imwrite(tiny.string(), cv::Mat(1, 1, CV_8UC1, cv::Scalar(128)));
+  const auto out = dir.path() / "detections";
+  const auto r = RunCli("detect --scale 67 --out " + out.string() + " " + good_a + " " + truncated.string() + " " +
+                        tiny.string() + " " + good_b);
+  INFO(r.output);
+  CHECK(r.exit_code == 1);
+  CHECK(r.output.find(truncated.string() + ": cannot be decoded: damaged JPEG: Premature end of JPEG file; skipped") !=
+        std::string::npos);
+  CHECK(r.output.find(tiny.string() + ": the image is 1 x 1 px") != std::string::npos);
+  CHECK(r.output.find(good_b + ": ") != std::string::npos);  // the image after the bad ones was detected
+  const auto images = nlohmann::json::parse(std::ifstream(out / "images.json"));
+  CHECK(images.size() == 2);
 }

@@ -1,50 +1,112 @@
-// `combmap run --resume`: a map run killed mid-scan continues after the last saved scan and ends
-// with exactly the map (byte for byte) and counts an uninterrupted run produces.
+// `combmap run --resume`: a map run killed at a chosen tile (COMBMAP_TEST_KILL_AT, no timing)
+// continues after the last saved scan and ends with every file an uninterrupted run writes; a
+// finished run is left alone; a resume with a pipeline that changes results is refused.
 #include <doctest/doctest.h>
 
 #include <fstream>
 #include <iterator>
+#include <map>
 
 #include "test_util.hpp"
 
 using combmap::test::Fixture;
 using combmap::test::RunCli;
 
+namespace fs = std::filesystem;
+
 namespace {
-std::string Slurp(const std::filesystem::path& p) {
+std::string Slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
+
+// Every file under `dir` (relative path -> bytes); run_summary.json holds wall times, so it is
+// compared by the caller where it matters.
+std::map<std::string, std::string> Files(const fs::path& dir, bool with_summary) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string rel = fs::relative(e.path(), dir).string();
+    if (!with_summary && rel == "run_summary.json") continue;
+    files[rel] = Slurp(e.path());
+  }
+  return files;
+}
+
+void CheckSameFiles(const fs::path& expected, const fs::path& actual) {
+  const auto a = Files(expected, false), b = Files(actual, false);
+  for (const auto& [name, bytes] : a) {
+    CAPTURE(name);
+    REQUIRE(b.count(name) == 1);
+    CHECK(b.at(name) == bytes);
+  }
+  for (const auto& [name, bytes] : b) {
+    CAPTURE(name);
+    CHECK(a.count(name) == 1);
+  }
+}
+
+const std::string kPipeline = Fixture("pipelines/resume_map.yaml").string();
+
+std::string Run(const fs::path& out, const std::string& extra = "") {
+  return "run " + kPipeline + " --quiet --out " + out.string() + (extra.empty() ? "" : " " + extra);
+}
 }  // namespace
 
-TEST_CASE("a map run killed mid-scan resumes and ends with the uninterrupted run's map") {
-  combmap::testing::TempDir straight, killed;
-  const std::string pipeline = Fixture("pipelines/resume_map.yaml").string();
-  const auto a = RunCli("run " + pipeline + " --quiet --out " + straight.path().string());
+TEST_CASE("a map run killed during the initial scans, between updates or in the last scan resumes to every file of the uninterrupted run") {
+  combmap::testing::TempDir straight;
+  const auto a = RunCli(Run(straight.path()));
   INFO(a.output);
   REQUIRE(a.exit_code == 0);
-  // Kill (SIGKILL: no flushing, no Close) as soon as the third scan's map is on disk.
-  const std::string third = (killed.path() / "map" / "scan_000004.cmap").string();
-  const auto k = RunCli("run " + pipeline + " --quiet --out " + killed.path().string() + " & pid=$!; " +
-                        "for i in $(seq 600); do [ -e " + third + " ] && break; sleep 0.1; done; kill -9 $pid; wait $pid");
-  CHECK(k.exit_code == 137);
-  REQUIRE(std::filesystem::exists(third));
-  CHECK_FALSE(std::filesystem::exists(killed.path() / "map_diagnostics.json"));  // it never finished
-  const auto r = RunCli("run " + pipeline + " --quiet --resume --out " + killed.path().string());
+  // Side 0 numbers its scans 0, 2, 4, 6, 8; the initial map is made from scans 0 and 2.
+  for (const std::string kill_at : {"2.1", "6.1", "8.4"}) {
+    CAPTURE(kill_at);
+    combmap::testing::TempDir killed;
+    const auto k = RunCli(Run(killed.path()), "COMBMAP_TEST_KILL_AT=" + kill_at);
+    CHECK(k.exit_code == 137);  // SIGKILL: no flushing, no Close
+    CHECK_FALSE(fs::exists(killed.path() / "map_diagnostics.json"));  // it never finished
+    const auto r = RunCli(Run(killed.path(), "--resume"));
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    if (kill_at != "2.1") CHECK(r.output.find("resumed after scan") != std::string::npos);
+    CheckSameFiles(straight.path(), killed.path());
+  }
+}
+
+TEST_CASE("resuming a finished run does nothing, says so and exits 0") {
+  combmap::testing::TempDir dir;
+  REQUIRE(RunCli(Run(dir.path())).exit_code == 0);
+  const auto before = Files(dir.path(), true);
+  const auto r = RunCli(Run(dir.path(), "--resume"));
   INFO(r.output);
-  REQUIRE(r.exit_code == 0);
-  CHECK(r.output.find("resumed after scan") != std::string::npos);
-  CHECK(Slurp(straight.path() / "map" / "latest.cmap") == Slurp(killed.path() / "map" / "latest.cmap"));
-  CHECK(Slurp(straight.path() / "colony_counts.csv") == Slurp(killed.path() / "colony_counts.csv"));
-  CHECK(Slurp(straight.path() / "map_diagnostics.json") == Slurp(killed.path() / "map_diagnostics.json"));
+  CHECK(r.exit_code == 0);
+  CHECK(r.output.find("already finished with this pipeline: nothing to resume, nothing changed") != std::string::npos);
+  CHECK(Files(dir.path(), true) == before);
+}
+
+TEST_CASE("a resume whose pipeline changes results is refused naming every key and touching nothing; --force goes on") {
+  combmap::testing::TempDir dir;
+  REQUIRE(RunCli(Run(dir.path()), "COMBMAP_TEST_KILL_AT=6.1").exit_code == 137);
+  const auto before = Files(dir.path(), true);
+  const auto refused = RunCli(Run(dir.path(), "--resume --set gantry.seed=99 --set map.initial_scans=3"));
+  INFO(refused.output);
+  CHECK(refused.exit_code == 2);
+  CHECK(refused.output.find("gantry.seed: 5 -> 99") != std::string::npos);
+  CHECK(refused.output.find("map.initial_scans: 2 -> 3") != std::string::npos);
+  CHECK(refused.output.find("--force") != std::string::npos);
+  CHECK(Files(dir.path(), true) == before);
+  const auto forced = RunCli(Run(dir.path(), "--resume --force --set gantry.seed=99"));
+  INFO(forced.output);
+  CHECK(forced.exit_code == 0);
+  CHECK(forced.output.find("warning: resuming with a changed pipeline (--force): gantry.seed: 5 -> 99") != std::string::npos);
 }
 
 TEST_CASE("resuming a run that saved nothing starts from the beginning") {
   combmap::testing::TempDir fresh;
-  const auto r = RunCli("run " + Fixture("pipelines/resume_map.yaml").string() + " --quiet --resume --set gantry.season_days=1 --out " +
-                        fresh.path().string());
+  const auto r = RunCli(Run(fresh.path(), "--resume --set gantry.season_days=1"));
   INFO(r.output);
   REQUIRE(r.exit_code == 0);
+  CHECK(r.output.find("nothing to resume") != std::string::npos);
   CHECK(r.output.find("resumed after scan") == std::string::npos);
-  CHECK(std::filesystem::exists(fresh.path() / "map" / "latest.cmap"));
+  CHECK(fs::exists(fresh.path() / "map" / "latest.cmap"));
 }

@@ -2,6 +2,7 @@
 // key, and failures that name stage and key without losing what was written.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -24,6 +25,13 @@ double Metric(const combmap::RunSummary& s, const std::string& node, const std::
   REQUIRE(n != nullptr);
   auto it = n->metrics.find(name);
   return it == n->metrics.end() ? 0.0 : it->second.value;
+}
+
+std::string SummaryText(const std::filesystem::path& dir) {
+  std::ifstream in(dir / "run_summary.json");
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
 }
 
 std::vector<std::string> Lines(const std::filesystem::path& file) {
@@ -86,10 +94,11 @@ nodes:
   CHECK(Metric(s, "join", "mismatched") == 0);
 }
 
-TEST_CASE("an exception stops the run, names stage and key, and keeps what sinks wrote") {
+TEST_CASE("with max_failed_tiles 0 an exception stops the run, names stage and key, and keeps what sinks wrote") {
   combmap::testing::TempDir dir;
   const auto s = Run(R"(version: 1
 max_in_flight: 2
+max_failed_tiles: 0
 nodes:
   - {id: source, stage: testing.counter_source, params: {scans: 5, tiles: 10}}
   - {id: delay, stage: testing.delay, inputs: {tile: source/tile}, params: {throw_scan: 1, throw_tile: 3}}
@@ -109,11 +118,9 @@ nodes:
   CHECK(lines[13] == "1 2");
   CHECK(s.messages_done < 50);
   // The summary records the failure.
-  std::ifstream summary(dir.path() / "run_summary.json");
-  std::stringstream text;
-  text << summary.rdbuf();
-  CHECK(text.str().find("\"status\": \"failed\"") != std::string::npos);
-  CHECK(text.str().find("deliberate failure for the test") != std::string::npos);
+  const std::string summary = SummaryText(dir.path());
+  CHECK(summary.find("\"status\": \"failed\"") != std::string::npos);
+  CHECK(summary.find("deliberate failure for the test") != std::string::npos);
 }
 
 TEST_CASE("every run writes its effective configuration and a summary with per-stage counts") {
@@ -127,10 +134,8 @@ nodes:
   CHECK(std::filesystem::exists(dir.path() / "effective_pipeline.yaml"));
   const auto eff = YAML::LoadFile((dir.path() / "effective_pipeline.yaml").string());
   CHECK(eff["nodes"][0]["params"]["tiles"].as<int>() == 4);
-  std::ifstream summary(dir.path() / "run_summary.json");
-  std::stringstream text;
-  text << summary.rdbuf();
-  CHECK(text.str().find("\"status\": \"ok\"") != std::string::npos);
+  const std::string summary = SummaryText(dir.path());
+  CHECK(summary.find("\"status\": \"ok\"") != std::string::npos);
   CHECK(s.FindNode("source")->calls == 6);  // 4 tiles, 1 end of scan, 1 end of stream
   CHECK(s.FindNode("record")->calls == 6);
 }
@@ -164,4 +169,48 @@ nodes:
   CHECK(Metric(s, "record", "packets") == 18);
   CHECK(s.FindNode("record")->skipped == 3);
   CHECK(s.FindNode("fan")->packets_out == 18);
+}
+
+TEST_CASE("a stage that throws on one tile has that tile skipped and counted; the run goes on to the end") {
+  combmap::testing::TempDir dir;
+  const auto s = Run(R"(version: 1
+max_in_flight: 2
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 3, tiles: 10}}
+  - {id: delay, stage: testing.delay, inputs: {tile: source/tile}, params: {throw_scan: 1, throw_tile: 3}}
+  - {id: record, stage: testing.order_recorder, inputs: {tile: delay/tile}}
+)", dir.path());
+  CHECK(s.status == "ok");
+  CHECK_FALSE(s.error.has_value());
+  CHECK(s.tiles_failed == 1);
+  REQUIRE(s.failed_tiles.size() == 1);
+  CHECK(s.failed_tiles[0].ToString() == "stage 'delay' (testing.delay) failed on scan 1 tile 3: deliberate failure for the test");
+  CHECK(s.FindNode("delay")->failed == 1);
+  CHECK(s.FindNode("record")->skipped == 1);  // it saw nothing for that key
+  CHECK(s.messages_done == 30);
+  const auto lines = Lines(dir.path() / "keys.txt");
+  CHECK(std::find(lines.begin(), lines.end(), "1 3") == lines.end());
+  CHECK(std::find(lines.begin(), lines.end(), "1 4") != lines.end());
+  CHECK(lines.back() == "end of stream");
+  const std::string summary = SummaryText(dir.path());
+  CHECK(summary.find("\"tiles_failed\": 1") != std::string::npos);
+  CHECK(summary.find("deliberate failure for the test") != std::string::npos);
+}
+
+TEST_CASE("past max_failed_tiles the next failing tile ends the run, naming the limit") {
+  combmap::testing::TempDir dir;
+  // Three stages each throw on one tile; whichever comes third ends the run.
+  const auto s = Run(R"(version: 1
+max_failed_tiles: 2
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 4, tiles: 10}}
+  - {id: a, stage: testing.delay, inputs: {tile: source/tile}, params: {throw_scan: 0, throw_tile: 2}}
+  - {id: b, stage: testing.delay, inputs: {tile: source/tile}, params: {throw_scan: 1, throw_tile: 2}}
+  - {id: c, stage: testing.delay, inputs: {tile: source/tile}, params: {throw_scan: 2, throw_tile: 2}}
+  - {id: record, stage: testing.order_recorder, inputs: {tile: c/tile}}
+)", dir.path());
+  CHECK(s.status == "failed");
+  REQUIRE(s.error.has_value());
+  CHECK(s.error->reason.find("3 tiles failed; the pipeline allows max_failed_tiles = 2") != std::string::npos);
+  CHECK(s.tiles_failed == 3);
 }

@@ -4,6 +4,7 @@
 //   version: 1
 //   plugin_path: [../build/plugins]   # optional, relative to this file
 //   max_in_flight: 8                  # tiles in the graph at once
+//   max_failed_tiles: 10              # tiles a stage may fail on (skipped) before the run stops
 //   nodes:
 //     - id: gantry
 //       stage: gantry.sim
@@ -68,6 +69,9 @@ struct PipelineSpec {
   // outputs print times as epoch + time_days (season_time.hpp). Default: the Unix epoch.
   std::string season_epoch = "1970-01-01T00:00:00Z";
   double season_epoch_unix_s = 0;
+  // Tiles a stage may throw on, each skipped and counted, before the next one ends the run
+  // (docs/runtime.md, "Bad tiles"); 0: the first one does.
+  int max_failed_tiles = 10;
   std::vector<NodeSpec> nodes;
   std::vector<VariantSpec> variants;
 

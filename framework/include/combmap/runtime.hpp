@@ -33,6 +33,8 @@ struct RunOptions {
   // Continue an interrupted run in output_dir after the last scan every resumable stage saved
   // (StageBase::CheckpointedScan); starts from the beginning when nothing was saved.
   bool resume = false;
+  // With resume: go on even when the pipeline differs from the run's in a key that changes results.
+  bool force = false;
 };
 
 struct NodeSummary {
@@ -42,6 +44,7 @@ struct NodeSummary {
   int concurrency = 1;
   std::int64_t calls = 0;    // Process/EndOfScan/EndOfStream calls
   std::int64_t skipped = 0;  // keys with a required input empty
+  std::int64_t failed = 0;   // tiles whose Process threw, skipped (the pipeline's max_failed_tiles)
   std::int64_t packets_out = 0;
   double busy_seconds = 0;
   double max_call_seconds = 0;
@@ -57,7 +60,9 @@ struct RunError {
 };
 
 struct RunSummary {
-  std::string status = "ok";  // ok | failed | interrupted
+  std::string status = "ok";  // ok | failed | interrupted | already_finished (a resume with nothing to do)
+  std::int64_t tiles_failed = 0;        // tiles a stage threw on and that were skipped
+  std::vector<RunError> failed_tiles;   // the first 100 of them
   std::optional<RunError> error;
   double wall_seconds = 0;
   std::int64_t messages_done = 0;  // source messages that left the graph

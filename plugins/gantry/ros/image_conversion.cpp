@@ -3,6 +3,8 @@
 
 #include <sensor_msgs/image_encodings.h>
 
+#include "combmap/image_file.hpp"
+
 namespace combmap::gantry::ros1 {
 
 namespace enc = sensor_msgs::image_encodings;
@@ -25,17 +27,15 @@ cv::Mat MonoFromRos(const sensor_msgs::Image& image, std::string* error) {
   return {};
 }
 
+// Decoded by the framework as image files are (image_file.hpp): cv_bridge's imdecode fills a
+// truncated or byte-corrupted JPEG with grey and says nothing.
 cv::Mat MonoFromRos(const sensor_msgs::CompressedImage& image, std::string* error) {
-  cv::Mat mono;
-  if (!image.data.empty()) {
-    try {
-      mono = cv_bridge::toCvCopy(image, enc::MONO8)->image;
-    } catch (const std::exception&) {
-      mono = cv::Mat();  // reported below, with the format
-    }
+  try {
+    return DecodeGrayImage(image.data, "compressed image");
+  } catch (const ImageFileError& e) {
+    *error = "compressed image (format '" + image.format + "') " + e.reason();
   }
-  if (mono.empty()) *error = "compressed image (format '" + image.format + "') cannot be decoded";
-  return mono;
+  return {};
 }
 
 sensor_msgs::Image RosFromMono(const cv::Mat& mono, const std_msgs::Header& header) {
