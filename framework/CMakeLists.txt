@@ -13,6 +13,7 @@ add_library(combmap_framework SHARED
   src/registry.cpp
   src/resume.cpp
   src/runtime.cpp
+  src/scan_journal.cpp
   src/season_time.cpp
   src/stage.cpp
   src/tile_bounds.cpp

@@ -70,9 +70,14 @@ std::vector<PipelineDifference> ComparePipelines(const YAML::Node& saved, const 
   return out;
 }
 
-void KillIfTestKey(std::int64_t scan_id, std::int64_t tile) {
+void KillIfTestPoint(const std::string& point) {
   static const char* at = std::getenv("COMBMAP_TEST_KILL_AT");
-  if (at && fmt::format("{}.{}", scan_id, tile) == at) std::raise(SIGKILL);
+  if (at && point == at) std::raise(SIGKILL);
+}
+
+void KillIfTestKey(std::int64_t scan_id, std::int64_t tile) {
+  static const bool armed = std::getenv("COMBMAP_TEST_KILL_AT") != nullptr;
+  if (armed) KillIfTestPoint(fmt::format("{}.{}", scan_id, tile));
 }
 
 }  // namespace combmap

@@ -499,10 +499,9 @@ RunSummary AlreadyFinished(const RunOptions& options) {
   return summary;
 }
 
-// The output folder, and the effective pipeline in it before anything runs (so it is there even
-// if the run fails).
-void PrepareOutput(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options) {
-  if (!options.output_dir.empty()) fs::create_directories(options.output_dir);
+// The effective pipeline in the output folder before the first tile (so it is there even if the
+// run fails), written only once a resume is known to proceed: a refused one changes no byte.
+void WriteEffectivePipeline(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options) {
   if (options.write_files) {
     std::ofstream(options.output_dir / "effective_pipeline.yaml") << EffectivePipeline(spec, registry) << "\n";
   }
@@ -559,12 +558,20 @@ std::optional<std::int64_t> RestoreCheckpoints(const StageGraph& stages) {
   for (const auto& id : stages.order) {
     StageBase* stage = stages.node(id).base();
     if (!stage->Resumable()) continue;
-    const auto saved = stage->CheckpointedScan();
+    std::optional<std::int64_t> saved;
+    try {
+      saved = stage->CheckpointedScan();
+    } catch (const std::exception& e) {
+      throw std::runtime_error(fmt::format("node '{}' cannot resume: {}", id, e.what()));
+    }
     if (!saved) return std::nullopt;
     resume_after = resume_after ? std::min(*resume_after, *saved) : *saved;
   }
   if (!resume_after) return std::nullopt;  // no resumable stage
-  for (const auto& id : stages.order) {
+  // Downstream first: a sink's restore only reads, and the map's, which trims the run's later
+  // snapshots, comes last, when nothing can refuse the resume any more.
+  for (auto it = stages.order.rbegin(); it != stages.order.rend(); ++it) {
+    const std::string& id = *it;
     StageBase* stage = stages.node(id).base();
     if (!stage->Resumable()) continue;
     try {
@@ -716,7 +723,7 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
   ThrowIfInvalid(spec, registry);
   CheckOutputWritable(options);
   if (ResumeFindsFinishedRun(spec, registry, options)) return AlreadyFinished(options);
-  PrepareOutput(spec, registry, options);
+  if (!options.output_dir.empty()) fs::create_directories(options.output_dir);
   const auto start = Clock::now();
   tbb::flow::graph graph;
   RunState run;
@@ -726,9 +733,13 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
   StageGraph stages;
   BuildStages(spec, registry, options, graph, &run, &stages);
   ConnectPorts(spec, stages);
+  // Stages open nothing for writing before their first tile (docs/runtime.md, "Resume"): up to
+  // here a refused resume has left the run as it was.
   const std::optional<std::int64_t> resume_after = options.resume ? RestoreCheckpoints(stages) : std::nullopt;
+  WriteEffectivePipeline(spec, registry, options);
   if (resume_after) stages.source->SkipThroughScan(*resume_after);
   RunGraph(graph, stages, spec.max_in_flight, options, &console, resume_after, &run, flight);
+  KillIfTestPoint("close");
   CloseStages(stages, &run);
   RunSummary summary = SummariseRun(spec, options, stages, run, *flight, start, resume_after);
   if (options.write_files) WriteRunSummaryJson(summary, options.output_dir / "run_summary.json");

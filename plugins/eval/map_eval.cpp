@@ -3,6 +3,10 @@
 #include <fmt/format.h>
 
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <utility>
+
+#include "combmap/map_io.hpp"
 
 namespace combmap::eval_stages {
 
@@ -17,35 +21,70 @@ StageInfo MapEval::Info() {
           .scan_ordered = true};
 }
 
-MapEval::MapEval(const Options& options, const StageContext& context) : options_(options), context_(context) {}
+MapEval::MapEval(const Options& options, const StageContext& context)
+    : options_(options), context_(context), journal_(context) {}
 
 void MapEval::Process(const Inputs& in, Outputs& out) {
   (void)out;
-  if (const Tile* tile = in.Get(kTile)) {
-    if (!tile->ground_truth)
-      throw std::invalid_argument(fmt::format("{} has no ground truth: eval.map needs simulated tiles (gantry.sim)",
-                                              in.key().ToString()));
-    // The map is anchored at the odometry of the first scan's first tile (docs/map.md).
-    if (!first_tile_error_mm_) first_tile_error_mm_ = tile->camera_position_mm - tile->ground_truth->true_camera_position_mm;
-    for (const CellTruth& c : tile->ground_truth->cells) {
-      auto& t = truth_[c.cell_id];
-      t.cell_id = c.cell_id;
-      t.centre_mm = c.centre_mm;
-      t.observation = c.observation();
-      t.ever_visible = t.ever_visible || c.visibility == CellVisibility::kFullyVisible ||
-                       c.visibility == CellVisibility::kPartiallyOccluded;
-      last_scan_in_view_[c.cell_id] = tile->scan_id;
-    }
+  if (const Tile* tile = in.Get(kTile)) AddTruth(*tile);
+  const CombMap* map = in.Get(kMap);
+  const CombMap* forecast = in.Get(kForecast);
+  if (!map && !forecast) return;
+  if (restored_through_) journal_.RemoveAfter(*std::exchange(restored_through_, std::nullopt));
+  if (map) {
+    ScoreMap(*map, forecast);
+    SaveScan(*map, forecast);
+    WriteScores();
+    SetRunMetrics();
+  } else {
+    // A forecast without its map (the map input unconnected): kept until a map scores it.
+    pending_forecasts_.emplace_back(rows_.empty() ? forecast->time_days : rows_.back().time_days, *forecast);
   }
-  if (const CombMap* map = in.Get(kMap)) {
-    last_map_scan_ = map->last_scan_id;
-    rows_.push_back(eval::EvaluateMap(*map, TruthNow(map->last_scan_id), MetricsOptions()));
-    ScoreDueForecasts(*map);
-    std::ofstream csv(context_.output_dir / "map_metrics.csv");
-    csv << eval::MapMetricsCsvHeader() << "\n";
-    for (const auto& r : rows_) csv << eval::MapMetricsCsvLine(r) << "\n";
+}
+
+void MapEval::AddTruth(const Tile& tile) {
+  if (!tile.ground_truth)
+    throw std::invalid_argument(fmt::format("{} has no ground truth: eval.map needs simulated tiles (gantry.sim)",
+                                            tile.key().ToString()));
+  // The map is anchored at the odometry of the first scan's first tile (docs/map.md).
+  if (!first_tile_error_mm_) first_tile_error_mm_ = tile.camera_position_mm - tile.ground_truth->true_camera_position_mm;
+  for (const CellTruth& c : tile.ground_truth->cells) {
+    auto& t = truth_[c.cell_id];
+    t.cell_id = c.cell_id;
+    t.centre_mm = c.centre_mm;
+    t.observation = c.observation();
+    t.ever_visible = t.ever_visible || c.visibility == CellVisibility::kFullyVisible ||
+                     c.visibility == CellVisibility::kPartiallyOccluded;
+    last_scan_in_view_[c.cell_id] = tile.scan_id;
+  }
+}
+
+// In memory only: a resume replays this for every saved scan.
+void MapEval::ScoreMap(const CombMap& map, const CombMap* forecast) {
+  last_map_scan_ = map.last_scan_id;
+  rows_.push_back(eval::EvaluateMap(map, TruthNow(map.last_scan_id), MetricsOptions()));
+  ScoreDueForecasts(map);
+  if (forecast) pending_forecasts_.emplace_back(rows_.back().time_days, *forecast);
+}
+
+void MapEval::SaveScan(const CombMap& map, const CombMap* forecast) const {
+  journal_.Write(map.last_scan_id, "truth.json", TruthJson());
+  journal_.Write(map.last_scan_id, "map.cmap", MapFileBytes(map));
+  if (forecast) journal_.Write(map.last_scan_id, "forecast.cmap", MapFileBytes(*forecast));
+  journal_.MarkDone(map.last_scan_id);
+}
+
+void MapEval::WriteScores() const {
+  std::ofstream csv(context_.output_dir / "map_metrics.csv");
+  csv << eval::MapMetricsCsvHeader() << "\n";
+  for (const auto& r : rows_) csv << eval::MapMetricsCsvLine(r) << "\n";
+  if (!forecasts_.empty()) WriteForecastMetrics();
+}
+
+void MapEval::SetRunMetrics() {
+  auto* rec = context_.metrics;
+  if (!rows_.empty()) {
     const auto& m = rows_.back();
-    auto* rec = context_.metrics;
     rec->Set("coverage", 100 * m.coverage(), "%", "ever-visible cells that are in the map");
     rec->Set("spurious", 100 * m.spurious_share(), "%", "map cells matching no true cell");
     rec->Set("median_error_mm", m.median_error_mm, "mm", "median position error of matched cells");
@@ -53,10 +92,67 @@ void MapEval::Process(const Inputs& in, Outputs& out) {
     rec->Set("recent_accuracy", 100 * m.recent_accuracy(), "%", "class accuracy of cells observed in the last 2 days");
     rec->Set("predicted_accuracy", 100 * m.predicted_accuracy(), "%", "class accuracy of cells not observed for longer");
   }
-  if (const CombMap* forecast = in.Get(kForecast)) {
-    const double made = rows_.empty() ? forecast->time_days : rows_.back().time_days;
-    pending_forecasts_.emplace_back(made, *forecast);
+  if (!forecasts_.empty())
+    rec->Set("forecast_accuracy", 100 * ForecastAccuracy(), "%",
+             "class accuracy of the forecasts, scored at the scan that reached their time");
+}
+
+// Exact (doubles as JSON keep every bit), so that the replayed truth scores as the original did.
+std::string MapEval::TruthJson() const {
+  nlohmann::json j;
+  j["first_tile_error_mm"] = first_tile_error_mm_ ? nlohmann::json::array({first_tile_error_mm_->x(), first_tile_error_mm_->y()})
+                                                  : nlohmann::json(nullptr);
+  auto& cells = j["cells"] = nlohmann::json::array();
+  for (const auto& [id, t] : truth_)
+    cells.push_back({id, t.centre_mm.x(), t.centre_mm.y(), static_cast<int>(t.observation), t.ever_visible,
+                     last_scan_in_view_.at(id)});
+  return j.dump();
+}
+
+void MapEval::RestoreTruth(const std::string& text) {
+  const auto j = nlohmann::json::parse(text);
+  first_tile_error_mm_.reset();
+  if (j.at("first_tile_error_mm").is_array())
+    first_tile_error_mm_ = Eigen::Vector2d(j["first_tile_error_mm"][0].get<double>(), j["first_tile_error_mm"][1].get<double>());
+  truth_.clear();
+  last_scan_in_view_.clear();
+  for (const auto& c : j.at("cells")) {
+    const auto id = c.at(0).get<std::int64_t>();
+    auto& t = truth_[id];
+    t.cell_id = id;
+    t.centre_mm = {c.at(1).get<double>(), c.at(2).get<double>()};
+    t.observation = static_cast<ObservationClass>(c.at(3).get<int>());
+    t.ever_visible = c.at(4).get<bool>();
+    last_scan_in_view_[id] = c.at(5).get<std::int64_t>();
   }
+}
+
+std::optional<std::int64_t> MapEval::CheckpointedScan() const {
+  const auto scans = journal_.SavedScans();
+  if (scans.empty()) return std::nullopt;
+  return scans.back();
+}
+
+// Replays every saved scan up to `scan_id` in memory; nothing is written until the next scan.
+void MapEval::RestoreCheckpoint(std::int64_t scan_id) {
+  for (const std::int64_t scan : journal_.SavedScans()) {
+    if (scan > scan_id) break;
+    const std::string label = (journal_.dir() / fmt::format("scan_{:06d}", scan)).string();
+    try {
+      RestoreTruth(journal_.Read(scan, "truth.json").value());
+      const CombMap map = ParseMapFile(journal_.Read(scan, "map.cmap").value(), label + ".map.cmap");
+      const auto forecast_bytes = journal_.Read(scan, "forecast.cmap");
+      const std::optional<CombMap> forecast =
+          forecast_bytes ? std::optional<CombMap>(ParseMapFile(*forecast_bytes, label + ".forecast.cmap")) : std::nullopt;
+      ScoreMap(map, forecast ? &*forecast : nullptr);
+    } catch (const std::bad_optional_access&) {
+      throw std::runtime_error(fmt::format("'{}': a part of the saved scan is missing", label));
+    } catch (const nlohmann::json::exception& e) {
+      throw std::runtime_error(fmt::format("'{}.truth.json' is malformed: {}", label, e.what()));
+    }
+  }
+  restored_through_ = scan_id;
+  SetRunMetrics();
 }
 
 eval::MapMetricsOptions MapEval::MetricsOptions() const {
@@ -78,10 +174,6 @@ void MapEval::ScoreDueForecasts(const CombMap& map) {
     forecasts_.push_back({made, forecast.time_days, map.time_days, eval::EvaluateMap(forecast, truth, MetricsOptions())});
     return true;
   });
-  if (forecasts_.empty()) return;
-  WriteForecastMetrics();
-  context_.metrics->Set("forecast_accuracy", 100 * ForecastAccuracy(), "%",
-                        "class accuracy of the forecasts, scored at the scan that reached their time");
 }
 
 double MapEval::ForecastAccuracy() const {
@@ -111,6 +203,8 @@ std::vector<eval::TrueCellState> MapEval::TruthNow(std::int64_t scan_id) const {
 
 void MapEval::EndOfStream(Outputs& out) {
   (void)out;
+  if (restored_through_) journal_.RemoveAfter(*std::exchange(restored_through_, std::nullopt));
+  if (!rows_.empty()) WriteScores();  // a resume after the last scan has written nothing yet
   eval::WriteTruthCsv(context_.output_dir / "true_cells.csv", TruthNow(last_map_scan_));
   if (first_tile_error_mm_) eval::WriteMapAnchorCsv(context_.output_dir / eval::kMapAnchorFileName, *first_tile_error_mm_);
   if (rows_.empty()) return;

@@ -7,6 +7,9 @@
 // true_cells.csv (the truth, so saved maps can be scored with `combmap eval map`). Given the
 // map's forecast (optional input), each forecast is scored against the truth of the first later
 // scan at most 0.6 days before its time (forecast_metrics.csv: class accuracy of the forecast cells).
+// Resumes (docs/runtime.md, "Resume"): what each scan brought (the truth so far, the map, the
+// forecast) is kept in <output>/resume/<id>/ and replayed, so a resumed run scores as an
+// uninterrupted one.
 //
 //   - id: score_map
 //     stage: eval.map
@@ -17,6 +20,7 @@
 #include <vector>
 
 #include "combmap/eval/map_metrics.hpp"
+#include "combmap/scan_journal.hpp"
 #include "combmap/stage.hpp"
 
 namespace combmap::eval_stages {
@@ -40,8 +44,18 @@ class MapEval final : public Stage {
   MapEval(const Options& options, const StageContext& context);
   void Process(const Inputs& in, Outputs& out) override;
   void EndOfStream(Outputs& out) override;
+  bool Resumable() const override { return true; }
+  std::optional<std::int64_t> CheckpointedScan() const override;
+  void RestoreCheckpoint(std::int64_t scan_id) override;
 
  private:
+  void AddTruth(const Tile& tile);
+  void ScoreMap(const CombMap& map, const CombMap* forecast);
+  void SaveScan(const CombMap& map, const CombMap* forecast) const;
+  std::string TruthJson() const;
+  void RestoreTruth(const std::string& json);
+  void WriteScores() const;
+  void SetRunMetrics();
   std::vector<eval::TrueCellState> TruthNow(std::int64_t scan_id) const;
   eval::MapMetricsOptions MetricsOptions() const;
   void ScoreDueForecasts(const CombMap& map);
@@ -62,6 +76,8 @@ class MapEval final : public Stage {
   std::vector<ScoredForecast> forecasts_;
   std::int64_t last_map_scan_ = -1;
   std::optional<Eigen::Vector2d> first_tile_error_mm_;  // odometry - truth of the first tile seen
+  ScanJournal journal_;
+  std::optional<std::int64_t> restored_through_;  // a resume's scans after it are forgotten at the first write
 };
 
 }  // namespace combmap::eval_stages

@@ -108,6 +108,42 @@ void ColonyCountSink::Process(const Inputs& in, Outputs& out) {
   rows_.push_back(row);
   histogram_ = ObservationHistogram(*map);
   Rewrite();
+  // Every scan, not only at the end: a run resumed after its last scan still has it (RestoreCheckpoint).
+  WriteHistogram();
+}
+
+fs::path ColonyCountSink::HistogramPath() const { return context_.output_dir / "observations_per_cell.csv"; }
+
+void ColonyCountSink::WriteHistogram() const {
+  const fs::path path = HistogramPath();
+  const fs::path tmp = fs::path(path).concat(".tmp");
+  {
+    std::ofstream h(tmp);
+    h << "observations,cells\n";
+    for (std::size_t k = 0; k < histogram_.size(); ++k) h << k << "," << histogram_[k] << "\n";
+    if (!h) throw std::runtime_error(fmt::format("cannot write '{}'", tmp.string()));
+  }
+  fs::rename(tmp, path);
+}
+
+// observations_per_cell.csv as WriteHistogram wrote it; empty when there is none.
+std::vector<std::int64_t> ColonyCountSink::ReadHistogram() const {
+  std::vector<std::int64_t> histogram;
+  std::ifstream in(HistogramPath());
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    if (++line_no == 1) continue;  // the header
+    const auto comma = line.find(',');
+    try {
+      if (comma == std::string::npos || std::stoll(line.substr(0, comma)) != static_cast<long long>(histogram.size()))
+        throw std::invalid_argument("expected 'observations,cells' in order");
+      histogram.push_back(std::stoll(line.substr(comma + 1)));
+    } catch (const std::exception& e) {
+      throw std::runtime_error(fmt::format("{}:{}: malformed row ({})", HistogramPath().string(), line_no, e.what()));
+    }
+  }
+  return histogram;
 }
 
 void ColonyCountSink::Rewrite() const {
@@ -123,9 +159,8 @@ void ColonyCountSink::Rewrite() const {
 
 void ColonyCountSink::EndOfStream(Outputs& out) {
   (void)out;
-  std::ofstream h(context_.output_dir / "observations_per_cell.csv");
-  h << "observations,cells\n";
-  for (std::size_t k = 0; k < histogram_.size(); ++k) h << k << "," << histogram_[k] << "\n";
+  if (!rows_.empty()) Rewrite();  // a resume after the last scan has rewritten nothing yet
+  WriteHistogram();
   if (options_.plot) PlotCounts(rows_, histogram_, context_.output_dir);
 }
 
@@ -139,7 +174,9 @@ std::optional<std::int64_t> ColonyCountSink::CheckpointedScan() const {
 void ColonyCountSink::RestoreCheckpoint(std::int64_t scan_id) {
   rows_ = ReadColonyCounts(path_);
   std::erase_if(rows_, [&](const Row& r) { return r.scan_id > scan_id; });
-  Rewrite();
+  // The histogram of the latest map: if the resume point is before it, the replayed scans replace it.
+  histogram_ = ReadHistogram();
+  // Nothing is written here: the next scan (or the end) rewrites the file, once the resume goes on.
 }
 
 }  // namespace combmap::map

@@ -59,6 +59,9 @@ class ColonyCountSink final : public Stage {
 
  private:
   void Rewrite() const;
+  std::filesystem::path HistogramPath() const;
+  void WriteHistogram() const;
+  std::vector<std::int64_t> ReadHistogram() const;
 
   Options options_;
   StageContext context_;

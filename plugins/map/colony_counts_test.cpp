@@ -1,5 +1,8 @@
 #include <doctest/doctest.h>
 
+#include <fstream>
+#include <iterator>
+
 #include <cmath>
 
 #include "colony_counts.hpp"
@@ -62,7 +65,7 @@ TEST_CASE("observation histogram counts cells per number of observations") {
   CHECK(h == std::vector<std::int64_t>{0, 3, 3, 3});
 }
 
-TEST_CASE("map.counts writes one row per scan and resumes by truncating later rows") {
+TEST_CASE("map.counts writes one row per scan and resumes by dropping later rows once the run goes on, not before") {
   combmap::testing::TempDir dir;
   {
     combmap::testing::StageRunner runner("map.counts", "{samples: 50}", {}, dir.path());
@@ -83,5 +86,12 @@ TEST_CASE("map.counts writes one row per scan and resumes by truncating later ro
   combmap::testing::StageRunner resumed("map.counts", "{samples: 50, plot: false}", {}, dir.path());
   CHECK(resumed.stage().CheckpointedScan() == std::optional<std::int64_t>(2));
   resumed.stage().RestoreCheckpoint(1);
+  // Restoring writes nothing (a resume can still be refused after it).
+  CHECK(combmap::map::ReadColonyCounts(dir.path() / "colony_counts.csv").size() == 3);
+  resumed.EndOfStream();
   CHECK(combmap::map::ReadColonyCounts(dir.path() / "colony_counts.csv").size() == 2);
+  // The histogram of the latest map is kept through the resume.
+  std::ifstream histogram(dir.path() / "observations_per_cell.csv");
+  const std::string text((std::istreambuf_iterator<char>(histogram)), std::istreambuf_iterator<char>());
+  CHECK(text == "observations,cells\n0,0\n1,4\n2,3\n3,3\n");
 }

@@ -6,6 +6,8 @@
 #include <chrono>
 #include <iostream>
 
+#include "combmap/map_io.hpp"
+
 namespace combmap::viewer {
 
 bool MapPictures::Options::IsValid(std::string* error) const {
@@ -35,7 +37,7 @@ StageInfo MapPictures::Info() {
 }
 
 MapPictures::MapPictures(const Options& options, const StageContext& context)
-    : options_(options), context_(context), tiles_(options.picture.px_per_mm) {
+    : options_(options), context_(context), tiles_(options.picture.px_per_mm), journal_(context) {
   for (const auto& v : options.views) views_.push_back(*ParseView(v));
   debug_ = std::find(views_.begin(), views_.end(), View::kDebug) != views_.end();
   std::filesystem::create_directories(context.output_dir / options.dir);
@@ -57,6 +59,33 @@ void MapPictures::Process(const Inputs& in, Outputs&) {
     if (options_.save_mosaic && !mosaic_.empty()) WriteMosaic(context_.output_dir / options_.dir / "mosaic.png", mosaic_);
   }
   if (options_.write == "each_scan") Draw(*map, latest_scan_, fmt::format("_scan_{:06d}", latest_scan_));
+  if (Resumable()) SaveLatest();
+}
+
+void MapPictures::SaveLatest() const {
+  journal_.Write(latest_scan_, "map.cmap", MapFileBytes(*latest_));
+  if (!mosaic_.empty()) WriteMosaic(journal_.PathOf(latest_scan_, "mosaic.png"), mosaic_);
+  journal_.MarkDone(latest_scan_);
+  journal_.RemoveAllBut(latest_scan_);
+}
+
+std::optional<std::int64_t> MapPictures::CheckpointedScan() const {
+  const auto scans = journal_.SavedScans();
+  if (scans.empty()) return std::nullopt;
+  return scans.back();
+}
+
+// The latest saved map (and its scan's mosaic): if the resume point is before it, the scans
+// replayed after it replace it, as they would have in the uninterrupted run.
+void MapPictures::RestoreCheckpoint(std::int64_t scan_id) {
+  (void)scan_id;
+  const auto scans = journal_.SavedScans();
+  if (scans.empty()) return;
+  latest_scan_ = scans.back();
+  const auto file = journal_.PathOf(latest_scan_, "map.cmap");
+  latest_ = std::make_shared<const CombMap>(ReadMapFile(file));
+  const auto mosaic = journal_.PathOf(latest_scan_, "mosaic.png");
+  mosaic_ = debug_ && std::filesystem::exists(mosaic) ? ReadMosaic(mosaic) : ScanMosaic{};
 }
 
 void MapPictures::EndOfStream(Outputs&) {

@@ -13,11 +13,15 @@
 // Both inputs are optional so that tiles (keyed by tile) and maps (keyed by scan) each reach the
 // stage on their own keys; without `map` nothing is drawn, without `tile` the debug view has no
 // scan images under the map.
+//
+// With write: end it resumes (docs/runtime.md, "Resume"): the latest map and stitched scan are
+// kept in <output>/resume/<id>/, so a run resumed after its last scan still draws them.
 
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "combmap/scan_journal.hpp"
 #include "combmap/stage.hpp"
 #include "map_pictures.hpp"
 #include "picture_options.hpp"
@@ -49,8 +53,12 @@ class MapPictures final : public Stage {
   MapPictures(const Options& options, const StageContext& context);
   void Process(const Inputs& in, Outputs& out) override;
   void EndOfStream(Outputs& out) override;
+  bool Resumable() const override { return options_.write == "end"; }
+  std::optional<std::int64_t> CheckpointedScan() const override;
+  void RestoreCheckpoint(std::int64_t scan_id) override;
 
  private:
+  void SaveLatest() const;
   void Draw(const CombMap& map, std::int64_t scan_id, const std::string& suffix);
 
   Options options_;
@@ -62,6 +70,7 @@ class MapPictures final : public Stage {
   std::shared_ptr<const CombMap> latest_;
   std::int64_t latest_scan_ = -1;
   std::int64_t pictures_ = 0;
+  ScanJournal journal_;
 };
 
 }  // namespace combmap::viewer

@@ -3,6 +3,9 @@
 #include <fmt/format.h>
 
 #include <iostream>
+#include <stdexcept>
+
+#include "combmap/map_io.hpp"
 
 namespace combmap::viewer {
 
@@ -36,12 +39,9 @@ StageInfo RvizMarkers::Info() {
           .scan_ordered = true};
 }
 
-RvizMarkers::RvizMarkers(const Options& options, const StageContext& context) : options_(options), context_(context) {
-  if (!options.bag.empty()) {
-    const auto file = context.output_dir / options.bag;
-    if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
-    bag_ = std::make_unique<ros1::MarkerBagWriter>(file.string(), ParseBagCompression(options.compression));
-  }
+RvizMarkers::RvizMarkers(const Options& options, const StageContext& context)
+    : options_(options), context_(context), journal_(context) {
+  // The bag is opened with the first map, not here: a resume that is refused must find it as it was.
   if (options.publish_live) {
     const std::string uri = ros1::MasterUri(options.master_uri);
     std::string why;
@@ -52,37 +52,77 @@ RvizMarkers::RvizMarkers(const Options& options, const StageContext& context) : 
                                Info().name, options.topic, uri);
     } else {
       std::cerr << fmt::format("{} ({}): no live markers: {}{}\n", context.node_id, Info().name, why,
-                               bag_ ? "; markers go to the bag only" : "");
+                               options.bag.empty() ? "" : "; markers go to the bag only");
     }
   }
 }
 
 RvizMarkers::~RvizMarkers() = default;
 
-void RvizMarkers::Process(const Inputs& in, Outputs&) {
-  const CombMap& map = *in.Get(kMap);
+RvizMarkerArray RvizMarkers::Markers(const CombMap& map) const {
   RvizMarkerOptions o;
   o.frame_id = options_.frame_id;
   o.cell_height_mm = options_.cell_height_mm;
   o.label_height_mm = options_.label_height_mm;
   o.labels = options_.labels;
   o.edges = options_.edges;
-  const RvizMarkerArray markers = MarkersForMap(map, o);
-  if (bag_) {
-    if (!transform_written_) {
-      bag_->WriteStaticTransform(markers.stamp_s, HiveFrameTransform(options_.parent_frame_id, options_.frame_id));
-      transform_written_ = true;
-    }
-    bag_->WriteMarkers(options_.topic, markers);
+  return MarkersForMap(map, o);
+}
+
+void RvizMarkers::Process(const Inputs& in, Outputs&) {
+  const CombMap& map = *in.Get(kMap);
+  const RvizMarkerArray markers = Markers(map);
+  if (!options_.bag.empty()) {
+    OpenBag();
+    WriteToBag(markers);
+    journal_.Write(in.key().scan, "map.cmap", MapFileBytes(map));
+    journal_.MarkDone(in.key().scan);
   }
   if (live_) live_->Publish(markers);
-  ++arrays_;
-  context_.metrics->Set("marker_arrays", static_cast<double>(arrays_), "count", "MarkerArray messages written");
   context_.metrics->Set("markers", static_cast<double>(markers.markers.size()), "count", "markers in the latest array");
 }
 
+// Creates (truncates) the bag, and after a resume writes the saved maps up to its point into it.
+void RvizMarkers::OpenBag() {
+  if (bag_) return;
+  const auto file = context_.output_dir / options_.bag;
+  if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
+  bag_ = std::make_unique<ros1::MarkerBagWriter>(file.string(), ParseBagCompression(options_.compression));
+  if (!restored_through_) return;
+  journal_.RemoveAfter(*restored_through_);
+  for (const std::int64_t scan : journal_.SavedScans()) {
+    const std::string label = (journal_.dir() / fmt::format("scan_{:06d}.map.cmap", scan)).string();
+    const auto bytes = journal_.Read(scan, "map.cmap");
+    if (!bytes) throw std::runtime_error(fmt::format("'{}' is missing", label));
+    WriteToBag(Markers(ParseMapFile(*bytes, label)));
+  }
+}
+
+void RvizMarkers::WriteToBag(const RvizMarkerArray& markers) {
+  if (!transform_written_) {
+    bag_->WriteStaticTransform(markers.stamp_s, HiveFrameTransform(options_.parent_frame_id, options_.frame_id));
+    transform_written_ = true;
+  }
+  bag_->WriteMarkers(options_.topic, markers);
+  ++arrays_;
+  context_.metrics->Set("marker_arrays", static_cast<double>(arrays_), "count", "MarkerArray messages written");
+}
+
+std::optional<std::int64_t> RvizMarkers::CheckpointedScan() const {
+  const auto scans = journal_.SavedScans();
+  if (scans.empty()) return std::nullopt;
+  return scans.back();
+}
+
+// Only remembers the point: the bag is written anew when the resumed run's first map comes (or
+// at Close), once nothing can refuse the resume.
+void RvizMarkers::RestoreCheckpoint(std::int64_t scan_id) { restored_through_ = scan_id; }
+
 void RvizMarkers::Close() {
-  if (bag_) bag_->Close();
+  if (!options_.bag.empty()) {
+    OpenBag();  // a run without maps still leaves its (empty) bag; a resume its replayed one
+    bag_->Close();
+  }
   live_.reset();
 }
 

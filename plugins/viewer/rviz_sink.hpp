@@ -4,6 +4,9 @@
 // edges) after every scan, written to a ROS 1 bag in the run's output directory together with the
 // latched static transform of the hive frame, and published live (latched) when a ROS master
 // answers. `scripts/view-in-rviz.sh RUN_DIR` plays the bag into RViz (docs/viewer.md).
+// Resumes (docs/runtime.md, "Resume"): each map is kept in <output>/resume/<id>/, and a resumed
+// run writes the bag anew from them before its first new map, so the bag equals an uninterrupted
+// run's (a bag cut by a kill cannot be appended to).
 //
 //   - id: rviz
 //     stage: viewer.rviz
@@ -13,6 +16,7 @@
 #include <memory>
 #include <string>
 
+#include "combmap/scan_journal.hpp"
 #include "combmap/stage.hpp"
 #include "ros/marker_io.hpp"
 #include "rviz_markers.hpp"
@@ -56,14 +60,22 @@ class RvizMarkers final : public Stage {
   ~RvizMarkers() override;
   void Process(const Inputs& in, Outputs& out) override;
   void Close() override;
+  bool Resumable() const override { return !options_.bag.empty(); }
+  std::optional<std::int64_t> CheckpointedScan() const override;
+  void RestoreCheckpoint(std::int64_t scan_id) override;
 
  private:
+  RvizMarkerArray Markers(const CombMap& map) const;
+  void OpenBag();
+  void WriteToBag(const RvizMarkerArray& markers);
   Options options_;
   StageContext context_;
   std::unique_ptr<ros1::MarkerBagWriter> bag_;
   std::unique_ptr<ros1::MarkerPublisher> live_;
   bool transform_written_ = false;
   std::int64_t arrays_ = 0;
+  ScanJournal journal_;
+  std::optional<std::int64_t> restored_through_;  // a resume: the saved maps up to it go into the bag first
 };
 
 }  // namespace combmap::viewer

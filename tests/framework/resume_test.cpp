@@ -47,29 +47,66 @@ void CheckSameFiles(const fs::path& expected, const fs::path& actual) {
 }
 
 const std::string kPipeline = Fixture("pipelines/resume_map.yaml").string();
+// The same run with every kind of sink after the map (eval.map, viewer.rviz, viewer.pictures,
+// viewer.review, map.counts).
+const std::string kSinksPipeline = Fixture("pipelines/resume_sinks.yaml").string();
 
-std::string Run(const fs::path& out, const std::string& extra = "") {
-  return "run " + kPipeline + " --quiet --out " + out.string() + (extra.empty() ? "" : " " + extra);
+std::string Run(const fs::path& out, const std::string& extra = "", const std::string& pipeline = kPipeline) {
+  return "run " + pipeline + " --quiet --out " + out.string() + (extra.empty() ? "" : " " + extra);
 }
 }  // namespace
 
-TEST_CASE("a map run killed during the initial scans, between updates or in the last scan resumes to every file of the uninterrupted run") {
+// Every file is compared byte for byte except run_summary.json, which holds wall-clock times
+// (and, resumed, the scan it resumed after): what a resumed run writes must equal what the
+// uninterrupted one wrote, scores, markers bag, pictures and review pyramids included.
+TEST_CASE("a run killed during the initial scans, between updates, in the last scan or before closing resumes to every file of the uninterrupted run") {
   combmap::testing::TempDir straight;
-  const auto a = RunCli(Run(straight.path()));
+  const auto a = RunCli(Run(straight.path(), "", kSinksPipeline));
   INFO(a.output);
   REQUIRE(a.exit_code == 0);
-  // Side 0 numbers its scans 0, 2, 4, 6, 8; the initial map is made from scans 0 and 2.
-  for (const std::string kill_at : {"2.1", "6.1", "8.4"}) {
+  REQUIRE(fs::file_size(straight.path() / "markers.bag") > 10000);
+  REQUIRE(fs::exists(straight.path() / "true_cells.csv"));
+  // Side 0 numbers its scans 0, 2, 4, 6, 8; the initial map is made from scans 0 and 2. "close":
+  // after every scan and the end of the stream, before the sinks close (the bag unindexed).
+  for (const std::string kill_at : {"2.1", "6.1", "8.4", "close"}) {
     CAPTURE(kill_at);
     combmap::testing::TempDir killed;
-    const auto k = RunCli(Run(killed.path()), "COMBMAP_TEST_KILL_AT=" + kill_at);
+    const auto k = RunCli(Run(killed.path(), "", kSinksPipeline), "COMBMAP_TEST_KILL_AT=" + kill_at);
     CHECK(k.exit_code == 137);  // SIGKILL: no flushing, no Close
-    CHECK_FALSE(fs::exists(killed.path() / "map_diagnostics.json"));  // it never finished
-    const auto r = RunCli(Run(killed.path(), "--resume"));
+    CHECK_FALSE(fs::exists(killed.path() / "run_summary.json"));  // it never finished
+    const auto r = RunCli(Run(killed.path(), "--resume", kSinksPipeline));
     INFO(r.output);
     REQUIRE(r.exit_code == 0);
     if (kill_at != "2.1") CHECK(r.output.find("resumed after scan") != std::string::npos);
+    if (kill_at == "close") CHECK(r.output.find("resumed after scan 8") != std::string::npos);
     CheckSameFiles(straight.path(), killed.path());
+  }
+}
+
+TEST_CASE("a resume refused for a corrupt map/latest.cmap leaves every file of the run byte for byte as it was") {
+  combmap::testing::TempDir dir;
+  REQUIRE(RunCli(Run(dir.path(), "", kSinksPipeline), "COMBMAP_TEST_KILL_AT=6.1").exit_code == 137);
+  const fs::path latest = dir.path() / "map" / "latest.cmap";
+  REQUIRE(fs::file_size(latest) > 100);
+  {
+    std::fstream f(latest, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(60);
+    f.write("\xff\xff\xff\xff", 4);  // the CRC of its section no longer matches
+  }
+  const auto before = Files(dir.path(), true);
+  REQUIRE(before.count("markers.bag") == 1);
+  REQUIRE(before.at("markers.bag").size() > 1000);  // what the killed run had written
+  const auto r = RunCli(Run(dir.path(), "--resume", kSinksPipeline));
+  INFO(r.output);
+  CHECK(r.exit_code != 0);
+  CHECK(r.output.find("latest.cmap") != std::string::npos);
+  CHECK(r.output.find("node 'map' cannot resume") != std::string::npos);
+  const auto after = Files(dir.path(), true);
+  CHECK(after.size() == before.size());
+  for (const auto& [name, bytes] : before) {
+    CAPTURE(name);
+    REQUIRE(after.count(name) == 1);
+    CHECK(after.at(name) == bytes);
   }
 }
 

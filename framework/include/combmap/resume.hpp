@@ -29,5 +29,7 @@ COMBMAP_API std::vector<PipelineDifference> ComparePipelines(const YAML::Node& s
 // COMBMAP_TEST_KILL_AT=<scan>.<tile> the process SIGKILLs itself, as a crash there would, when the
 // source emits that tile. Unset, it does nothing.
 COMBMAP_API void KillIfTestKey(std::int64_t scan_id, std::int64_t tile);
+// The same for a named point: "close" is after the end of the stream, before the stages close.
+COMBMAP_API void KillIfTestPoint(const std::string& point);
 
 }  // namespace combmap
