@@ -26,7 +26,12 @@ StageInfo FolderRecorder::Info() {
 }
 
 FolderRecorder::FolderRecorder(const Options& options, const StageContext& context)
-    : options_(options), context_(context), folder_(context.output_dir / options.folder) {
+    : options_(options), context_(context), folder_(context.output_dir / options.folder) {}
+
+// With the first tile (or at the end), not in the constructor: a resume that is refused must find
+// the recording as it was (docs/runtime.md, "Resume").
+void FolderRecorder::OpenManifest() {
+  if (manifest_.is_open()) return;
   fs::create_directories(folder_);
   const fs::path file = folder_ / kManifestFileName;
   manifest_.open(file, std::ios::trunc);
@@ -36,6 +41,7 @@ FolderRecorder::FolderRecorder(const Options& options, const StageContext& conte
 
 void FolderRecorder::Process(const Inputs& in, Outputs&) {
   const Tile& tile = *in.Get(kTile);
+  OpenManifest();
   const std::string dir = fmt::format("scan_{:06d}", tile.scan_id);
   const std::string name = fmt::format("tile_{:04d}.{}", tile.tile_index, options_.image_format);
   fs::create_directories(folder_ / dir);
@@ -55,6 +61,9 @@ void FolderRecorder::Process(const Inputs& in, Outputs&) {
   context_.metrics->Add("tiles_written", 1);
 }
 
-void FolderRecorder::Close() { manifest_.close(); }
+void FolderRecorder::Close() {
+  OpenManifest();  // a run without tiles still leaves its (empty) manifest
+  manifest_.close();
+}
 
 }  // namespace combmap::gantry

@@ -39,6 +39,7 @@ class FolderRecorder final : public Stage {
   Options options_;
   StageContext context_;
   std::filesystem::path folder_;
+  void OpenManifest();
   std::ofstream manifest_;
 };
 

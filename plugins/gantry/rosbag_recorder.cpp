@@ -30,16 +30,22 @@ StageInfo RosbagRecorder::Info() {
 }
 
 RosbagRecorder::RosbagRecorder(const Options& options, const StageContext& context)
-    : options_(options), context_(context) {
-  const auto file = context.output_dir / options.bag;
+    : options_(options), context_(context) {}
+
+// With the first tile (or at the end), not in the constructor: a resume that is refused must find
+// the bag as it was (docs/runtime.md, "Resume").
+void RosbagRecorder::OpenBag() {
+  if (writer_) return;
+  const auto file = context_.output_dir / options_.bag;
   if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
-  writer_ = std::make_unique<bag::BagWriter>(file.string(), ParseBagCompression(options.compression));
+  writer_ = std::make_unique<bag::BagWriter>(file.string(), ParseBagCompression(options_.compression));
 }
 
 RosbagRecorder::~RosbagRecorder() = default;
 
 void RosbagRecorder::Process(const Inputs& in, Outputs&) {
   const Tile& tile = *in.Get(kTile);
+  OpenBag();
   const double stamp_s = tile.time_days * 86400.0;
   if (!options_.scan_start_topic.empty() && last_scan_ != tile.scan_id) {
     if (tile.scan_id < 0 || tile.scan_id > std::numeric_limits<std::uint32_t>::max()) {
@@ -61,6 +67,9 @@ void RosbagRecorder::Process(const Inputs& in, Outputs&) {
   context_.metrics->Add("tiles_written", 1);
 }
 
-void RosbagRecorder::Close() { writer_->Close(); }
+void RosbagRecorder::Close() {
+  OpenBag();  // a run without tiles still leaves its (empty) bag
+  writer_->Close();
+}
 
 }  // namespace combmap::gantry

@@ -53,6 +53,7 @@ class RosbagRecorder final : public Stage {
  private:
   Options options_;
   StageContext context_;
+  void OpenBag();
   std::unique_ptr<bag::BagWriter> writer_;
   std::optional<std::int64_t> last_scan_;
 };
