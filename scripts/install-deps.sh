@@ -19,6 +19,8 @@ packages=(
   python3-visualization-msgs rviz xvfb x11-utils imagemagick
   # combmap batch on a Slurm cluster (the test starts a single-node one)
   slurmctld slurmd slurm-client munge
+  # the fuzz targets of the test suite (tests/fuzz): clang++ and its libFuzzer runtime
+  clang libclang-rt-14-dev
   # training and reference scripts (Debian's interpreter: /usr/bin/python3)
   python3-torch python3-torchvision python3-onnx python3-opencv python3-numpy python3-yaml
   libopenblas0-pthread

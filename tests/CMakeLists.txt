@@ -23,6 +23,13 @@ add_dependencies(combmap_test_framework combmap)
 combmap_depends_on_plugins(combmap_test_framework)
 combmap_discover_tests(combmap_test_framework PREFIX framework ENVIRONMENT "COMBMAP_PLUGIN_PATH=")
 
+# libFuzzer targets for the pipeline YAML, the manifest CSV and the .cmap reader (tests/fuzz), run
+# for a bounded time each; built with Debian's clang++ when it and libFuzzer are there.
+option(COMBMAP_FUZZ "build the libFuzzer targets (clang++) and run each for COMBMAP_FUZZ_SECONDS in the suite" ON)
+if(COMBMAP_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 # The docs a clone reads resolve inside the clone (links, repository paths, method citations).
 add_executable(combmap_test_docs docs/doc_links_test.cpp)
 target_link_libraries(combmap_test_docs PRIVATE doctest::doctest)

@@ -1,0 +1,68 @@
+# The default pipeline (the README's first command): the whole method on simulated scans, no
+# data needed. A 3 x 2-tile patch of comb side 0 (about 200 x 110 mm, ~700 cells) is scanned
+# twice a day for 5 days with realistic bad odometry (the 2023 profile, offsets up to ~8 mm) and
+# bees on 30 % of the comb. Every tile: YOLO detection, cell descriptors and content classes;
+# the first 5 scans build the initial map, every later tile is registered to it (weighted
+# visual criterion) and merged, with the Bayes filter on every cell. Outputs in out/default/:
+# the map after every scan (map/), colony counts (colony_counts.csv/.png), pictures of the map
+# (pictures/), RViz markers (markers.bag) and the map's score against the simulator's truth
+# (map_metrics.txt). `combmap compare pipelines/default.yaml --variants base,cht,spatial`
+# swaps the detector or the registration criterion on the same scans.
+version: 1
+description: simulated comb patch, 5 days, full method -> semantic map, counts, pictures
+max_in_flight: 8
+nodes:
+  - id: gantry
+    stage: gantry.sim
+    params: {side: 0, season_days: 5, scans_per_day: 2, bee_coverage: 0.3, seed: 1,
+             scan_region_side0_mm: [110, 55, 310, 165]}
+  - id: detect
+    stage: detect_yolo.onnx
+    inputs: {tile: gantry/tile}
+    concurrency: 2
+    # The map wants precision: a false detection costs a tentative cell, a missed one is seen
+    # by the next of the ~9 tiles that view each cell (AP is measured at the stage's 0.1).
+    params: {model: cell_yolo.onnx, confidence_threshold: 0.4}
+  - id: describe
+    stage: describe_cells.xresnet
+    inputs: {tile: gantry/tile, detections: detect/detections}
+    concurrency: 2
+    params: {model: cell_descriptor.onnx}
+  # The width-16 XResNet-18 (0.71 M parameters): 2.5x faster than the ~2.8 M net of docs/method.md
+  # (cell_classifier.onnx), which keeps a 90-tile scan under a minute on 2 cores
+  # (models/cell_classifier.md). For the full net: --set classify.model=cell_classifier.onnx
+  # --set map.confusion_matrix_path=cell_classifier_confusion.csv
+  - id: classify
+    stage: classify.xresnet
+    inputs: {tile: gantry/tile, detections: detect/detections}
+    concurrency: 2
+    params: {model: cell_classifier_w16.onnx}
+  - id: map
+    stage: map.update
+    inputs: {tile: gantry/tile, detections: detect/detections,
+             descriptors: describe/descriptors, classes: classify/classes}
+    params: {initial_scans: 5, update_criterion: weighted_visual,
+             confusion_matrix_path: cell_classifier_w16_confusion.csv}
+  - id: counts
+    stage: map.counts
+    inputs: {map: map/map, forecast: map/forecast}
+    params: {comb_width_mm: 200, comb_height_mm: 110}
+  - id: pictures
+    stage: viewer.pictures
+    inputs: {map: map/map, tile: map/tile}
+    params: {write: end}
+  - id: rviz
+    stage: viewer.rviz
+    inputs: {map: map/map}
+    params: {bag: markers.bag, publish_live: false}
+  - id: score
+    stage: eval.map
+    inputs: {tile: gantry/tile, map: map/map}
+variants:
+  detect:
+    cht: {stage: detect_cht.hough, params: {contrast: clahe, denoise: bilateral}}
+    frcnn: {stage: detect_frcnn.onnx, params: {model: cell_frcnn_r18.yaml}}
+  map:
+    spatial: {params: {initial_criterion: spatial, update_criterion: spatial,
+                       confusion_matrix_path: cell_classifier_w16_confusion.csv}}
+    visual: {params: {update_criterion: visual, confusion_matrix_path: cell_classifier_w16_confusion.csv}}
