@@ -8,6 +8,8 @@
 #include <iterator>
 #include <stdexcept>
 
+#include <zlib.h>
+
 namespace combmap {
 
 namespace fs = std::filesystem;
@@ -18,9 +20,9 @@ fs::path ScanJournal::PathOf(std::int64_t scan_id, const std::string& name) cons
   return dir_ / fmt::format("scan_{:06d}.{}", scan_id, name);
 }
 
-void ScanJournal::Write(std::int64_t scan_id, const std::string& name, const std::string& bytes) const {
-  fs::create_directories(dir_);
-  const fs::path file = PathOf(scan_id, name);
+namespace {
+
+void WriteFileAtomically(const fs::path& file, const std::string& bytes) {
   const fs::path tmp = fs::path(file).concat(".tmp");
   {
     std::ofstream out(tmp, std::ios::binary);
@@ -31,7 +33,53 @@ void ScanJournal::Write(std::int64_t scan_id, const std::string& name, const std
   fs::rename(tmp, file);
 }
 
-void ScanJournal::MarkDone(std::int64_t scan_id) const { Write(scan_id, "done", ""); }
+// gzip (zcat reads it): the saved maps are copies of the map's snapshots, and shrink ~6x at level 1.
+std::string Gzip(const std::string& bytes) {
+  z_stream z{};
+  if (deflateInit2(&z, 1, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) throw std::runtime_error("zlib: deflateInit2 failed");
+  std::string out(deflateBound(&z, static_cast<uLong>(bytes.size())), '\0');
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(bytes.data()));
+  z.avail_in = static_cast<uInt>(bytes.size());
+  z.next_out = reinterpret_cast<Bytef*>(out.data());
+  z.avail_out = static_cast<uInt>(out.size());
+  const int status = deflate(&z, Z_FINISH);
+  out.resize(z.total_out);
+  deflateEnd(&z);
+  if (status != Z_STREAM_END) throw std::runtime_error("zlib: deflate did not finish");
+  return out;
+}
+
+std::string Gunzip(const std::string& bytes, const fs::path& file) {
+  z_stream z{};
+  if (inflateInit2(&z, 15 + 16) != Z_OK) throw std::runtime_error("zlib: inflateInit2 failed");
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(bytes.data()));
+  z.avail_in = static_cast<uInt>(bytes.size());
+  std::string out;
+  char buffer[1 << 16];
+  int status = Z_OK;
+  while (status == Z_OK) {
+    z.next_out = reinterpret_cast<Bytef*>(buffer);
+    z.avail_out = sizeof buffer;
+    status = inflate(&z, Z_NO_FLUSH);
+    out.append(buffer, sizeof buffer - z.avail_out);
+  }
+  inflateEnd(&z);
+  if (status != Z_STREAM_END)
+    throw std::runtime_error(fmt::format("'{}' is not a whole gzip stream (zlib: {})", file.string(), z.msg ? z.msg : "truncated"));
+  return out;
+}
+
+}  // namespace
+
+void ScanJournal::Write(std::int64_t scan_id, const std::string& name, const std::string& bytes) const {
+  fs::create_directories(dir_);
+  WriteFileAtomically(PathOf(scan_id, name + ".gz"), Gzip(bytes));
+}
+
+void ScanJournal::MarkDone(std::int64_t scan_id) const {
+  fs::create_directories(dir_);
+  WriteFileAtomically(PathOf(scan_id, "done"), "");
+}
 
 std::vector<std::int64_t> ScanJournal::SavedScans() const {
   std::vector<std::int64_t> scans;
@@ -71,12 +119,12 @@ void ScanJournal::RemoveAllBut(std::int64_t scan_id) const {
 }
 
 std::optional<std::string> ScanJournal::Read(std::int64_t scan_id, const std::string& name) const {
-  const fs::path file = PathOf(scan_id, name);
+  const fs::path file = PathOf(scan_id, name + ".gz");
   std::error_code ec;
   if (!fs::exists(file, ec)) return std::nullopt;
   std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error(fmt::format("cannot read '{}'", file.string()));
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return Gunzip(std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()), file);
 }
 
 }  // namespace combmap

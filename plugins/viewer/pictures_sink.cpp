@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <iostream>
+#include <stdexcept>
 
 #include "combmap/map_io.hpp"
 
@@ -82,8 +83,10 @@ void MapPictures::RestoreCheckpoint(std::int64_t scan_id) {
   const auto scans = journal_.SavedScans();
   if (scans.empty()) return;
   latest_scan_ = scans.back();
-  const auto file = journal_.PathOf(latest_scan_, "map.cmap");
-  latest_ = std::make_shared<const CombMap>(ReadMapFile(file));
+  const std::string label = (journal_.dir() / fmt::format("scan_{:06d}.map.cmap", latest_scan_)).string();
+  const auto bytes = journal_.Read(latest_scan_, "map.cmap");
+  if (!bytes) throw std::runtime_error(fmt::format("'{}' is missing", label));
+  latest_ = std::make_shared<const CombMap>(ParseMapFile(*bytes, label));
   const auto mosaic = journal_.PathOf(latest_scan_, "mosaic.png");
   mosaic_ = debug_ && std::filesystem::exists(mosaic) ? ReadMosaic(mosaic) : ScanMosaic{};
 }

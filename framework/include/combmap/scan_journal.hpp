@@ -3,7 +3,7 @@
 // (docs/runtime.md, "Resume"): a sink whose output depends on every scan so far (a score table,
 // a bag of markers) restores by feeding itself its saved inputs again instead of starting over.
 //
-// Files live in <output>/resume/<node id>/scan_<n>.<name>, each written atomically; a scan
+// Files live in <output>/resume/<node id>/scan_<n>.<name>.gz (gzip), each written atomically; a scan
 // counts as saved once its "done" marker is there, written after the rest. An uninterrupted
 // run writes the same files, so a resumed run's output folder equals it.
 
@@ -34,7 +34,7 @@ class COMBMAP_API ScanJournal {
   void RemoveAfter(std::int64_t scan_id) const;
   // Forgets every scan but `scan_id` (a sink that needs only its latest).
   void RemoveAllBut(std::int64_t scan_id) const;
-  // Where a part goes, for writers that take a path (write it before MarkDone).
+  // Where a part goes, uncompressed, for writers that take a path (write it before MarkDone).
   std::filesystem::path PathOf(std::int64_t scan_id, const std::string& name) const;
   // A saved part; nullopt when the scan brought none. Throws naming the file when it cannot be read.
   std::optional<std::string> Read(std::int64_t scan_id, const std::string& name) const;
