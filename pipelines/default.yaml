@@ -6,7 +6,7 @@
 # visual criterion) and merged, with the Bayes filter on every cell. Outputs in out/default/:
 # the map after every scan (map/), colony counts (colony_counts.csv/.png), pictures of the map
 # (pictures/), RViz markers (markers.bag) and the map's score against the simulator's truth
-# (map_metrics.txt). `combmap compare pipelines/default.yaml --variants base,cht,spatial`
+# (map_metrics.txt). `combmap compare pipelines/default.yaml --variants base,open_only,cht,spatial`
 # swaps the detector or the registration criterion on the same scans.
 version: 1
 season_epoch: 2026-05-01T00:00:00Z   # time_days 0 (combmap map export prints times as ISO-8601 UTC from it)
@@ -25,9 +25,14 @@ nodes:
     # The map wants precision: a false detection costs a tentative cell, a missed one is seen
     # by the next of the ~9 tiles that view each cell (AP is measured at the stage's 0.1).
     params: {model: cell_yolo.onnx, confidence_threshold: 0.4}
+  # Cells no detector found (cappings with faint walls, holes under bees), proposed along the
+  # comb's hexagonal lattice (docs/lattice.md); the open_only variant maps open cells only (the thesis).
+  - id: lattice
+    stage: lattice.complete
+    inputs: {tile: gantry/tile, detections: detect/detections}
   - id: describe
     stage: describe_cells.xresnet
-    inputs: {tile: gantry/tile, detections: detect/detections}
+    inputs: {tile: gantry/tile, detections: lattice/detections}
     concurrency: 2
     params: {model: cell_descriptor.onnx}
   # The width-16 XResNet-18 (0.71 M parameters): 2.5x faster than the ~2.8 M net of docs/method.md §4.6
@@ -36,12 +41,12 @@ nodes:
   # --set map.confusion_matrix_path=cell_classifier_confusion.csv
   - id: classify
     stage: classify.xresnet
-    inputs: {tile: gantry/tile, detections: detect/detections}
+    inputs: {tile: gantry/tile, detections: lattice/detections}
     concurrency: 2
     params: {model: cell_classifier_w16.onnx}
   - id: map
     stage: map.update
-    inputs: {tile: gantry/tile, detections: detect/detections,
+    inputs: {tile: gantry/tile, detections: lattice/detections,
              descriptors: describe/descriptors, classes: classify/classes}
     params: {initial_scans: 5, update_criterion: weighted_visual,
              confusion_matrix_path: cell_classifier_w16_confusion.csv}
@@ -57,7 +62,7 @@ nodes:
   # every detection with its cell and the classifier's output.
   - id: review
     stage: viewer.review
-    inputs: {map: map/map, tile: map/tile, detections: detect/detections, classes: classify/classes}
+    inputs: {map: map/map, tile: map/tile, detections: lattice/detections, classes: classify/classes}
   - id: rviz
     stage: viewer.rviz
     inputs: {map: map/map}
@@ -66,6 +71,8 @@ nodes:
     stage: eval.map
     inputs: {tile: gantry/tile, map: map/map, forecast: map/forecast}
 variants:
+  lattice:
+    open_only: {params: {enabled: false}}
   detect:
     cht: {stage: detect_cht.hough, params: {contrast: clahe, denoise: bilateral}}
     frcnn: {stage: detect_frcnn.onnx, params: {model: cell_frcnn_r18.yaml}}

@@ -27,6 +27,8 @@ struct EvalRealArgs {
   std::string folder;
   std::string detector = "yolo";
   std::vector<std::string> detector_overrides;
+  bool lattice = false;
+  std::vector<std::string> lattice_overrides;
   bool classify = true;
   std::vector<std::string> classifier_overrides;
   double score = 0.5;
@@ -85,6 +87,9 @@ int EvalReal(const EvalRealArgs& args) {
   fs::create_directories(args.out);
   MetricsRecorder metrics;
   OneStage detector(registry, it->second, "detector " + args.detector, args.detector_overrides, args.out, &metrics);
+  std::unique_ptr<OneStage> lattice;
+  if (args.lattice)
+    lattice = std::make_unique<OneStage>(registry, "lattice.complete", "lattice completion", args.lattice_overrides, args.out, &metrics);
   std::unique_ptr<OneStage> classifier;
   if (args.classify)
     classifier = std::make_unique<OneStage>(registry, "classify.xresnet", "classifier", args.classifier_overrides, args.out, &metrics);
@@ -104,7 +109,8 @@ int EvalReal(const EvalRealArgs& args) {
     if (marks.open_capped_from_grey) eval::SplitOpenCappedByGrey(tile.image, &marks);
     tile.scale_mm_per_px = eval::ScaleMmPerPx(marks);
     const Packet tile_packet = Packet::Make(tile);
-    const Packet found = detector.Run(tile.key(), {{tile_packet}});
+    Packet found = detector.Run(tile.key(), {{tile_packet}});
+    if (lattice) found = lattice->Run(tile.key(), {{tile_packet}, {found}});  // the detections, then the cells it proposes
     const auto& detections = found.Get<Detections>()->cells;
     std::vector<bool> called_capped;
     if (classifier) {
@@ -124,7 +130,8 @@ int EvalReal(const EvalRealArgs& args) {
     std::cout << fmt::format("{}: {} marks ({}, {:.1f} um/px), {} detections at score >= {} -> {}\n", marks.image_file.string(),
                              score.marked, marks.format, 1000 * score.scale_mm_per_px, score.detections, args.score, overlay.string());
   }
-  const std::string table = fmt::format("detector {}{}\n", args.detector, args.classify ? ", classifier classify.xresnet" : "") +
+  const std::string table = fmt::format("detector {}{}{}\n", args.detector, args.lattice ? " + lattice.complete" : "",
+                                        args.classify ? ", classifier classify.xresnet" : "") +
                             eval::FormatRealScores(scores);
   std::cout << table;
   std::ofstream(fs::path(args.out) / "real_metrics.txt") << table;
@@ -141,6 +148,9 @@ void AddEvalRealCommand(CLI::App* eval, Command* run) {
       ->required();
   cmd->add_option("--detector", args->detector, "cht, yolo or frcnn")->check(CLI::IsMember({"cht", "yolo", "frcnn"}));
   AddSetOption(cmd, &args->detector_overrides, "a detector parameter: name=value (repeatable)");
+  cmd->add_flag("--lattice", args->lattice, "complete the detections along the comb's lattice (stage lattice.complete)");
+  cmd->add_option("--lattice-set", args->lattice_overrides, "a lattice.complete parameter: name=value (repeatable)")
+      ->allow_extra_args(false);
   cmd->add_option("--classifier-set", args->classifier_overrides, "a classify.xresnet parameter: name=value (repeatable)")
       ->allow_extra_args(false);
   cmd->add_flag("!--no-classifier", args->classify, "score the detector only");

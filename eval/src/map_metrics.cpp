@@ -13,6 +13,9 @@
 namespace combmap::eval {
 namespace {
 
+constexpr const char* kTruthHeader = "cell_id,x_mm,y_mm,class,ever_visible,ever_visible_open,in_view_now";
+constexpr const char* kOpenOnlyTruthHeader = "cell_id,x_mm,y_mm,class,ever_visible,in_view_now";  // before issue 14
+
 double Quantile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
@@ -76,6 +79,10 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
       ++m.ever_visible_cells;
       m.ever_visible_mapped += map_of_true[i] >= 0;
     }
+    if (truth[i].ever_visible_open) {
+      ++m.ever_open_cells;
+      m.ever_open_mapped += map_of_true[i] >= 0;
+    }
     if (truth[i].in_view_now) ++m.true_count[static_cast<int>(truth[i].observation)];
   }
   for (std::size_t c = 0; c < cells.size(); ++c) {
@@ -85,7 +92,12 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
       ++m.spurious_cells;
       continue;
     }
-    const bool correct = cell.summary.predicted_class == truth[true_of_map[c]].observation;
+    const ObservationClass truly = truth[true_of_map[c]].observation;
+    const bool correct = cell.summary.predicted_class == truly;
+    if (truly == ObservationClass::kCappedBrood || truly == ObservationClass::kHoney) {
+      ++m.capped_cells;
+      m.capped_correct += correct;
+    }
     if (map.time_days - cell.last_observed_days <= options.recent_days) {
       ++m.recent_cells;
       m.recent_correct += correct;
@@ -100,8 +112,9 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
 std::string MapMetricsCsvHeader() {
   std::string h =
       "time_days,map_cells,tentative_cells,ever_visible_cells,ever_visible_mapped,coverage,spurious_cells,spurious_share,"
-      "offset_x_mm,offset_y_mm,median_error_mm,p95_error_mm,recent_cells,recent_accuracy,predicted_cells,predicted_accuracy";
-  for (auto n : kObservationClassNames) h += fmt::format(",{0}_expected,{0}_true", n);
+      "offset_x_mm,offset_y_mm,median_error_mm,p95_error_mm,recent_cells,recent_accuracy,predicted_cells,predicted_accuracy,"
+      "ever_open_cells,ever_open_mapped,open_coverage,capped_cells,capped_accuracy";
+  for (auto n : kObservationClassNames) h += fmt::format(",{0}_expected,{0}_true,{0}_count_error", n);
   return h;
 }
 
@@ -111,15 +124,22 @@ std::string MapMetricsCsvLine(const MapMetrics& m) {
                               m.spurious_share(), m.map_offset_mm.x(), m.map_offset_mm.y(), m.median_error_mm,
                               m.p95_error_mm, m.recent_cells, m.recent_accuracy(), m.predicted_cells,
                               m.predicted_accuracy());
-  for (int k = 0; k < kNumObservationClasses; ++k) s += fmt::format(",{:.1f},{}", m.expected_count[k], m.true_count[k]);
+  s += fmt::format(",{},{},{:.4f},{},{:.4f}", m.ever_open_cells, m.ever_open_mapped, m.open_coverage(), m.capped_cells,
+                   m.capped_accuracy());
+  for (int k = 0; k < kNumObservationClasses; ++k) {
+    const auto e = m.count_error(k);
+    s += fmt::format(",{:.1f},{},{}", m.expected_count[k], m.true_count[k], e ? fmt::format("{:.4f}", *e) : "");
+  }
   return s;
 }
 
 std::string FormatMapMetrics(const MapMetrics& m) {
   std::string s = fmt::format("map at day {:.2f}: {} cells (+ {} tentative, not scored)\n", m.time_days, m.map_cells,
                               m.tentative_cells);
-  s += fmt::format("  ever-visible cells mapped   {:>6.1f} %  ({} of {})\n", 100 * m.coverage(), m.ever_visible_mapped,
-                   m.ever_visible_cells);
+  s += fmt::format("  all cells ever in view, mapped {:>6.1f} %  ({} of {}; open or capped, not hidden by bees)\n",
+                   100 * m.coverage(), m.ever_visible_mapped, m.ever_visible_cells);
+  s += fmt::format("  cells ever seen open, mapped   {:>6.1f} %  ({} of {}; the thesis's coverage)\n", 100 * m.open_coverage(),
+                   m.ever_open_mapped, m.ever_open_cells);
   s += fmt::format("  spurious cells              {:>6.1f} %  ({})\n", 100 * m.spurious_share(), m.spurious_cells);
   s += fmt::format("  position error median / p95 {:>6.3f} / {:.3f} mm (map offset {:.2f}, {:.2f} mm)\n",
                    m.median_error_mm, m.p95_error_mm, m.map_offset_mm.x(), m.map_offset_mm.y());
@@ -127,18 +147,23 @@ std::string FormatMapMetrics(const MapMetrics& m) {
   s += fmt::format("  class accuracy, seen <= {:<5}{:>5.1f} %  ({} cells)\n", days, 100 * m.recent_accuracy(), m.recent_cells);
   s += fmt::format("  class accuracy, unseen > {:<4}{:>5.1f} %  ({} cells, predicted by the filter)\n", days,
                    100 * m.predicted_accuracy(), m.predicted_cells);
-  s += "  counts (map expectation vs true, latest scan's view):\n";
-  for (int k = 0; k < kNumObservationClasses; ++k)
-    s += fmt::format("    {:<13} {:>8.1f} {:>8}\n", kObservationClassNames[k], m.expected_count[k], m.true_count[k]);
+  s += fmt::format("  class accuracy, capped now  {:>6.1f} %  ({} cells truly capped brood or honey)\n", 100 * m.capped_accuracy(),
+                   m.capped_cells);
+  s += "  counts (map expectation vs true, latest scan's view; error = |expected - true| / true):\n";
+  for (int k = 0; k < kNumObservationClasses; ++k) {
+    const auto e = m.count_error(k);
+    s += fmt::format("    {:<13} {:>8.1f} {:>8}  {}\n", kObservationClassNames[k], m.expected_count[k], m.true_count[k],
+                     e ? fmt::format("{:5.1f} %", 100 * *e) : "");
+  }
   return s;
 }
 
 void WriteTruthCsv(const std::filesystem::path& path, const std::vector<TrueCellState>& truth) {
   std::ofstream out(path);
-  out << "cell_id,x_mm,y_mm,class,ever_visible,in_view_now\n";
+  out << kTruthHeader << "\n";
   for (const auto& t : truth)
-    out << fmt::format("{},{:.4f},{:.4f},{},{},{}\n", t.cell_id, t.centre_mm.x(), t.centre_mm.y(), ToString(t.observation),
-                       int(t.ever_visible), int(t.in_view_now));
+    out << fmt::format("{},{:.4f},{:.4f},{},{},{},{}\n", t.cell_id, t.centre_mm.x(), t.centre_mm.y(), ToString(t.observation),
+                       int(t.ever_visible), int(t.ever_visible_open), int(t.in_view_now));
   if (!out) throw std::runtime_error(fmt::format("cannot write '{}'", path.string()));
 }
 
@@ -147,8 +172,10 @@ std::vector<TrueCellState> ReadTruthCsv(const std::filesystem::path& path) {
   if (!in) throw std::runtime_error(fmt::format("cannot read ground truth '{}'", path.string()));
   std::string line;
   std::getline(in, line);
-  if (line != "cell_id,x_mm,y_mm,class,ever_visible,in_view_now")
+  const bool with_open = line == kTruthHeader;
+  if (!with_open && line != kOpenOnlyTruthHeader)
     throw std::runtime_error(fmt::format("'{}' is not a ground-truth file (header '{}')", path.string(), line));
+  const std::size_t fields = with_open ? 7 : 6;
   std::vector<TrueCellState> out;
   int n = 1;
   while (std::getline(in, line)) {
@@ -157,13 +184,15 @@ std::vector<TrueCellState> ReadTruthCsv(const std::filesystem::path& path) {
     std::stringstream ss(line);
     std::vector<std::string> f;
     for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-    if (f.size() != 6) throw std::runtime_error(fmt::format("{}:{}: expected 6 fields, got {}", path.string(), n, f.size()));
+    if (f.size() != fields)
+      throw std::runtime_error(fmt::format("{}:{}: expected {} fields, got {}", path.string(), n, fields, f.size()));
     TrueCellState t;
     try {
       t.cell_id = std::stoll(f[0]);
       t.centre_mm = {std::stod(f[1]), std::stod(f[2])};
       t.ever_visible = f[4] == "1";
-      t.in_view_now = f[5] == "1";
+      t.ever_visible_open = with_open ? f[5] == "1" : t.ever_visible;
+      t.in_view_now = f[fields - 1] == "1";
     } catch (const std::exception&) {
       throw std::runtime_error(fmt::format("{}:{}: malformed number", path.string(), n));
     }

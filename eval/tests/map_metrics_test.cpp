@@ -22,6 +22,7 @@ std::vector<TrueCellState> Lattice(int n) {
     s.centre_mm = {5.4 * (i % 10), 5.4 * (i / 10)};
     s.observation = i % 2 ? ObservationClass::kHoney : ObservationClass::kLarva;
     s.ever_visible = i < n - 10;  // the last row was never visible
+    s.ever_visible_open = s.ever_visible && s.observation != ObservationClass::kHoney;  // honey is capped
     s.in_view_now = true;
     t.push_back(s);
   }
@@ -54,6 +55,12 @@ TEST_CASE("a shifted copy of the truth is fully covered, with the shift reported
   CHECK(m.recent_accuracy() == doctest::Approx(1.0));
   CHECK(m.expected_count[static_cast<int>(ObservationClass::kHoney)] == doctest::Approx(45));
   CHECK(m.true_count[static_cast<int>(ObservationClass::kHoney)] == 50);
+  CHECK(*m.count_error(static_cast<int>(ObservationClass::kHoney)) == doctest::Approx(0.1));
+  CHECK(!m.count_error(static_cast<int>(ObservationClass::kEgg)));  // no true egg: no error to state
+  CHECK(m.ever_open_cells == 45);
+  CHECK(m.open_coverage() == doctest::Approx(1.0));
+  CHECK(m.capped_cells == 45);
+  CHECK(m.capped_accuracy() == doctest::Approx(1.0));
 }
 
 TEST_CASE("missing, spurious, duplicated and misplaced cells are counted as such") {
@@ -79,6 +86,11 @@ TEST_CASE("missing, spurious, duplicated and misplaced cells are counted as such
   CHECK(m.p95_error_mm == doctest::Approx(0.5));
   CHECK(m.recent_cells == 8);
   CHECK(m.recent_correct == 4);
+  // Capped (honey) cells count for all-cell coverage, not for the open-cell figure.
+  CHECK(m.ever_open_cells == 5);
+  CHECK(m.ever_open_mapped == 4);
+  CHECK(m.capped_cells == 4);  // cells 1, 3, 5, 7
+  CHECK(m.capped_correct == 2);
 }
 
 TEST_CASE("a map anchored more than half a cell off is scored right only with its anchor error") {
@@ -119,5 +131,28 @@ TEST_CASE("the map anchor file survives writing and reading; a malformed one is 
   std::ofstream(file) << "dx,dy\n1,2\n";
   CHECK_THROWS_WITH(combmap::eval::ReadMapAnchorCsv(file), doctest::Contains(":1: not a map anchor file"));
   CHECK_THROWS_WITH(combmap::eval::ReadMapAnchorCsv(dir / "missing.csv"), doctest::Contains("missing.csv"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("the truth file keeps which cells were ever seen open; a file from before capped cells reads as open") {
+  const auto dir = std::filesystem::temp_directory_path() / ("combmap_truth_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto file = dir / "true_cells.csv";
+  const auto truth = Lattice(20);
+  combmap::eval::WriteTruthCsv(file, truth);
+  const auto back = combmap::eval::ReadTruthCsv(file);
+  REQUIRE(back.size() == truth.size());
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    CHECK(back[i].ever_visible == truth[i].ever_visible);
+    CHECK(back[i].ever_visible_open == truth[i].ever_visible_open);
+    CHECK(back[i].observation == truth[i].observation);
+  }
+  std::ofstream(file) << "cell_id,x_mm,y_mm,class,ever_visible,in_view_now\n7,1.0,2.0,honey,1,1\n";
+  const auto old = combmap::eval::ReadTruthCsv(file);
+  REQUIRE(old.size() == 1);
+  CHECK(old[0].ever_visible_open);
+  CHECK(old[0].in_view_now);
+  std::ofstream(file) << "cell_id,x_mm,y_mm,class,ever_visible,ever_visible_open,in_view_now\n7,1.0,2.0,honey,1,1\n";
+  CHECK_THROWS_WITH(combmap::eval::ReadTruthCsv(file), doctest::Contains(":2: expected 7 fields, got 6"));
   std::filesystem::remove_all(dir);
 }

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "cell_descriptor_net.hpp"
+#include "combmap/cell_truth.hpp"
 #include "combmap/sim/simulator.hpp"
 #include "combmap/testing/conformance.hpp"
 
@@ -34,9 +35,7 @@ Detections TrueDetections(const Tile& tile, std::vector<std::int64_t>* ids = nul
   d.key = tile.key();
   d.scale_mm_per_px = tile.scale_mm_per_px;
   for (const auto& c : tile.ground_truth->cells) {
-    if (c.visibility != combmap::CellVisibility::kFullyVisible &&
-        c.visibility != combmap::CellVisibility::kPartiallyOccluded)
-      continue;
+    if (!combmap::OpenInView(c)) continue;  // what an open-cell detector finds
     combmap::Detection det;
     det.centre_px = c.centre_px;
     det.radius_px = c.radius_px;

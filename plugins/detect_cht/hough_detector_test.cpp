@@ -2,6 +2,7 @@
 #define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN
 #include <doctest/doctest.h>
 
+#include "combmap/cell_truth.hpp"
 #include "combmap/sim/simulator.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "hough_detector.hpp"
@@ -33,7 +34,7 @@ Tile SimulatedTile(double scale_mm_per_px, double bees, int tile_index = 40) {
 double Recall(const Tile& tile, const std::vector<combmap::Detection>& dets) {
   int open = 0, found = 0;
   for (const auto& c : tile.ground_truth->cells) {
-    if (c.visibility != combmap::CellVisibility::kFullyVisible) continue;
+    if (c.visibility != combmap::CellVisibility::kFullyVisible || combmap::IsCapped(c)) continue;
     ++open;
     for (const auto& d : dets) {
       if ((d.centre_px - c.centre_px).norm() < 0.5 * c.radius_px) {

@@ -7,6 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "combmap/cell_truth.hpp"
 #include "combmap/model_path.hpp"
 #include "combmap/sim/simulator.hpp"
 #include "combmap/testing/conformance.hpp"
@@ -41,8 +42,7 @@ struct Score {
 Score Evaluate(const Tile& tile, const std::vector<combmap::Detection>& dets) {
   int open = 0, found = 0, right = 0, right_class = 0;
   for (const auto& c : tile.ground_truth->cells) {
-    const bool full = c.visibility == combmap::CellVisibility::kFullyVisible;
-    if (!full && c.visibility != combmap::CellVisibility::kPartiallyOccluded) continue;
+    if (!combmap::OpenInView(c)) continue;  // the shipped model finds open cells
     ++open;
     for (const auto& d : dets) {
       if ((d.centre_px - c.centre_px).norm() < 0.5 * c.radius_px) {
@@ -57,7 +57,7 @@ Score Evaluate(const Tile& tile, const std::vector<combmap::Detection>& dets) {
     ++confident;
     for (const auto& c : tile.ground_truth->cells) {
       const bool full = c.visibility == combmap::CellVisibility::kFullyVisible;
-      if (!full && c.visibility != combmap::CellVisibility::kPartiallyOccluded) continue;
+      if (!combmap::OpenInView(c)) continue;
       if ((d.centre_px - c.centre_px).norm() < 0.5 * c.radius_px) {
         ++right;
         right_class += (d.detection_class == combmap::DetectionClass::kFullyVisible) == full;

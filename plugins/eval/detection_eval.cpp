@@ -1,3 +1,4 @@
+#include "combmap/cell_truth.hpp"
 #include "detection_eval.hpp"
 
 #include <fmt/format.h>
@@ -12,13 +13,11 @@ namespace {
 const std::map<int, std::string> kCategories = {{1, "fully_visible"}, {2, "partially_occluded"}};
 }
 
-std::vector<eval::GroundTruthBox> GroundTruthBoxes(const Tile& tile, std::int64_t image_id) {
+std::vector<eval::GroundTruthBox> GroundTruthBoxes(const Tile& tile, std::int64_t image_id, bool open_only) {
   std::vector<eval::GroundTruthBox> out;
   for (const auto& c : tile.ground_truth->cells) {
-    int category = 0;
-    if (c.visibility == CellVisibility::kFullyVisible) category = 1;
-    else if (c.visibility == CellVisibility::kPartiallyOccluded) category = 2;
-    else continue;
+    if (!combmap::InView(c) || (open_only && combmap::IsCapped(c))) continue;
+    const int category = c.visibility == CellVisibility::kFullyVisible ? 1 : 2;
     out.push_back({image_id, category,
                    cv::Rect2d(c.centre_px.x() - c.radius_px, c.centre_px.y() - c.radius_px, 2 * c.radius_px, 2 * c.radius_px)});
   }
@@ -51,7 +50,7 @@ void DetectionEval::Process(const Inputs& in, Outputs&) {
   }
   std::lock_guard lock(mutex_);
   const std::int64_t id = next_image_++;
-  auto gt = GroundTruthBoxes(tile, id);
+  auto gt = GroundTruthBoxes(tile, id, options_.cells == "open");
   auto dets = DetectedBoxes(*in.Get(kDetections), id);
   ground_truth_.insert(ground_truth_.end(), gt.begin(), gt.end());
   detections_.insert(detections_.end(), dets.begin(), dets.end());
@@ -63,7 +62,7 @@ void DetectionEval::EndOfStream(Outputs&) {
   auto per_class = eval::EvaluateDetections(ground_truth_, detections_, kCategories, o);
   o.class_agnostic = true;
   auto agnostic = eval::EvaluateDetections(ground_truth_, detections_, kCategories, o);
-  agnostic[0].name = "any open cell";
+  agnostic[0].name = options_.cells == "open" ? "any open cell" : "any cell";
   per_class.push_back(agnostic[0]);
   nlohmann::json j;
   for (const auto& m : per_class) {

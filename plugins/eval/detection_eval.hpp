@@ -18,8 +18,9 @@
 
 namespace combmap::eval_stages {
 
-// The COCO-style ground truth of one simulated tile (image_id given by the caller).
-std::vector<eval::GroundTruthBox> GroundTruthBoxes(const Tile& tile, std::int64_t image_id);
+// The COCO-style ground truth of one simulated tile (image_id given by the caller): every cell in
+// view, or only the open ones (`open_only`, the thesis's targets).
+std::vector<eval::GroundTruthBox> GroundTruthBoxes(const Tile& tile, std::int64_t image_id, bool open_only = false);
 std::vector<eval::DetectedBox> DetectedBoxes(const Detections& detections, std::int64_t image_id);
 
 class DetectionEval final : public Stage {
@@ -27,7 +28,9 @@ class DetectionEval final : public Stage {
   struct Options {
     double score_threshold = 0.5;
     std::string file_prefix = "detection_metrics";
+    std::string cells = "all";
     template <class V> void VisitParams(V&& v) {
+      v("cells", cells, Param().OneOf({"all", "open"}).Doc("the cells a detector must find: all in view (open and capped) or open only"));
       v("score_threshold", score_threshold, Param().Min(0).Max(1).Doc("detections below it do not count for P and R"));
       v("file_prefix", file_prefix, Param().Doc("name of the .txt and .json files in the output directory"));
     }

@@ -13,17 +13,21 @@ combmap::Tile TileWithTruth() {
   combmap::Tile t;
   t.image = cv::Mat(100, 100, CV_8UC1, cv::Scalar(0));
   auto gt = std::make_shared<combmap::TileGroundTruth>();
-  auto cell = [&](double x, double y, combmap::CellVisibility v) {
+  auto cell = [&](double x, double y, combmap::CellVisibility v, combmap::TrueCellContent content) {
     combmap::CellTruth c;
     c.centre_px = {x, y};
     c.radius_px = 5;
     c.visibility = v;
+    c.content = content;
     gt->cells.push_back(c);
   };
-  cell(10, 10, combmap::CellVisibility::kFullyVisible);
-  cell(30, 10, combmap::CellVisibility::kFullyVisible);
-  cell(50, 10, combmap::CellVisibility::kPartiallyOccluded);
-  cell(70, 10, combmap::CellVisibility::kCapped);
+  using V = combmap::CellVisibility;
+  using C = combmap::TrueCellContent;
+  cell(10, 10, V::kFullyVisible, C::kEmpty);
+  cell(30, 10, V::kFullyVisible, C::kPollen);
+  cell(50, 10, V::kPartiallyOccluded, C::kEgg);
+  cell(70, 10, V::kFullyVisible, C::kWorkerCapped);
+  cell(90, 10, V::kHiddenByBee, C::kEmpty);
   t.ground_truth = gt;
   return t;
 }
@@ -37,9 +41,24 @@ combmap::Detection Det(double x, double y, double score) {
 }
 }  // namespace
 
-TEST_CASE("eval.detection scores detections against the tile's ground truth, per class") {
+TEST_CASE("eval.detection scores detections against every cell in view, a capped cell included, per class") {
   combmap::testing::TempDir dir;
   combmap::testing::StageRunner eval("eval.detection", "", {}, dir.path());
+  combmap::Detections d;
+  d.cells = {Det(10, 10, 0.9), Det(30, 10, 0.8), Det(70, 10, 0.7), Det(90, 10, 0.6)};  // the last is under a bee
+  eval.Process({0, 0}, {{"tile", Packet::Make(TileWithTruth())}, {"detections", Packet::Make(d)}});
+  eval.EndOfStream();
+  const auto m = eval.metrics().Snapshot();
+  CHECK(m.at("fully_visible.recall").value == doctest::Approx(100));  // the capped cell is a target
+  CHECK(m.at("fully_visible.precision").value == doctest::Approx(100.0 * 3 / 4));
+  CHECK(m.at("partially_occluded.recall").value == 0);
+  CHECK(m.at("any.recall").value == doctest::Approx(100.0 * 3 / 4));
+  CHECK(std::filesystem::exists(dir.path() / "detection_metrics.txt"));
+}
+
+TEST_CASE("eval.detection with cells: open scores the thesis's open cells only") {
+  combmap::testing::TempDir dir;
+  combmap::testing::StageRunner eval("eval.detection", "{cells: open}", {}, dir.path());
   combmap::Detections d;
   d.cells = {Det(10, 10, 0.9), Det(30, 10, 0.8), Det(70, 10, 0.7)};  // the capped cell is not a target
   eval.Process({0, 0}, {{"tile", Packet::Make(TileWithTruth())}, {"detections", Packet::Make(d)}});
@@ -47,9 +66,7 @@ TEST_CASE("eval.detection scores detections against the tile's ground truth, per
   const auto m = eval.metrics().Snapshot();
   CHECK(m.at("fully_visible.recall").value == doctest::Approx(100));
   CHECK(m.at("fully_visible.precision").value == doctest::Approx(100.0 * 2 / 3));
-  CHECK(m.at("partially_occluded.recall").value == 0);
   CHECK(m.at("any.recall").value == doctest::Approx(100.0 * 2 / 3));
-  CHECK(std::filesystem::exists(dir.path() / "detection_metrics.txt"));
 }
 
 TEST_CASE("eval.detection refuses tiles without ground truth, naming the tile") {

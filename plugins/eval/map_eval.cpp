@@ -1,3 +1,4 @@
+#include "combmap/cell_truth.hpp"
 #include "map_eval.hpp"
 
 #include <fmt/format.h>
@@ -53,8 +54,8 @@ void MapEval::AddTruth(const Tile& tile) {
     t.cell_id = c.cell_id;
     t.centre_mm = c.centre_mm;
     t.observation = c.observation();
-    t.ever_visible = t.ever_visible || c.visibility == CellVisibility::kFullyVisible ||
-                     c.visibility == CellVisibility::kPartiallyOccluded;
+    t.ever_visible = t.ever_visible || combmap::InView(c);
+    t.ever_visible_open = t.ever_visible_open || combmap::OpenInView(c);
     last_scan_in_view_[c.cell_id] = tile.scan_id;
   }
 }
@@ -85,7 +86,13 @@ void MapEval::SetRunMetrics() {
   auto* rec = context_.metrics;
   if (!rows_.empty()) {
     const auto& m = rows_.back();
-    rec->Set("coverage", 100 * m.coverage(), "%", "ever-visible cells that are in the map");
+    rec->Set("coverage", 100 * m.coverage(), "%", "cells ever in view (open or capped, not under a bee) that are in the map");
+    rec->Set("open_coverage", 100 * m.open_coverage(), "%", "cells ever seen open that are in the map (the thesis's coverage)");
+    rec->Set("capped_accuracy", 100 * m.capped_accuracy(), "%", "class accuracy of matched cells that are capped brood or honey now");
+    for (int k = 0; k < kNumObservationClasses; ++k)
+      if (const auto e = m.count_error(k))
+        rec->Set(fmt::format("count_error.{}", kObservationClassNames[k]), 100 * *e, "%",
+                 "|expected - true| / true count of the class in the latest scan's view");
     rec->Set("spurious", 100 * m.spurious_share(), "%", "map cells matching no true cell");
     rec->Set("median_error_mm", m.median_error_mm, "mm", "median position error of matched cells");
     rec->Set("p95_error_mm", m.p95_error_mm, "mm", "95th-percentile position error");
@@ -105,7 +112,7 @@ std::string MapEval::TruthJson() const {
   auto& cells = j["cells"] = nlohmann::json::array();
   for (const auto& [id, t] : truth_)
     cells.push_back({id, t.centre_mm.x(), t.centre_mm.y(), static_cast<int>(t.observation), t.ever_visible,
-                     last_scan_in_view_.at(id)});
+                     last_scan_in_view_.at(id), t.ever_visible_open});
   return j.dump();
 }
 
@@ -124,6 +131,8 @@ void MapEval::RestoreTruth(const std::string& text) {
     t.observation = static_cast<ObservationClass>(c.at(3).get<int>());
     t.ever_visible = c.at(4).get<bool>();
     last_scan_in_view_[id] = c.at(5).get<std::int64_t>();
+    // Saved before capped cells were cells: every visible cell had been open.
+    t.ever_visible_open = c.size() > 6 ? c.at(6).get<bool>() : t.ever_visible;
   }
 }
 

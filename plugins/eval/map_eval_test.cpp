@@ -29,7 +29,7 @@ const Eigen::Vector2d kOdometryErrorMm{3.1, 0.0};
 
 // Neighbouring cells hold different things, so a map matched to its neighbours scores wrong classes.
 TrueCellContent ContentOf(int i) {
-  constexpr TrueCellContent kCycle[] = {TrueCellContent::kEgg, TrueCellContent::kPollen, TrueCellContent::kHoney};
+  constexpr TrueCellContent kCycle[] = {TrueCellContent::kEgg, TrueCellContent::kPollen, TrueCellContent::kNectar};
   return kCycle[i % 3];
 }
 
@@ -48,9 +48,9 @@ combmap::Tile TileOfScan(std::int64_t scan) {
     c.cell_id = i + 1;
     c.centre_mm = {i * kPitchMm, 0};
     c.radius_mm = 2.4;
-    c.content = ContentOf(i);
     const bool capped = c.cell_id == 10 || (c.cell_id == 9 && scan == 0);
-    c.visibility = capped ? CellVisibility::kCapped : CellVisibility::kFullyVisible;
+    c.content = capped ? TrueCellContent::kWorkerCapped : ContentOf(i);
+    c.visibility = CellVisibility::kFullyVisible;  // a capped cell is in view like any other (issue 14)
     gt->cells.push_back(c);
   }
   t.ground_truth = gt;
@@ -102,8 +102,10 @@ TEST_CASE("eval.map scores every scan's map against the truth seen so far, ancho
     eval.Process({scan, combmap::MessageKey::kWholeScan}, {{"map", Packet::Make(MapOfScan(scan))}});
     const auto m = eval.metrics().Snapshot();
     CAPTURE(scan);
-    // Ever visible: cells 1-8 in scan 0, cell 9 too once it is open (scan 1); 6 of them mapped.
-    CHECK(m.at("coverage").value == doctest::Approx(100.0 * 6 / (scan == 0 ? 8 : 9)));
+    // Every cell is in view, capped or not: 6 of the 10 mapped. Seen open: cells 1-8 in scan 0,
+    // cell 9 too once it is open (scan 1).
+    CHECK(m.at("coverage").value == doctest::Approx(100.0 * 6 / 10));
+    CHECK(m.at("open_coverage").value == doctest::Approx(100.0 * 6 / (scan == 0 ? 8 : 9)));
     // 7 confirmed cells scored (the tentative one is not), one of them spurious.
     CHECK(m.at("spurious").value == doctest::Approx(100.0 / 7));
     // Every mapped cell is 0.1 mm off the same way: part of the map's global offset, removed.
@@ -116,8 +118,9 @@ TEST_CASE("eval.map scores every scan's map against the truth seen so far, ancho
   CHECK(fs::exists(dir.path() / "map_metrics.txt"));
   const auto truth = combmap::eval::ReadTruthCsv(dir.path() / "true_cells.csv");
   REQUIRE(truth.size() == kCells);
-  CHECK(truth[8].ever_visible);
-  CHECK_FALSE(truth[9].ever_visible);
+  CHECK(truth[8].ever_visible_open);
+  CHECK(truth[9].ever_visible);  // capped throughout, in view all the same
+  CHECK_FALSE(truth[9].ever_visible_open);
   const Eigen::Vector2d anchor = combmap::eval::ReadMapAnchorCsv(dir.path() / combmap::eval::kMapAnchorFileName);
   CHECK((anchor - kOdometryErrorMm).norm() < 1e-6);
 }

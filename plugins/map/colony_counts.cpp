@@ -39,14 +39,14 @@ ColonyCount EstimateColony(const CombMap& map, const ColonyCountOptions& options
       ++counts[k];
     }
     // The unmapped cells: a multinomial with equal shares, drawn as successive binomials.
-    std::int64_t left = out.unmapped_cells;
+    std::int64_t left = options.unmapped == "uniform" ? out.unmapped_cells : 0;
     for (int k = 0; k < K - 1 && left > 0; ++k) {
       std::binomial_distribution<std::int64_t> share(left, 1.0 / (K - k));
       const std::int64_t n = share(rng);
       counts[k] += n;
       left -= n;
     }
-    counts[K - 1] += left;
+    counts[K - 1] += left;  // 0 unless drawn
     for (int k = 0; k < K; ++k) {
       sum[k] += static_cast<double>(counts[k]);
       sum_sq[k] += static_cast<double>(counts[k]) * static_cast<double>(counts[k]);

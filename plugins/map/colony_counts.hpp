@@ -1,11 +1,14 @@
 #pragma once
 // Colony counts from a map (docs/method.md §4.8): how many cells of each observation class the comb
 // side holds, as the mean and standard deviation over sampled whole combs. Each mapped cell's
-// class is drawn from its belief (summed per class); cells of the comb the map has never seen
-// are drawn uniformly over the classes.
+// class is drawn from its belief (summed per class). Cells of the comb the map does not hold are
+// reported as unmapped (`unmapped: report`, the default: a count of the mapped area that a
+// researcher can trust, issue 14) or, as the thesis did, drawn uniformly over the classes
+// (`unmapped: uniform`).
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "combmap/map.hpp"
@@ -19,8 +22,11 @@ struct ColonyCountOptions {
   double comb_height_mm = 220;
   double cell_pitch_mm = 5.37;  // centre-to-centre distance of the hexagonal lattice
   std::int64_t seed = 0;
+  std::string unmapped = "report";
   template <class V>
   void VisitParams(V&& v) {
+    v("unmapped", unmapped,
+      Param().OneOf({"report", "uniform"}).Doc("cells the map lacks: reported as unmapped, or drawn uniformly into the classes (the thesis)"));
     v("samples", samples, Param().Min(1).Max(1000000).Doc("whole-comb samples per estimate"));
     v("comb_width_mm", comb_width_mm, Param().Unit("mm").Min(0).Max(5000).Doc("comb side width (for the unmapped cells)"));
     v("comb_height_mm", comb_height_mm, Param().Unit("mm").Min(0).Max(5000).Doc("comb side height"));
@@ -32,7 +38,7 @@ struct ColonyCountOptions {
 struct ColonyCount {
   double time_days = 0;
   std::int64_t mapped_cells = 0;
-  std::int64_t unmapped_cells = 0;  // comb cells the map does not hold, drawn uniformly
+  std::int64_t unmapped_cells = 0;  // comb cells the map does not hold (drawn uniformly only with unmapped: uniform)
   std::array<double, kNumObservationClasses> mean{};
   std::array<double, kNumObservationClasses> stddev{};
 };

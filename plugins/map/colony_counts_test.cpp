@@ -26,8 +26,23 @@ CombMap CertainMap(int n, combmap::ObservationClass k) {
 }
 }  // namespace
 
-TEST_CASE("certain cells count exactly; unmapped cells spread uniformly with multinomial spread") {
+TEST_CASE("certain cells count exactly; unmapped cells are reported, not counted into a class") {
   ColonyCountOptions o;
+  o.samples = 400;
+  o.comb_width_mm = 100;
+  o.comb_height_mm = 50;
+  const std::int64_t total = combmap::map::CombCells(o);
+  const auto c = combmap::map::EstimateColony(CertainMap(100, combmap::ObservationClass::kCappedBrood), o);
+  CHECK(c.mapped_cells == 100);
+  CHECK(c.unmapped_cells == total - 100);
+  CHECK(c.mean[2] == doctest::Approx(100));
+  CHECK(c.stddev[2] == doctest::Approx(0));
+  CHECK(c.mean[0] == 0);
+}
+
+TEST_CASE("unmapped: uniform (the thesis) spreads unmapped cells uniformly with multinomial spread") {
+  ColonyCountOptions o;
+  o.unmapped = "uniform";
   o.samples = 4000;
   o.comb_width_mm = 100;
   o.comb_height_mm = 50;

@@ -5,6 +5,7 @@
 
 #include <random>
 
+#include "combmap/cell_truth.hpp"
 #include "combmap/sim/simulator.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "tile_to_tile.hpp"
@@ -40,8 +41,7 @@ Detections TrueDetections(const Tile& tile) {
   d.key = tile.key();
   d.scale_mm_per_px = tile.scale_mm_per_px;
   for (const auto& c : tile.ground_truth->cells) {
-    if (c.visibility != combmap::CellVisibility::kFullyVisible && c.visibility != combmap::CellVisibility::kPartiallyOccluded)
-      continue;
+    if (!combmap::OpenInView(c)) continue;  // what an open-cell detector finds
     combmap::Detection det;
     det.centre_px = c.centre_px;
     det.radius_px = c.radius_px;

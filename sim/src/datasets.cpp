@@ -17,6 +17,7 @@
 #include <thread>
 #include <unordered_map>
 
+#include "combmap/cell_truth.hpp"
 #include "combmap/options_yaml.hpp"
 #include "combmap/sim/datasets.hpp"
 #include "combmap/sim/simulator.hpp"
@@ -33,10 +34,11 @@ constexpr std::array<std::string_view, 9> kContentNames = {"empty",        "egg"
                                                            "drone_larva",  "worker_capped", "drone_capped",
                                                            "pollen",       "nectar",        "honey"};
 constexpr std::array<std::string_view, 4> kVisibilityNames = {"fully_visible", "partially_occluded", "hidden_by_bee",
-                                                              "capped"};
+                                                              "capped"};  // the last no longer set (combmap/cell_truth.hpp)
 std::string_view ContentName(TrueCellContent c) { return kContentNames[static_cast<int>(c)]; }
 std::string_view VisibilityName(CellVisibility v) { return kVisibilityNames[static_cast<int>(v)]; }
-bool Detectable(CellVisibility v) { return v == CellVisibility::kFullyVisible || v == CellVisibility::kPartiallyOccluded; }
+// A cell a detector is asked to find: in view, and open unless capped cells count (detection_cells).
+bool Detectable(const CellTruth& c, const DatasetOptions& o) { return o.detection_cells == "all" ? combmap::InView(c) : combmap::OpenInView(c); }
 
 // Stream tags of the export's own random choices (mixed with both seeds).
 enum : std::uint64_t { kTagSplitTiles = 101, kTagSplitRegions, kTagSplitScans, kTagTriplets };
@@ -210,10 +212,10 @@ void WriteReadme(const fs::path& dir, const std::string& title, const std::strin
   y << e.c_str() << "\n";
 }
 
-json CellsJson(const TileGroundTruth& truth) {
+json CellsJson(const TileGroundTruth& truth, const DatasetOptions& o) {
   json cells = json::array();
   for (const auto& c : truth.cells) {
-    if (!Detectable(c.visibility)) continue;
+    if (!Detectable(c, o)) continue;
     cells.push_back({{"cell_id", c.cell_id},
                      {"centre_px", Vec(c.centre_px, 1e-3)},
                      {"radius_px", Round(c.radius_px, 1e-3)},
@@ -375,7 +377,7 @@ class Exporter {
                                         {"scale_mm_per_px", t.scale_mm_per_px / sx}});
       ++counts.per_split[split]["images"];
       for (const auto& c : truth.cells) {
-        if (!Detectable(c.visibility)) continue;
+        if (!Detectable(c, d_)) continue;
         // Box = centre +- radius, clipped to the image (border cells are partially occluded).
         const double x0 = std::max(0.0, c.centre_px.x() - c.radius_px) * sx;
         const double y0 = std::max(0.0, c.centre_px.y() - c.radius_px) * sy;
@@ -523,9 +525,12 @@ class Exporter {
     for (int s = 0; s < 3; ++s) WriteJson(dir / "annotations" / fmt::format("{}.json", kSplitNames[s]), coco_[s]);
     WriteReadme(dir, "Cell detection (COCO)",
                 "Tile images (`images/<split>/s<scan>_t<tile>.png`, 8-bit grey, resized by `detection_image_scale`) with COCO "
-                "annotations per split (`annotations/<split>.json`). Only open cells are annotated (docs/method.md §4.1): category 1 "
-                "`fully_visible`, 2 `partially_occluded` (a bee covers part of the opening or the image border cuts it); capped "
-                "cells and cells whose centre is under a bee are not. `bbox` = [x, y, w, h] px of centre +- radius, clipped to "
+                "annotations per split (`annotations/<split>.json`). " +
+                    std::string(d_.detection_cells == "all"
+                                    ? "Every cell in view is annotated, open or capped (`detection_cells: all`, issue 14)"
+                                    : "Only open cells are annotated (`detection_cells: open`, docs/method.md §4.1)") +
+                    ": category 1 `fully_visible`, 2 `partially_occluded` (a bee covers part of the opening or capping, or the "
+                    "image border cuts it); cells whose centre is under a bee are not. `bbox` = [x, y, w, h] px of centre +- radius, clipped to "
                 "the image; `file_name` is relative to this folder. Images carry scan_id, tile_index, time_days, odometry and "
                 "true positions; annotations carry cell_id.\n\nSplit by tile index: every scan of a grid position is in one "
                 "split, so the same view of the comb (on another day) never crosses splits. Neighbouring tiles overlap by "
@@ -731,9 +736,9 @@ class Exporter {
         // The ids detectable in both tiles: a correspondence is correct when it joins the same id.
         std::set<std::int64_t> ids_a, shared;
         for (const auto& c : p.truth_a->cells)
-          if (Detectable(c.visibility)) ids_a.insert(c.cell_id);
+          if (Detectable(c, d_)) ids_a.insert(c.cell_id);
         for (const auto& c : p.truth_b->cells)
-          if (Detectable(c.visibility) && ids_a.count(c.cell_id)) shared.insert(c.cell_id);
+          if (Detectable(c, d_) && ids_a.count(c.cell_id)) shared.insert(c.cell_id);
         ip[k][p.split] << (ip_first[k][p.split] ? "" : ",");
         ip_first[k][p.split] = false;
         ip[k][p.split] << json{{"pair_id", i},
@@ -748,8 +753,8 @@ class Exporter {
                                            {"true_translation_px", Vec(true_t / scale, 1e-3)},
                                            {"odometry_error_mm", Round(err, 1e-4)},
                                            {"within_o_dev", err <= o_dev[k]},
-                                           {"cells_a", CellsJson(*p.truth_a)},
-                                           {"cells_b", CellsJson(*p.truth_b)},
+                                           {"cells_a", CellsJson(*p.truth_a, d_)},
+                                           {"cells_b", CellsJson(*p.truth_b, d_)},
                                            {"shared_cell_ids", shared}}.dump();
         if (k == 0) ++counts.per_split[p.split][p.direction];
         auto& within = counts.per_split[p.split][fmt::format("{} within O_dev {} mm", ip_names[k], o_dev[k])];
@@ -824,7 +829,7 @@ class Exporter {
       std::string ids;
       int n = 0;
       for (const auto& c : m.truth->cells) {
-        if (!Detectable(c.visibility)) continue;
+        if (!Detectable(c, d_)) continue;
         ids += fmt::format("{}{}", n++ ? " " : "", c.cell_id);
       }
       const std::string image = "images/" + TileName(m.scan, m.tile->tile_index);
@@ -840,7 +845,7 @@ class Exporter {
                                       {"odometry_mm", Vec(m.tile->odometry_position_mm, 1e-4)},
                                       {"true_mm", Vec(m.tile->true_position_mm, 1e-4)},
                                       {"scale_mm_per_px", scale},
-                                      {"cells", CellsJson(*m.truth)}});
+                                      {"cells", CellsJson(*m.truth, d_)}});
       ++counts.per_split[m.split]["pairs"];
       counts.per_split[m.split]["visible cells"] += n;
     }

@@ -486,8 +486,6 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
       t.day_in_stage = st.day_in_stage;
       t.drone_cell = cell.drone;
       const double rp = t.radius_px;
-      const bool capped = st.content == TrueCellContent::kHoney || st.content == TrueCellContent::kWorkerCapped ||
-                          st.content == TrueCellContent::kDroneCapped;
       bool partial = ideal.x() - rp < 0 || ideal.y() - rp < 0 || ideal.x() + rp > W || ideal.y() + rp > H;
       for (int k = 0; k < 16 && !partial; ++k) {
         const double a = 2 * kPi * k / 16;
@@ -495,7 +493,6 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
                   (k % 2 == 0 && masked(ideal + 0.5 * rp * Eigen::Vector2d(std::cos(a), std::sin(a))));
       }
       if (masked(ideal)) t.visibility = CellVisibility::kHiddenByBee;
-      else if (capped) t.visibility = CellVisibility::kCapped;
       else if (partial) t.visibility = CellVisibility::kPartiallyOccluded;
       else t.visibility = CellVisibility::kFullyVisible;
       truth->cells.push_back(t);

@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "combmap/cell_truth.hpp"
 #include "combmap/sim/datasets.hpp"
 #include "combmap/sim/simulator.hpp"
 
@@ -130,7 +131,7 @@ TEST_CASE("a 5-day, 2-scans-a-day run of one side exports every dataset") {
   for (int s = 0; s < 3; ++s) CHECK(c.at(DatasetKind::kDetection).per_split[s].at("images") > 0);
 }
 
-TEST_CASE("detection: COCO JSON is valid and its boxes are the open cells of the ground truth") {
+TEST_CASE("detection: COCO JSON is valid and its boxes are the cells in view of the ground truth, open and capped") {
   const HiveSimulator sim(SmallOptions().sim);
   std::map<std::int64_t, ScanPlan> plans;
   for (auto& p : sim.PlanScans()) plans[p.scan_id] = p;
@@ -165,7 +166,7 @@ TEST_CASE("detection: COCO JSON is valid and its boxes are the open cells of the
       const Tile t = sim.RenderTile(plans.at(im["scan_id"].get<std::int64_t>()), tile);
       std::map<std::int64_t, const CellTruth*> open;
       for (const auto& c : t.ground_truth->cells)
-        if (c.visibility == CellVisibility::kFullyVisible || c.visibility == CellVisibility::kPartiallyOccluded) open[c.cell_id] = &c;
+        if (combmap::InView(c)) open[c.cell_id] = &c;  // detection_cells "all": open and capped
       const auto& anns = by_image[id];
       CHECK(anns.size() == open.size());
       for (const auto& a : anns) {

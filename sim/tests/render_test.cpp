@@ -1,3 +1,4 @@
+#include "combmap/cell_truth.hpp"
 #include <doctest/doctest.h>
 
 #include <opencv2/core.hpp>
@@ -73,7 +74,8 @@ TEST_CASE("tile fields are filled and ground truth pixels match Tile::PixelToHiv
 
   Tile truth_frame = tile;  // the same tile placed at its true position
   truth_frame.camera_position_mm = gt.true_camera_position_mm;
-  int visibility[4] = {0, 0, 0, 0};
+  int visibility[3] = {0, 0, 0};
+  int capped_in_view[3] = {0, 0, 0};
   for (const auto& c : gt.cells) {
     CHECK((truth_frame.PixelToHive_mm(c.centre_px) - c.centre_mm).norm() < 1e-9);
     CHECK((truth_frame.HiveToPixel_px(c.centre_mm) - c.centre_px).norm() < 1e-9);
@@ -87,14 +89,17 @@ TEST_CASE("tile fields are filled and ground truth pixels match Tile::PixelToHiv
     CHECK(st.day_in_stage == c.day_in_stage);
     const bool capped = c.content == TrueCellContent::kHoney || c.content == TrueCellContent::kWorkerCapped ||
                         c.content == TrueCellContent::kDroneCapped;
-    if (c.visibility == CellVisibility::kCapped) CHECK(capped);
-    if (capped) CHECK((c.visibility == CellVisibility::kCapped || c.visibility == CellVisibility::kHiddenByBee));
+    CHECK(combmap::IsCapped(c) == capped);
     visibility[static_cast<int>(c.visibility)]++;
+    if (capped) capped_in_view[static_cast<int>(c.visibility)]++;
   }
   // Through the odometry the same cells are off by exactly the odometry error.
   const Eigen::Vector2d err = tile.camera_position_mm - gt.true_camera_position_mm;
   CHECK((tile.PixelToHive_mm(gt.cells[0].centre_px) - gt.cells[0].centre_mm - err).norm() < 1e-9);
   for (int v : visibility) CHECK(v > 0);
+  // A capped cell is a cell: its capping is fully visible, cut by a bee or the border, or hidden.
+  CHECK(capped_in_view[0] > 0);
+  CHECK(capped_in_view[1] > 0);
   // Every cell whose centre is in the image is listed.
   const auto& comb = sim.comb(tile.side);
   int expected = 0;

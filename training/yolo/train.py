@@ -66,30 +66,82 @@ def load_split(dataset_dir, split, image_scale):
     return images, targets
 
 
-def augment(im, rng):
-    """docs/method.md §4.1 photometric augmentations, drawn afresh for every use of an image."""
+WORKER_SPACING_MM = 5.3
+CELL_RADIUS_MM = 2.4  # the simulator's boxes: centre +- the opening's inner radius
+
+
+def load_real(spec, working_scale_mm, log):
+    """A real image with every cell marked (biorobotics format: IMAGE.png + IMAGE.json) as a
+    training image at the working scale: its pixel size from the marked lattice (median
+    nearest-neighbour spacing = 5.3 mm), boxes centre +- 2.4 mm, all 'fully visible', and a mask of
+    the marked region (crops are drawn inside it; unmarked comb would teach 'no cell')."""
+    image = Path(spec)
+    marks = json.loads(image.with_suffix(".json").read_text())
+    im = cv2.imread(str(image), cv2.IMREAD_GRAYSCALE)
+    if im is None:
+        raise SystemExit(f"error: {image}: cannot read the image")
+    centres = np.array([[c["center_x"], c["center_y"]] for c in marks], dtype=np.float32)
+    d2 = ((centres[:, None] - centres[None]) ** 2).sum(-1)
+    np.fill_diagonal(d2, np.inf)
+    spacing = float(np.median(np.sqrt(d2.min(1))))
+    scale_mm = WORKER_SPACING_MM / spacing
+    f = scale_mm / working_scale_mm
+    im = cv2.resize(im, None, fx=f, fy=f, interpolation=cv2.INTER_AREA if f < 1 else cv2.INTER_LINEAR)
+    c = centres * f
+    r = CELL_RADIUS_MM / working_scale_mm
+    t = np.concatenate([np.zeros((len(c), 1), np.float32), c - r, c + r], axis=1)
+    mask = np.zeros(im.shape, np.uint8)
+    for x, y in c:
+        cv2.circle(mask, (int(round(x)), int(round(y))), int(round(0.8 * spacing * f)), 255, -1)
+    log(f"real: {image.name}: {len(c)} marked cells, spacing {spacing:.1f} px = {1000 * scale_mm:.1f} um/px, "
+        f"resampled x{f:.3f} to {im.shape[1]}x{im.shape[0]}")
+    return im, t, mask
+
+
+def augment(im, rng, randomise=False):
+    """docs/method.md §4.1 photometric augmentations, drawn afresh for every use of an image;
+    `randomise` widens them into domain randomisation for real images (exposure, contrast, gamma,
+    blur, sensor noise, JPEG)."""
     im = im.astype(np.float32) / 255.0
     if rng.random() < 0.8:  # defocus
-        sigma = rng.uniform(0.3, 1.6)
+        sigma = rng.uniform(0.3, 2.2 if randomise else 1.6)
         im = cv2.GaussianBlur(im, (0, 0), sigma)
-    gamma = math.exp(rng.uniform(-0.4, 0.4))
+    g = 0.7 if randomise else 0.4
+    gamma = math.exp(rng.uniform(-g, g))
     im = np.clip(im, 0, 1) ** gamma
-    contrast = rng.uniform(0.6, 1.4)
-    brightness = rng.uniform(-0.15, 0.15)
+    contrast = rng.uniform(0.45, 1.6) if randomise else rng.uniform(0.6, 1.4)
+    brightness = rng.uniform(-0.25, 0.25) if randomise else rng.uniform(-0.15, 0.15)
     im = (im - im.mean()) * contrast + im.mean() + brightness
+    if randomise:
+        if rng.random() < 0.5:
+            im = im + np.random.default_rng(rng.randrange(1 << 30)).normal(0, rng.uniform(0.005, 0.04), im.shape).astype(np.float32)
+        if rng.random() < 0.3:
+            ok, buf = cv2.imencode(".jpg", (np.clip(im, 0, 1) * 255).astype(np.uint8), [cv2.IMWRITE_JPEG_QUALITY, rng.randrange(40, 95)])
+            im = cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE).astype(np.float32) / 255.0
     return np.clip(im, 0, 1)
 
 
-def sample(images, targets, crop, rng, jitter=0.15, partial_tolerance_px=0.5):
+def sample(images, targets, crop, rng, jitter=0.15, partial_tolerance_px=0.5, masks=None, randomise=False):
     """A random crop (crop x crop after scale jitter) with its boxes; cells the crop edge cuts
-    become 'partially occluded', as the simulator labels cells the image border cuts."""
+    become 'partially occluded', as the simulator labels cells the image border cuts. With
+    `masks` (real images) the crop lies mostly in the marked region and what is outside it is
+    painted over with the crop's median grey."""
     i = rng.randrange(len(images))
     im, t = images[i], targets[i]
     s = rng.uniform(1 - jitter, 1 + jitter)  # output px per source px
     src = min(int(round(crop / s)), im.shape[0], im.shape[1])
     s = crop / src
-    x0 = rng.randrange(im.shape[1] - src + 1)
-    y0 = rng.randrange(im.shape[0] - src + 1)
+    for _ in range(50):
+        x0 = rng.randrange(im.shape[1] - src + 1)
+        y0 = rng.randrange(im.shape[0] - src + 1)
+        if masks is None or masks[i][y0:y0 + src, x0:x0 + src].mean() > 0.85 * 255:
+            break
+    if masks is not None:
+        region = im[y0:y0 + src, x0:x0 + src].copy()
+        m = masks[i][y0:y0 + src, x0:x0 + src]
+        region[m == 0] = int(np.median(region))
+        im = np.zeros_like(im)
+        im[y0:y0 + src, x0:x0 + src] = region
     patch = cv2.resize(im[y0:y0 + src, x0:x0 + src], (crop, crop),
                        interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)
     b = t.copy()
@@ -101,7 +153,7 @@ def sample(images, targets, crop, rng, jitter=0.15, partial_tolerance_px=0.5):
            (b[:, 3] > crop + partial_tolerance_px) | (b[:, 4] > crop + partial_tolerance_px))
     b[cut, 0] = 1
     b[:, 1:] = np.clip(b[:, 1:], 0, crop)
-    patch = augment(patch, rng)
+    patch = augment(patch, rng, randomise)
     if rng.random() < 0.5:
         patch = patch[:, ::-1]
         b[:, [1, 3]] = crop - b[:, [3, 1]]
@@ -111,10 +163,13 @@ def sample(images, targets, crop, rng, jitter=0.15, partial_tolerance_px=0.5):
     return np.ascontiguousarray(patch), b
 
 
-def make_batch(images, targets, crop, batch, rng):
+def make_batch(images, targets, crop, batch, rng, real=None, real_share=0.0, randomise=False, jitter=0.15):
     ims, rows = [], []
     for k in range(batch):
-        p, b = sample(images, targets, crop, rng)
+        if real and rng.random() < real_share:
+            p, b = sample(real[0], real[1], crop, rng, jitter=jitter, masks=real[2], randomise=True)
+        else:
+            p, b = sample(images, targets, crop, rng, jitter=jitter, randomise=randomise)
         ims.append(p)
         for r in b:  # [image, class, cx, cy, w, h] normalised, as ultralytics' loss takes them
             rows.append([k, r[0], (r[1] + r[3]) / 2 / crop, (r[2] + r[4]) / 2 / crop, (r[3] - r[1]) / crop,
@@ -328,6 +383,15 @@ def main():
                     help="score the EMA weights on the val split every N iterations and at the end; the best "
                          "(mean AP50 of both classes) is exported (0 = export the last weights, no validation)")
     ap.add_argument("--val-images", type=int, default=0, help="use only the first n val images (0 = all)")
+    ap.add_argument("--real", action="append", default=[],
+                    help="a real image with every cell marked (biorobotics: IMAGE.png beside IMAGE.json), repeatable; "
+                         "never one you report figures on")
+    ap.add_argument("--working-scale-mm", type=float, default=0.1675,
+                    help="mm per px the model works at (the stage's working_scale_mm_per_px): real images are resampled to it")
+    ap.add_argument("--real-share", type=float, default=0.25, help="share of the crops drawn from the --real images")
+    ap.add_argument("--randomise", action="store_true",
+                    help="domain randomisation on the simulated crops too (wider exposure, contrast, gamma, blur; noise, JPEG)")
+    ap.add_argument("--scale-jitter", type=float, default=0.15, help="relative scale jitter of the crops")
     args = ap.parse_args()
 
     random.seed(args.seed)
@@ -357,6 +421,10 @@ def main():
         if not val_images:
             raise SystemExit(f"error: {args.data}: the val split has no images (export with a val share, or --val-every 0)")
         log(f"val: {len(val_images)} images, {sum(len(t) for t in val_targets)} boxes (selection only; test is not read)")
+    real = None
+    if args.real:
+        loaded = [load_real(r, args.working_scale_mm, log) for r in args.real]
+        real = ([r[0] for r in loaded], [r[1] for r in loaded], [r[2] for r in loaded])
 
     if args.export_from:
         ck = torch.load(args.export_from, map_location="cpu")
@@ -428,7 +496,8 @@ def main():
             break
         lr = set_lr(progress)
         model.train()
-        x, t = make_batch(images, targets, args.crop_px, args.batch, rng)
+        x, t = make_batch(images, targets, args.crop_px, args.batch, rng, real, args.real_share, args.randomise,
+                          args.scale_jitter)
         loss, parts = loss_fn(model(x), t)
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -454,7 +523,7 @@ def main():
         log(f"selected on val: the weights of iteration {selected} (mean AP50 {best[0]:.1f})")
         (out / f"{args.name}_val.json").write_text(json.dumps({"selected_iteration": selected, "history": history}, indent=1))
     torch.save({"state_dict": final.state_dict(), "width": args.width, "depth": args.depth, "nc": 2,
-                "iterations": selected, "seed": args.seed, "image_scale": args.image_scale},
+                "iterations": selected, "seed": args.seed, "image_scale": args.image_scale, "real": args.real},
                out / f"{args.name}.pt")
     export_and_check(final, args, out, images, log)
 

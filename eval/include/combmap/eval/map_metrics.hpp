@@ -1,10 +1,12 @@
 #pragma once
 // How good a comb map is against the simulator's ground truth (docs/method.md §3; docs/metrics.md,
-// "Map"): coverage of the cells that were ever visible, spurious cells, position error, class
-// accuracy of recently observed and of predicted cells, and count error per class.
+// "Map"): coverage of every cell ever in view (open or capped, issue 14) and of the cells ever
+// seen open (the thesis's figure), spurious cells, position error, class accuracy of recently
+// observed, of predicted and of capped cells, and count error per class.
 
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -21,8 +23,9 @@ struct TrueCellState {
   std::int64_t cell_id = 0;
   Eigen::Vector2d centre_mm{0, 0};
   ObservationClass observation = ObservationClass::kOther;  // what a perfect classifier says now
-  bool ever_visible = false;  // open and in some tile's view up to now (a detector could see it)
-  bool in_view_now = false;   // in the view of the latest scan
+  bool ever_visible = false;       // in some tile's view, not hidden by a bee, up to now (open or capped)
+  bool ever_visible_open = false;  // ... while it was open (what an open-cell detector could see)
+  bool in_view_now = false;        // in the view of the latest scan
 };
 
 struct MapMetricsOptions {
@@ -38,8 +41,10 @@ struct MapMetrics {
   double time_days = 0;
   std::int64_t map_cells = 0;        // confirmed cells: what the map reports (all of them are scored)
   std::int64_t tentative_cells = 0;  // cells the map has not judged yet (Cell::confirmed): not scored
-  std::int64_t ever_visible_cells = 0;
+  std::int64_t ever_visible_cells = 0;  // every cell ever in view, open or capped
   std::int64_t ever_visible_mapped = 0;
+  std::int64_t ever_open_cells = 0;     // cells ever in view while open (the thesis's coverage)
+  std::int64_t ever_open_mapped = 0;
   std::int64_t spurious_cells = 0;   // map cells matching no true cell
   Eigen::Vector2d map_offset_mm{0, 0};  // map frame minus hive frame (the first scan's odometry error)
   double median_error_mm = 0;
@@ -47,9 +52,17 @@ struct MapMetrics {
   double recent_days = 2;  // the options' recent_days these counts were split by (for the text)
   std::int64_t recent_cells = 0, recent_correct = 0;        // observed within recent_days
   std::int64_t predicted_cells = 0, predicted_correct = 0;  // not observed for longer
+  std::int64_t capped_cells = 0, capped_correct = 0;        // matched cells that are capped now (capped brood, honey)
   std::array<double, kNumObservationClasses> expected_count{};  // sum of the mapped cells' class probabilities
   std::array<std::int64_t, kNumObservationClasses> true_count{};  // true cells in the latest scan's view
   double coverage() const { return ever_visible_cells ? double(ever_visible_mapped) / ever_visible_cells : 0; }
+  double open_coverage() const { return ever_open_cells ? double(ever_open_mapped) / ever_open_cells : 0; }
+  double capped_accuracy() const { return capped_cells ? double(capped_correct) / capped_cells : 0; }
+  // |expected - true| / true for class k; nullopt where no true cell has it.
+  std::optional<double> count_error(int k) const {
+    if (true_count[k] == 0) return std::nullopt;
+    return std::abs(expected_count[k] - static_cast<double>(true_count[k])) / static_cast<double>(true_count[k]);
+  }
   double spurious_share() const { return map_cells ? double(spurious_cells) / map_cells : 0; }
   double recent_accuracy() const { return recent_cells ? double(recent_correct) / recent_cells : 0; }
   double predicted_accuracy() const { return predicted_cells ? double(predicted_correct) / predicted_cells : 0; }
@@ -64,8 +77,9 @@ std::string MapMetricsCsvHeader();
 std::string MapMetricsCsvLine(const MapMetrics& m);
 std::string FormatMapMetrics(const MapMetrics& m);
 
-// The truth as a CSV file (id, x_mm, y_mm, class, ever_visible, in_view_now) so that any saved
-// map can be scored later (`combmap eval map`).
+// The truth as a CSV file (id, x_mm, y_mm, class, ever_visible, ever_visible_open, in_view_now) so
+// that any saved map can be scored later (`combmap eval map`); files without ever_visible_open
+// (written before capped cells were cells) read as if every visible cell had been open.
 void WriteTruthCsv(const std::filesystem::path& path, const std::vector<TrueCellState>& truth);
 std::vector<TrueCellState> ReadTruthCsv(const std::filesystem::path& path);
 

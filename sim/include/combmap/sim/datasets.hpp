@@ -55,6 +55,9 @@ struct DatasetOptions {
   double ip2_o_dev_mm = 4.1;     // and with IP2 (fixed odometry)
   int map_initial_scans = 5;     // map pairs use the scans after these (they build M_0, docs/method.md §4)
   int threads = 0;               // render/write threads; 0 = all cores. Output does not depend on it
+  // Which cells the detection boxes and the registration pairs' cell lists hold: "all" (open and
+  // capped, issue 14: a capped cell is a cell) or "open" (the thesis's open-cell detectors).
+  std::string detection_cells = "all";
 
   template <class V> void VisitParams(V&& v) {
     v("side", side, Param().Min(0).Max(1).Doc("comb face to export"));
@@ -77,6 +80,8 @@ struct DatasetOptions {
     v("ip2_o_dev_mm", ip2_o_dev_mm, Param().Unit("mm").Min(0).Max(100).Doc("search window recorded with IP2 (fixed odometry)"));
     v("map_initial_scans", map_initial_scans, Param().Min(0).Max(100000).Doc("exported scans that build the map; map pairs use later ones"));
     v("threads", threads, Param().Min(0).Max(256).Doc("worker threads, 0 = all cores"));
+    v("detection_cells", detection_cells,
+      Param().OneOf({"all", "open"}).Doc("cells marked in detection boxes and pair cell lists: all (open and capped) or open only"));
   }
   bool IsValid(std::string* error) const;  // split shares
 };

@@ -1,0 +1,348 @@
+#include "lattice_completion.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include <opencv2/imgproc.hpp>
+
+#include "combmap/registration/cell_index.hpp"
+
+namespace combmap::lattice {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kEvidenceSpacingPx = 16;  // the wall check runs where a cell is this far from the next
+constexpr double kMaxEnclosingGapRad = 170.0 * kPi / 180.0;  // surrounding cells must not all lie in one half-plane
+constexpr double kFlatPatch = 1e-3;
+constexpr double kMinWallFit = 0.1;        // flat wax and noise fit the outline nowhere, a cell's walls at least this        // a gradient patch with less spread shows nothing
+
+// A cell of the completed tile: detected, or proposed in an earlier ring.
+struct LatticeCell {
+  Eigen::Vector2d centre_px{0, 0};
+  double radius_px = 0;
+  bool detected = true;
+  bool anchor = false;               // detected with score >= min_score
+  std::optional<LocalLattice> lattice;
+};
+
+// One predicted site, from one cell's lattice.
+struct Prediction {
+  Eigen::Vector2d site_px;
+  int predictor = 0;                 // index into the cells
+  Eigen::Vector2d a_px, b_px;        // the predictor's first two lattice vectors
+};
+
+// Predictions that agree on one site.
+struct Site {
+  Eigen::Vector2d sum_px{0, 0};
+  int n = 0;
+  std::vector<int> predictors;       // distinct cells
+  Eigen::Vector2d a_px, b_px;
+  double radius_px = 0;
+  Eigen::Vector2d centre() const { return sum_px / n; }
+};
+
+registration::CellIndex IndexOf(const std::vector<LatticeCell>& cells) {
+  std::vector<registration::CellPoint> points(cells.size());
+  for (std::size_t i = 0; i < cells.size(); ++i) points[i].position_mm = cells[i].centre_px;  // px here
+  return registration::CellIndex(std::move(points));
+}
+
+// The local lattice at cells[i] from its detected neighbours; nullopt with fewer than two.
+std::optional<LocalLattice> FitLocalLattice(const std::vector<LatticeCell>& cells, const registration::CellIndex& index, int i,
+                                            double min_px, double max_px, double tolerance) {
+  const Eigen::Vector2d c = cells[i].centre_px;
+  std::vector<Eigen::Vector2d> near;
+  for (int j : index.WithinRadius(c, max_px)) {
+    if (j == i || !cells[j].detected) continue;
+    const Eigen::Vector2d v = cells[j].centre_px - c;
+    if (v.norm() >= min_px) near.push_back(v);
+  }
+  if (near.size() < 2) return std::nullopt;
+  const double nearest = near.front().norm();  // WithinRadius sorts by distance
+  std::erase_if(near, [&](const Eigen::Vector2d& v) { return v.norm() > 1.25 * nearest; });
+  if (near.size() < 2) return std::nullopt;
+  // Orientation: the hexagonal lattice repeats every 60 degrees, so average exp(6i theta).
+  double sx = 0, sy = 0;
+  std::vector<double> lengths;
+  for (const auto& v : near) {
+    const double t = 6 * std::atan2(v.y(), v.x());
+    sx += std::cos(t);
+    sy += std::sin(t);
+    lengths.push_back(v.norm());
+  }
+  std::nth_element(lengths.begin(), lengths.begin() + static_cast<std::ptrdiff_t>(lengths.size() / 2), lengths.end());
+  LocalLattice l;
+  l.centre_px = c;
+  l.spacing_px = lengths[lengths.size() / 2];
+  l.radius_px = cells[i].radius_px;
+  const double theta0 = std::atan2(sy, sx) / 6;
+  std::array<Eigen::Vector2d, 6> ideal;
+  for (int k = 0; k < 6; ++k) ideal[k] = l.spacing_px * Eigen::Vector2d(std::cos(theta0 + k * kPi / 3), std::sin(theta0 + k * kPi / 3));
+  for (const auto& v : near) {
+    int best = 0;
+    for (int k = 1; k < 6; ++k)
+      if ((v - ideal[k]).norm() < (v - ideal[best]).norm()) best = k;
+    if ((v - ideal[best]).norm() > 1.5 * tolerance * l.spacing_px) continue;  // not on this lattice (a dislocation)
+    if (l.neighbour_present[best] && (v - ideal[best]).norm() >= (l.neighbour_px[best] - ideal[best]).norm()) continue;
+    l.neighbour_px[best] = v;
+    l.neighbour_present[best] = true;
+  }
+  // Missing neighbours: mirrored from the opposite one (keeps the local distortion), else the sum
+  // of the two beside it (u_k = u_{k-1} + u_{k+1} on a hexagonal lattice), else ideal.
+  for (int k = 0; k < 6; ++k) {
+    if (l.neighbour_present[k]) continue;
+    const int opposite = (k + 3) % 6, before = (k + 5) % 6, after = (k + 1) % 6;
+    if (l.neighbour_present[opposite]) l.neighbour_px[k] = -l.neighbour_px[opposite];
+    else if (l.neighbour_present[before] && l.neighbour_present[after]) l.neighbour_px[k] = l.neighbour_px[before] + l.neighbour_px[after];
+    else l.neighbour_px[k] = ideal[k];
+  }
+  if (std::count(l.neighbour_present.begin(), l.neighbour_present.end(), true) < 2) return std::nullopt;
+  return l;
+}
+
+double Ncc(const cv::Mat& a, const cv::Mat& b) {
+  cv::Scalar ma, sa, mb, sb;
+  cv::meanStdDev(a, ma, sa);
+  cv::meanStdDev(b, mb, sb);
+  if (sa[0] < kFlatPatch || sb[0] < kFlatPatch) return 0;
+  return cv::mean((a - ma[0]).mul(b - mb[0]))[0] / (sa[0] * sb[0]);
+}
+
+// The outline of one cell's walls: a hexagon whose edges lie half a spacing from the centre,
+// across each of the six neighbour directions, drawn 2 px wide on a patch 1.6 spacings wide.
+cv::Mat WallOutline(const Eigen::Vector2d& a, int side) {
+  cv::Mat outline = cv::Mat::zeros(side, side, CV_32F);
+  const double corner_px = 0.5 * a.norm() / std::cos(kPi / 6);
+  const double first_corner = std::atan2(a.y(), a.x()) + kPi / 6;  // corners lie between neighbour directions
+  std::vector<cv::Point> corners;
+  for (int k = 0; k < 6; ++k) {
+    const double t = first_corner + k * kPi / 3;
+    corners.emplace_back(cvRound(side / 2.0 + corner_px * std::cos(t)), cvRound(side / 2.0 + corner_px * std::sin(t)));
+  }
+  cv::polylines(outline, corners, true, cv::Scalar(1), 2, cv::LINE_AA);
+  return outline;
+}
+
+// Sites predicted by `cells` that no cell occupies yet, grouped where the predictions agree.
+std::vector<Site> PredictSites(const std::vector<LatticeCell>& cells, const registration::CellIndex& index, double tolerance) {
+  std::vector<Prediction> predictions;
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    const auto& l = cells[i].lattice;
+    if (!l) continue;
+    for (int k = 0; k < 6; ++k) {
+      if (l->neighbour_present[k]) continue;
+      const Eigen::Vector2d site = l->centre_px + l->neighbour_px[k];
+      if (index.Nearest(site, tolerance * l->spacing_px) >= 0) continue;  // some cell is there
+      predictions.push_back({site, static_cast<int>(i), l->neighbour_px[0], l->neighbour_px[1]});
+    }
+  }
+  std::vector<Site> sites;
+  for (const auto& p : predictions) {
+    const double radius = tolerance * cells[p.predictor].lattice->spacing_px;
+    Site* into = nullptr;
+    for (auto& s : sites)
+      if ((s.centre() - p.site_px).norm() < radius) {
+        into = &s;
+        break;
+      }
+    if (!into) {
+      into = &sites.emplace_back();
+      into->a_px = p.a_px;
+      into->b_px = p.b_px;
+      into->radius_px = cells[p.predictor].radius_px;
+    }
+    into->sum_px += p.site_px;
+    ++into->n;
+    if (std::find(into->predictors.begin(), into->predictors.end(), p.predictor) == into->predictors.end())
+      into->predictors.push_back(p.predictor);
+  }
+  return sites;
+}
+
+// True when no angular gap between the directions `angles` (rad) reaches max_gap_rad.
+bool WidestGapBelow(std::vector<double> angles, double max_gap_rad) {
+  if (angles.size() < 2) return false;
+  std::sort(angles.begin(), angles.end());
+  double widest = 2 * kPi - (angles.back() - angles.front());
+  for (std::size_t k = 1; k < angles.size(); ++k) widest = std::max(widest, angles[k] - angles[k - 1]);
+  return widest < max_gap_rad;
+}
+
+// True when the detected predictors surround the site: no half-plane through it holds them all.
+bool Surrounded(const Site& s, const std::vector<LatticeCell>& cells) {
+  std::vector<double> angles;
+  for (int p : s.predictors) {
+    if (!cells[p].detected) continue;
+    const Eigen::Vector2d d = cells[p].centre_px - s.centre();
+    angles.push_back(std::atan2(d.y(), d.x()));
+  }
+  return WidestGapBelow(std::move(angles), kMaxEnclosingGapRad);
+}
+
+int DetectedPredictors(const Site& s, const std::vector<LatticeCell>& cells) {
+  return static_cast<int>(std::count_if(s.predictors.begin(), s.predictors.end(), [&](int p) { return cells[p].detected; }));
+}
+
+Detection ProposedCell(const Eigen::Vector2d& centre, double radius, bool seen, float score) {
+  Detection d;
+  d.centre_px = centre;
+  d.radius_px = radius;
+  d.box_px = cv::Rect2d(centre.x() - radius, centre.y() - radius, 2 * radius, 2 * radius);
+  d.detection_class = seen ? DetectionClass::kFullyVisible : DetectionClass::kPartiallyOccluded;
+  d.score = score;
+  return d;
+}
+
+}  // namespace
+
+bool LatticeOptions::IsValid(std::string* error) const {
+  if (max_spacing_mm <= min_spacing_mm) {
+    *error = fmt::format("max_spacing_mm = {} must be greater than min_spacing_mm = {}", max_spacing_mm, min_spacing_mm);
+    return false;
+  }
+  return true;
+}
+
+cv::Mat WallEvidenceImage(const cv::Mat& image, double scale_mm_per_px, double* factor) {
+  *factor = std::min(1.0, kEvidenceSpacingPx * scale_mm_per_px / 5.3);
+  cv::Mat small, gx, gy, magnitude;
+  image.convertTo(small, CV_32F);
+  if (*factor < 1) cv::resize(small, small, cv::Size(), *factor, *factor, cv::INTER_AREA);
+  cv::GaussianBlur(small, small, cv::Size(), 0.8);
+  cv::Sobel(small, gx, CV_32F, 1, 0);
+  cv::Sobel(small, gy, CV_32F, 0, 1);
+  cv::magnitude(gx, gy, magnitude);
+  return magnitude;
+}
+
+double WallEvidence(const cv::Mat& gradient, const Eigen::Vector2d& site_px, const Eigen::Vector2d& a_px, const Eigen::Vector2d& b_px) {
+  const int side = static_cast<int>(std::lround(1.6 * a_px.norm())) | 1;
+  const cv::Mat outline = WallOutline(a_px, side);
+  const auto fit = [&](const Eigen::Vector2d& at) {
+    cv::Mat patch;
+    cv::getRectSubPix(gradient, cv::Size(side, side), cv::Point2f(static_cast<float>(at.x()), static_cast<float>(at.y())), patch, CV_32F);
+    return Ncc(outline, patch);
+  };
+  // Walls fit anywhere on textured wax a little; a cell's walls fit at its centre better than
+  // half a cell away in any lattice direction (where the outline would cross the cell).
+  double best_shifted = -1;
+  for (const Eigen::Vector2d& v : {a_px, b_px, Eigen::Vector2d(b_px - a_px), Eigen::Vector2d(-a_px), Eigen::Vector2d(-b_px),
+                                   Eigen::Vector2d(a_px - b_px)})
+    best_shifted = std::max(best_shifted, fit(site_px + 0.5 * v));
+  const double centred = fit(site_px);
+  // Flat wax and noise fit nowhere: the outline must also fit at the centre by itself.
+  return std::min(centred - kMinWallFit, centred - best_shifted);
+}
+
+namespace {
+
+// True when the detected cells within radius_px of the site surround it: no half-plane through
+// it holds them all (a site beyond the comb's last row has them all on one side).
+bool EnclosedByDetections(const Eigen::Vector2d& site, const registration::CellIndex& detected, double radius_px) {
+  std::vector<double> angles;
+  for (int j : detected.WithinRadius(site, radius_px)) {
+    const Eigen::Vector2d d = detected.points()[j].position_mm - site;  // px here
+    angles.push_back(std::atan2(d.y(), d.x()));
+  }
+  return WidestGapBelow(std::move(angles), kMaxEnclosingGapRad);
+}
+
+// The detections as lattice cells, each anchor (score >= min_score) with its local lattice.
+std::vector<LatticeCell> AnchoredCells(const std::vector<Detection>& detections, double min_px, double max_px, const LatticeOptions& o) {
+  std::vector<LatticeCell> cells;
+  for (const auto& d : detections) cells.push_back({d.centre_px, d.radius_px, true, d.score >= o.min_score, std::nullopt});
+  const auto index = IndexOf(cells);
+  for (std::size_t i = 0; i < cells.size(); ++i)
+    if (cells[i].anchor) cells[i].lattice = FitLocalLattice(cells, index, static_cast<int>(i), min_px, max_px, o.site_tolerance);
+  return cells;
+}
+
+// After a ring: which of their six sites a cell now occupies, for the new cells and the detected ones.
+void MarkOccupiedNeighbours(std::vector<LatticeCell>& cells, const std::vector<int>& added, double tolerance) {
+  const auto grown = IndexOf(cells);
+  const auto mark = [&](LocalLattice& l, bool keep) {
+    for (int n = 0; n < 6; ++n)
+      l.neighbour_present[n] = (keep && l.neighbour_present[n]) || grown.Nearest(l.centre_px + l.neighbour_px[n], tolerance * l.spacing_px) >= 0;
+  };
+  for (int k : added)
+    if (cells[k].lattice) mark(*cells[k].lattice, false);
+  for (auto& cell : cells)
+    if (cell.lattice && cell.detected) mark(*cell.lattice, true);
+}
+
+}  // namespace
+
+Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const std::vector<Detection>& detections,
+                           const LatticeOptions& o) {
+  Completion out;
+  out.cells = detections;
+  if (!o.enabled || image.empty() || detections.empty() || !(scale_mm_per_px > 0)) return out;
+  std::vector<LatticeCell> cells =
+      AnchoredCells(detections, o.min_spacing_mm / scale_mm_per_px, o.max_spacing_mm / scale_mm_per_px, o);
+  const auto detected = IndexOf(cells);
+  double factor = 1;
+  const cv::Mat gradient = WallEvidenceImage(image, scale_mm_per_px, &factor);
+  const double enclosure_px = o.max_patch_radius_mm / scale_mm_per_px;
+  const cv::Rect2d inside(0, 0, image.cols, image.rows);
+  for (int ring = 0; ring <= o.max_rings; ++ring) {
+    const auto index = IndexOf(cells);
+    std::vector<int> added;
+    for (const Site& s : PredictSites(cells, index, o.site_tolerance)) {
+      const Eigen::Vector2d c = s.centre();
+      const double spacing = s.a_px.norm();
+      if (!inside.contains(cv::Point2d(c.x(), c.y()))) continue;
+      if (index.Nearest(c, (1 - o.site_tolerance) * spacing) >= 0) continue;  // too close to a cell to be another
+      bool crowded = false;  // nor to a site accepted in this ring
+      for (int k : added) crowded = crowded || (cells[k].centre_px - c).norm() < (1 - o.site_tolerance) * spacing;
+      if (crowded) continue;
+      // Walls in view: the cell is seen (open, capped or honey); wood, flat wax and bees show none.
+      const bool room = c.x() >= spacing && c.y() >= spacing && c.x() < image.cols - spacing && c.y() < image.rows - spacing;
+      const bool by_image = room && static_cast<int>(s.predictors.size()) >= o.min_growth_support && WallEvidence(gradient, c * factor, s.a_px * factor, s.b_px * factor) >= o.evidence_threshold &&
+                            EnclosedByDetections(c, detected, enclosure_px);
+      const bool by_geometry = DetectedPredictors(s, cells) >= o.min_support && Surrounded(s, cells);
+      if (!by_image && !by_geometry) continue;
+      LatticeCell proposed{c, s.radius_px, false, false, cells[s.predictors.front()].lattice};
+      proposed.lattice->centre_px = c;
+      proposed.lattice->neighbour_present.fill(false);
+      if (!by_image) proposed.lattice.reset();  // a cell nothing shows grows nothing further
+      cells.push_back(proposed);
+      added.push_back(static_cast<int>(cells.size()) - 1);
+      const Detection cell = ProposedCell(c, s.radius_px, by_image, static_cast<float>(o.proposal_score));
+      out.proposed.push_back(cell);
+      if (by_image) out.cells.push_back(cell);
+    }
+    if (added.empty()) break;
+    MarkOccupiedNeighbours(cells, added, o.site_tolerance);
+  }
+  return out;
+}
+
+StageInfo LatticeCompletion::Info() {
+  return {.name = "lattice.complete",
+          .summary = "fits the comb's local hexagonal lattice to a tile's cells and proposes the cells no detector found",
+          .yaml_example = "id: lattice\nstage: lattice.complete\ninputs: {tile: gantry/tile, detections: detect/detections}\n"
+                          "params: {min_support: 3, evidence_threshold: 0, max_patch_radius_mm: 30}",
+          .inputs = {kTile, kDetections},
+          .outputs = {kCompleted, kProposed}};
+}
+
+LatticeCompletion::LatticeCompletion(const Options& options, const StageContext& context) : options_(options) { (void)context; }
+
+void LatticeCompletion::Process(const Inputs& in, Outputs& out) {
+  const Tile& tile = *in.Get(kTile);
+  const Detections& found = *in.Get(kDetections);
+  auto completion = CompleteLattice(tile.image, tile.scale_mm_per_px, found.cells, options_);
+  Detections cells, proposed;
+  cells.key = proposed.key = found.key;
+  cells.scale_mm_per_px = proposed.scale_mm_per_px = found.scale_mm_per_px;
+  cells.cells = std::move(completion.cells);
+  proposed.cells = std::move(completion.proposed);
+  out.Emit(kCompleted, std::move(cells));
+  out.Emit(kProposed, std::move(proposed));
+}
+
+}  // namespace combmap::lattice
