@@ -6,7 +6,9 @@
 #include <doctest/doctest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <functional>
+#include <sstream>
 #include <map>
 #include <set>
 #include <string>
@@ -74,9 +76,52 @@ void CheckMapRun(const fs::path& out) {
   CHECK(fs::exists(out / "colony_counts.csv"));
 }
 
+// The last row of a run's map_metrics.csv, by column name.
+std::map<std::string, double> LastMapMetrics(const fs::path& out) {
+  std::ifstream in(out / "map_metrics.csv");
+  REQUIRE(in);
+  std::string header, line, last;
+  std::getline(in, header);
+  while (std::getline(in, line))
+    if (!line.empty()) last = line;
+  std::map<std::string, double> row;
+  std::stringstream names(header), values(last);
+  for (std::string name, value; std::getline(names, name, ',') && std::getline(values, value, ',');)
+    row[name] = value.empty() ? 0 : std::stod(value);
+  return row;
+}
+
 }  // namespace
 
 TEST_SUITE_BEGIN("slow");
+
+// Issue 14: a cell capped before the first scan (capped brood, honey) is in the map, and its
+// belief says so. The brood-nest patch of world 102 over four scans (1.5 days): cells capped at
+// the last scan were capped at the first (capping lasts 8-13 days), and the open-cell detector
+// finds none. Cells are judged after 3 views here, so that two days confirm them. Measured: 36
+// capped cells matched with the lattice (91.7 % called capped brood or honey), 4 without.
+TEST_CASE("cells capped before the first scan are mapped as capped brood or honey with lattice.complete, and not without it") {
+  const fs::path pipeline = kPipelines / "default.yaml";
+  std::map<std::string, std::map<std::string, double>> metrics;
+  for (const std::string variant : {"base", "open_only"}) {
+    combmap::testing::TempDir out;
+    const auto r = RunCli("run " + pipeline.string() + " --variant " + variant + " --quiet --out " + out.path().string() +
+                          " --set 'gantry.scan_region_side0_mm=[150, 80, 200, 110]' --set gantry.max_scans=4"
+                          " --set map.initial_scans=1 --set map.confirm_views=3");
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    metrics[variant] = LastMapMetrics(out.path());
+  }
+  const auto& on = metrics["base"];
+  const auto& off = metrics["open_only"];
+  MESSAGE("capped cells matched: ", on.at("capped_cells"), " (lattice) vs ", off.at("capped_cells"), " (open only); capped accuracy ",
+          100 * on.at("capped_accuracy"), " %; coverage ", 100 * on.at("coverage"), " vs ", 100 * off.at("coverage"), " %");
+  CHECK(on.at("capped_cells") >= 20);
+  CHECK(on.at("capped_cells") >= 3 * off.at("capped_cells"));
+  CHECK(on.at("capped_accuracy") >= 0.8);
+  CHECK(on.at("coverage") > off.at("coverage"));
+  CHECK(on.at("spurious_share") <= 0.02);
+}
 
 TEST_CASE("every shipped pipeline is run by this test or needs outside data") {
   for (const auto& entry : fs::directory_iterator(kPipelines)) {
