@@ -251,10 +251,12 @@ bool EnclosedByDetections(const Eigen::Vector2d& site, const registration::CellI
   return WidestGapBelow(std::move(angles), kMaxEnclosingGapRad);
 }
 
-// The detections as lattice cells, each anchor (score >= min_score) with its local lattice.
+// The confident detections (score >= min_score) as lattice cells, each with its local lattice.
+// Weaker ones neither anchor nor occupy a site: the lattice may confirm them (LiftWeakDetections).
 std::vector<LatticeCell> AnchoredCells(const std::vector<Detection>& detections, double min_px, double max_px, const LatticeOptions& o) {
   std::vector<LatticeCell> cells;
-  for (const auto& d : detections) cells.push_back({d.centre_px, d.radius_px, true, d.score >= o.min_score, std::nullopt});
+  for (const auto& d : detections)
+    if (d.score >= o.min_score) cells.push_back({d.centre_px, d.radius_px, true, true, std::nullopt});
   const auto index = IndexOf(cells);
   for (std::size_t i = 0; i < cells.size(); ++i)
     if (cells[i].anchor) cells[i].lattice = FitLocalLattice(cells, index, static_cast<int>(i), min_px, max_px, o.site_tolerance);
@@ -272,6 +274,26 @@ void MarkOccupiedNeighbours(std::vector<LatticeCell>& cells, const std::vector<i
     if (cells[k].lattice) mark(*cells[k].lattice, false);
   for (auto& cell : cells)
     if (cell.lattice && cell.detected) mark(*cell.lattice, true);
+}
+
+// A proposed cell on a weak detection (score < min_score) is that detection, confirmed: its score
+// is lifted to proposal_score instead of a second cell being added. The other proposed cells the
+// image shows are appended to `out.cells`.
+void LiftWeakDetections(Completion& out, double site_px, const LatticeOptions& o) {
+  const std::size_t detections = out.cells.size();
+  for (const Detection& p : out.proposed) {
+    int weak = -1;
+    double nearest = site_px;
+    for (std::size_t i = 0; i < detections; ++i) {
+      const double d = (out.cells[i].centre_px - p.centre_px).norm();
+      if (out.cells[i].score < o.min_score && d < nearest) {
+        nearest = d;
+        weak = static_cast<int>(i);
+      }
+    }
+    if (weak >= 0) out.cells[weak].score = std::max(out.cells[weak].score, static_cast<float>(o.proposal_score));
+    else if (p.detection_class == DetectionClass::kFullyVisible) out.cells.push_back(p);
+  }
 }
 
 }  // namespace
@@ -301,7 +323,8 @@ Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const s
       if (crowded) continue;
       // Walls in view: the cell is seen (open, capped or honey); wood, flat wax and bees show none.
       const bool room = c.x() >= spacing && c.y() >= spacing && c.x() < image.cols - spacing && c.y() < image.rows - spacing;
-      const bool by_image = room && static_cast<int>(s.predictors.size()) >= o.min_growth_support && WallEvidence(gradient, c * factor, s.a_px * factor, s.b_px * factor) >= o.evidence_threshold &&
+      const bool by_image = room && static_cast<int>(s.predictors.size()) >= o.min_growth_support &&
+                            WallEvidence(gradient, c * factor, s.a_px * factor, s.b_px * factor) >= o.evidence_threshold &&
                             EnclosedByDetections(c, detected, enclosure_px);
       const bool by_geometry = DetectedPredictors(s, cells) >= o.min_support && Surrounded(s, cells);
       if (!by_image && !by_geometry) continue;
@@ -313,11 +336,11 @@ Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const s
       added.push_back(static_cast<int>(cells.size()) - 1);
       const Detection cell = ProposedCell(c, s.radius_px, by_image, static_cast<float>(o.proposal_score));
       out.proposed.push_back(cell);
-      if (by_image) out.cells.push_back(cell);
     }
     if (added.empty()) break;
     MarkOccupiedNeighbours(cells, added, o.site_tolerance);
   }
+  LiftWeakDetections(out, o.site_tolerance * 5.3 / scale_mm_per_px, o);
   return out;
 }
 

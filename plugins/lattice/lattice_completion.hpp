@@ -17,6 +17,8 @@
 //     site, and detected cells within `max_patch_radius_mm` surround it (never beyond the
 //     comb's last detected row); these cells are seen, and grow ring by ring (`max_rings`) into
 //     patches no detector found a cell in.
+// Detections below `min_score` neither anchor the lattice nor occupy a site; a proposed cell on
+// one is that detection, its score lifted to `proposal_score` (the lattice confirms it).
 // Output `detections`: the detector's cells, then the proposed cells the image shows (classified
 // and mapped like detections); output `proposed`: every proposed cell, those the image shows
 // fully visible, those of geometry alone partially occluded (under a bee: located, not seen).
@@ -38,7 +40,7 @@ namespace combmap::lattice {
 
 struct LatticeOptions {
   bool enabled = true;
-  double min_score = 0.4;          // detections that anchor the lattice
+  double min_score = 0.4;          // detections that anchor the lattice (weaker ones it may confirm)
   double min_spacing_mm = 4.4;     // neighbours closer than this are not lattice neighbours
   double max_spacing_mm = 7.4;     // nor farther (worker 5.2-5.4, drone 6.2-6.9 mm)
   double site_tolerance = 0.3;     // a site this share of the spacing from a cell is that cell

@@ -197,6 +197,34 @@ TEST_CASE("no cell is proposed on the frame, the wood or the housing beyond the 
   CHECK(phantoms == 0);
 }
 
+TEST_CASE("a weak detection on a site the lattice proposes is lifted to the proposal score, not doubled") {
+  const World w = TileAt({210, 125});
+  std::vector<Detection> given;
+  for (const auto& c : w.tile.ground_truth->cells) {
+    if (combmap::OpenInView(c)) given.push_back(AsDetection(c));
+    else if (combmap::IsCapped(c) && Inside(w.tile, c.centre_px, 1.5 * kSpacingPx)) {
+      given.push_back(AsDetection(c));
+      given.back().score = 0.2f;  // below min_score: the detector was unsure
+    }
+  }
+  const LatticeOptions o;
+  const auto completion = CompleteLattice(w.tile.image, w.tile.scale_mm_per_px, given, o);
+  int weak = 0, lifted = 0;
+  for (std::size_t i = 0; i < given.size(); ++i) {
+    if (given[i].score >= o.min_score) continue;
+    ++weak;
+    lifted += completion.cells[i].score == doctest::Approx(o.proposal_score);
+  }
+  MESSAGE(fmt::format("{} weak detections on capped cells, {} lifted; {} cells out", weak, lifted, completion.cells.size()));
+  CHECK(lifted >= 0.5 * weak);
+  // No cell is added on top of a detection: every pair is at least most of a spacing apart.
+  int doubled = 0;
+  for (std::size_t i = 0; i < completion.cells.size(); ++i)
+    for (std::size_t j = i + 1; j < completion.cells.size(); ++j)
+      doubled += (completion.cells[i].centre_px - completion.cells[j].centre_px).norm() < 0.5 * kSpacingPx;
+  CHECK(doubled == 0);
+}
+
 TEST_CASE("enabled: false passes the detections on unchanged") {
   const World w = TileAt({210, 125});
   std::vector<Detection> open;
