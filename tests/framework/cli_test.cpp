@@ -74,8 +74,11 @@ TEST_CASE("combmap compare runs two variants on the same input and prints their 
 
 TEST_CASE("Ctrl-C finishes what is in flight, flushes and exits 130") {
   combmap::testing::TempDir dir;
-  const auto r = RunCli("run " + Fixture("pipelines/long_run.yaml").string() + " " + TestPlugins() +
-                        " --quiet --out " + dir.path().string() + " & pid=$!; sleep 1.5; kill -INT $pid; wait $pid");
+  // The run raises SIGINT itself at tile 3.4: a signal sent after a sleep raced the start-up of a
+  // loaded machine (it came before the handler and, in a background job, was ignored).
+  const auto r = RunCli("run " + Fixture("pipelines/ctrl_c_run.yaml").string() + " " + TestPlugins() + " --quiet --out " +
+                        dir.path().string());
+  INFO(r.output);
   CHECK(r.exit_code == 130);
   std::ifstream keys(dir.path() / "keys.txt");
   std::string line, last;
