@@ -1,4 +1,3 @@
-#include "combmap/cell_truth.hpp"
 #include "detection_eval.hpp"
 
 #include <fmt/format.h>
@@ -6,6 +5,8 @@
 
 #include <fstream>
 #include <stdexcept>
+
+#include "combmap/cell_truth.hpp"
 
 namespace combmap::eval_stages {
 

@@ -1,4 +1,3 @@
-#include "combmap/cell_truth.hpp"
 #include "map_eval.hpp"
 
 #include <fmt/format.h>
@@ -7,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <utility>
 
+#include "combmap/cell_truth.hpp"
 #include "combmap/map_io.hpp"
 
 namespace combmap::eval_stages {

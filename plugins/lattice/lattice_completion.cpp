@@ -16,15 +16,15 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kEvidenceSpacingPx = 16;  // the wall check runs where a cell is this far from the next
 constexpr double kMaxEnclosingGapRad = 170.0 * kPi / 180.0;  // surrounding cells must not all lie in one half-plane
-constexpr double kFlatPatch = 1e-3;
-constexpr double kMinWallFit = 0.1;        // flat wax and noise fit the outline nowhere, a cell's walls at least this        // a gradient patch with less spread shows nothing
+constexpr double kFlatPatch = 1e-3;         // a gradient patch with less spread shows nothing
+constexpr double kMinWallFit = 0.1;         // flat wax and noise fit the outline nowhere, a cell's walls at least this
+constexpr double kWorkerSpacingMm = 5.3;    // centre distance of worker cells: the scale the checks are sized by
 
 // A cell of the completed tile: detected, or proposed in an earlier ring.
 struct LatticeCell {
   Eigen::Vector2d centre_px{0, 0};
   double radius_px = 0;
-  bool detected = true;
-  bool anchor = false;               // detected with score >= min_score
+  bool detected = true;              // a confident detection (score >= min_score), else proposed
   std::optional<LocalLattice> lattice;
 };
 
@@ -208,7 +208,7 @@ bool LatticeOptions::IsValid(std::string* error) const {
 }
 
 cv::Mat WallEvidenceImage(const cv::Mat& image, double scale_mm_per_px, double* factor) {
-  *factor = std::min(1.0, kEvidenceSpacingPx * scale_mm_per_px / 5.3);
+  *factor = std::min(1.0, kEvidenceSpacingPx * scale_mm_per_px / kWorkerSpacingMm);
   cv::Mat small, gx, gy, magnitude;
   image.convertTo(small, CV_32F);
   if (*factor < 1) cv::resize(small, small, cv::Size(), *factor, *factor, cv::INTER_AREA);
@@ -256,10 +256,10 @@ bool EnclosedByDetections(const Eigen::Vector2d& site, const registration::CellI
 std::vector<LatticeCell> AnchoredCells(const std::vector<Detection>& detections, double min_px, double max_px, const LatticeOptions& o) {
   std::vector<LatticeCell> cells;
   for (const auto& d : detections)
-    if (d.score >= o.min_score) cells.push_back({d.centre_px, d.radius_px, true, true, std::nullopt});
+    if (d.score >= o.min_score) cells.push_back({d.centre_px, d.radius_px, true, std::nullopt});
   const auto index = IndexOf(cells);
   for (std::size_t i = 0; i < cells.size(); ++i)
-    if (cells[i].anchor) cells[i].lattice = FitLocalLattice(cells, index, static_cast<int>(i), min_px, max_px, o.site_tolerance);
+    cells[i].lattice = FitLocalLattice(cells, index, static_cast<int>(i), min_px, max_px, o.site_tolerance);
   return cells;
 }
 
@@ -328,7 +328,7 @@ Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const s
                             EnclosedByDetections(c, detected, enclosure_px);
       const bool by_geometry = DetectedPredictors(s, cells) >= o.min_support && Surrounded(s, cells);
       if (!by_image && !by_geometry) continue;
-      LatticeCell proposed{c, s.radius_px, false, false, cells[s.predictors.front()].lattice};
+      LatticeCell proposed{c, s.radius_px, false, cells[s.predictors.front()].lattice};
       proposed.lattice->centre_px = c;
       proposed.lattice->neighbour_present.fill(false);
       if (!by_image) proposed.lattice.reset();  // a cell nothing shows grows nothing further
@@ -340,7 +340,7 @@ Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const s
     if (added.empty()) break;
     MarkOccupiedNeighbours(cells, added, o.site_tolerance);
   }
-  LiftWeakDetections(out, o.site_tolerance * 5.3 / scale_mm_per_px, o);
+  LiftWeakDetections(out, o.site_tolerance * kWorkerSpacingMm / scale_mm_per_px, o);
   return out;
 }
 

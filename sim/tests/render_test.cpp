@@ -1,9 +1,9 @@
-#include "combmap/cell_truth.hpp"
 #include <doctest/doctest.h>
 
 #include <opencv2/core.hpp>
 #include <thread>
 
+#include "combmap/cell_truth.hpp"
 #include "test_util.hpp"
 
 using namespace combmap::sim;
