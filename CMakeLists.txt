@@ -80,19 +80,16 @@ add_subdirectory(filter)
 add_subdirectory(review)
 # Windowed detection at a model's working scale: a library the learned detectors share.
 add_subdirectory(detection)
+# The square cell crop the dataset export writes and the classifier and descriptor net read.
+add_subdirectory(imaging)
+# The cell content classifier without a pipeline: the classify plugin and `combmap eval classification`.
+add_subdirectory(classifier)
+# Pictures of a map: the viewer plugin's sinks and `combmap render`.
+add_subdirectory(viewer)
 file(GLOB combmap_plugin_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/plugins/*)
 # A build may take only some plugins (folder names); empty means every plugin in plugins/.
 set(COMBMAP_PLUGINS "" CACHE STRING "plugins to build, ;-separated folder names (empty: all)")
-# The CLI (apps/) compiles in the classifier of plugins/classify (`eval classification`) and the
-# viewer library of plugins/viewer (`render`, `review`): a partial build must name them.
-if(COMBMAP_PLUGINS)
-  foreach(needed classify viewer)
-    if(NOT needed IN_LIST COMBMAP_PLUGINS)
-      message(FATAL_ERROR "COMBMAP_PLUGINS=${COMBMAP_PLUGINS} leaves out '${needed}', which the combmap CLI (apps/) "
-                          "links; add it: -DCOMBMAP_PLUGINS='${COMBMAP_PLUGINS};${needed}' (docs/writing-a-plugin.md, section 7)")
-    endif()
-  endforeach()
-endif()
+# apps/ links libraries only, never a plugin: any subset of plugins configures and builds.
 foreach(dir IN LISTS combmap_plugin_dirs)
   get_filename_component(plugin_name ${dir} NAME)
   if(COMBMAP_PLUGINS AND NOT plugin_name IN_LIST COMBMAP_PLUGINS)

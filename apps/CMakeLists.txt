@@ -25,7 +25,7 @@ target_include_directories(combmap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(combmap PRIVATE combmap::framework combmap::filter combmap::eval combmap::sim CLI11::CLI11 nlohmann_json::nlohmann_json
   opencv_imgproc opencv_imgcodecs)
 target_link_libraries(combmap PRIVATE combmap::registration)  # eval registration, register
-target_link_libraries(combmap PRIVATE combmap_classify_objects)  # eval classification
+target_link_libraries(combmap PRIVATE combmap::classifier)  # eval classification
 target_link_libraries(combmap PRIVATE combmap::viewer)  # render
 target_link_libraries(combmap PRIVATE SQLite::SQLite3 yaml-cpp)  # map export --format sqlite (docs/map-data.md)
 target_compile_definitions(combmap PRIVATE COMBMAP_VERSION="${PROJECT_VERSION}")

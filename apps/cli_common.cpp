@@ -70,6 +70,21 @@ std::vector<ParamSource> CommandLineParams(const std::string& params_file, const
   return sources;
 }
 
+std::unique_ptr<SingleStage> MakeSingleStage(const PluginRegistry& registry, const std::string& stage_name,
+                                             const std::string& what, const std::vector<std::string>& overrides,
+                                             const std::string& example, const fs::path& output_dir,
+                                             MetricsRecorder* metrics) {
+  Diagnostics d;
+  const auto params = CommandLineParams("", overrides, example, &d);
+  d.ThrowIfAny("invalid parameters for " + what);
+  StageContext context;
+  context.node_id = what;
+  context.output_dir = output_dir;
+  context.pipeline_dir = fs::current_path();
+  context.metrics = metrics;
+  return std::make_unique<SingleStage>(registry, stage_name, params, context, what);
+}
+
 namespace {
 void OnInterrupt(int) {
   RequestStop();

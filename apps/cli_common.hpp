@@ -12,6 +12,7 @@
 
 #include "combmap/pipeline.hpp"
 #include "combmap/registry.hpp"
+#include "combmap/single_stage.hpp"
 
 namespace combmap::cli {
 
@@ -60,6 +61,14 @@ std::vector<std::filesystem::path> SearchPath(const std::vector<std::string>& ex
 // `--set name=value` (the value read as YAML). Malformed ones are reported in `diagnostics`.
 std::vector<ParamSource> CommandLineParams(const std::string& params_file, const std::vector<std::string>& overrides,
                                            const std::string& example, Diagnostics* diagnostics);
+
+// One stage from its plugin with a command's `--set name=value` parameters, to be called outside a
+// graph (a pipeline's checks; errors name `what`). Output files go to output_dir; relative paths
+// in the parameters resolve against the current directory. metrics null: the stage's own recorder.
+std::unique_ptr<SingleStage> MakeSingleStage(const PluginRegistry& registry, const std::string& stage_name,
+                                             const std::string& what, const std::vector<std::string>& overrides,
+                                             const std::string& example, const std::filesystem::path& output_dir,
+                                             MetricsRecorder* metrics = nullptr);
 
 // From now on the first SIGINT (Ctrl-C) or SIGTERM (`kill`, systemd, container runtimes) asks a
 // running pipeline to stop: what is in flight finishes and every sink flushes. A second one ends

@@ -15,6 +15,7 @@ add_library(combmap_framework SHARED
   src/runtime.cpp
   src/scan_journal.cpp
   src/season_time.cpp
+  src/single_stage.cpp
   src/stage.cpp
   src/tile_bounds.cpp
   src/vocabulary.cpp)

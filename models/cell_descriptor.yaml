@@ -1,5 +1,6 @@
 # Input contract of cell_descriptor.onnx (training/descriptor/train.py); read by describe_cells.xresnet
-input_px: 48          # square grey crop, resized with INTER_AREA
+format: combmap_cell_descriptor_v1
+input_size_px: 48     # square grey crop, resized with INTER_AREA
 crop_mm: 15.9         # crop side on the comb, centred on the cell
 mean: 0.5              # input = (pixel / 255 - mean) / std
 std: 0.25

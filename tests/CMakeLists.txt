@@ -6,6 +6,7 @@ add_executable(combmap_test_framework
   framework/options_test.cpp
   framework/validation_test.cpp
   framework/plugin_loading_test.cpp
+  framework/plugin_abi_test.cpp
   framework/runtime_test.cpp
   framework/cli_test.cpp
   framework/eval_real_cli_test.cpp
@@ -18,6 +19,7 @@ add_executable(combmap_test_framework
 target_link_libraries(combmap_test_framework PRIVATE combmap::testkit fmt::fmt opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)
 target_compile_definitions(combmap_test_framework PRIVATE
   COMBMAP_FIXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
+  COMBMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   COMBMAP_CLI="$<TARGET_FILE:combmap>")
 add_dependencies(combmap_test_framework combmap)
 combmap_depends_on_plugins(combmap_test_framework)
@@ -41,6 +43,10 @@ combmap_discover_tests(combmap_test_docs PREFIX docs.links)
 combmap_add_script_test(ci.check_no_skips LABELS unit
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_no_skips_test.sh ${CMAKE_SOURCE_DIR}/scripts/check-no-skips.py
           ${CMAKE_CURRENT_SOURCE_DIR}/fixtures/junit)
+
+# A build of one plugin configures: the CLI links libraries, never a plugin (issue 17 point 1).
+combmap_add_script_test(cmake.one_plugin LABELS unit TIMEOUT 300
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/one_plugin_configure_test.sh ${PROJECT_SOURCE_DIR} detect_cht)
 
 # `combmap batch` on a real single-node Slurm started by the test (skipped, 77, without slurm-wlm).
 combmap_add_script_test(batch.slurm LABELS slow TIMEOUT 900

@@ -71,31 +71,12 @@ std::vector<std::int64_t> ImageIds(const DetectArgs& args) {
 }
 
 int Detect(const DetectArgs& args) {
-  auto it = kDetectorStages.find(args.detector);
-  if (it == kDetectorStages.end()) throw std::invalid_argument("unknown detector '" + args.detector + "': use cht, yolo or frcnn");
+  const std::string& stage_name = DetectorStage(args.detector);
   PluginRegistry registry(SearchPath(args.plugin_path));
-  const std::string& stage_name = it->second;
-  if (!registry.Find(stage_name)) {
-    throw PluginError(PluginError::Kind::kNotFound,
-                      fmt::format("detector '{}' (stage {}) is not built or not on the plugin path (searched: {})",
-                                  args.detector, stage_name, registry.SearchPathText()));
-  }
-  Diagnostics d;
-  const auto params = CommandLineParams("", args.overrides, "min_radius_mm=2.2", &d);
-  registry.Get(stage_name).check_params(params, "detector " + args.detector, &d);
-  d.ThrowIfAny("invalid detector parameters");
-
   const std::vector<std::int64_t> image_ids = ImageIds(args);
   fs::create_directories(args.out);
-  MetricsRecorder metrics;
-  StageContext ctx;
-  ctx.node_id = "detect";
-  ctx.output_dir = args.out;
-  ctx.pipeline_dir = fs::current_path();
-  ctx.metrics = &metrics;
-  auto handle = registry.Create(stage_name, params, ctx);
-  auto* stage = dynamic_cast<Stage*>(handle.get());
-  const StageContract& contract = registry.ContractOf(stage_name);
+  const auto detector =
+      MakeSingleStage(registry, stage_name, "detector " + args.detector, args.overrides, "min_radius_mm=2.2", args.out);
 
   nlohmann::json results = nlohmann::json::array();
   nlohmann::json images = nlohmann::json::array();
@@ -106,12 +87,12 @@ int Detect(const DetectArgs& args) {
     tile.tile_index = static_cast<int>(i);
     tile.scale_mm_per_px = args.scale_um_per_px / 1000.0;
     // One bad image is reported and skipped; the others are still detected.
-    Outputs out(&contract);
+    Emitted emitted;
     try {
       tile.image = ReadGrayImage(file);
       if (const auto problem = TileGeometryProblem(tile.image.cols, tile.image.rows, tile.scale_mm_per_px); !problem.empty())
         throw std::invalid_argument(problem);
-      stage->Process(Inputs(&contract, tile.key(), {{Packet::Make(tile)}}), out);
+      emitted = detector->Process(tile.key(), {{"tile", Packet::Make(tile)}});
     } catch (const ImageFileError& e) {
       std::cerr << "error: " << file << ": " << e.reason() << "; skipped\n";
       ++failures;
@@ -121,7 +102,7 @@ int Detect(const DetectArgs& args) {
       ++failures;
       continue;
     }
-    const Detections& found = *out.by_port()[0].front().Get<Detections>();
+    const Detections& found = emitted.Require<Detections>("detections");
     images.push_back({{"id", image_ids[i]}, {"file_name", file}, {"width", tile.image.cols}, {"height", tile.image.rows}});
     cv::Mat overlay;
     cv::cvtColor(tile.image, overlay, cv::COLOR_GRAY2BGR);
@@ -141,7 +122,7 @@ int Detect(const DetectArgs& args) {
     std::cout << fmt::format("{}: {} cells ({} fully visible, {} partially occluded) -> {}\n", file, full + partial, full,
                              partial, overlay_file.string());
   }
-  stage->Close();
+  detector->Close();
   const auto results_file = fs::path(args.out) / "results.json";
   std::ofstream(results_file) << results.dump(1) << "\n";
   // COCO's image-info shape (as image_info_test2017.json): the images and the categories the results use.
@@ -158,7 +139,7 @@ int Detect(const DetectArgs& args) {
 void AddDetectCommand(CLI::App& app, Command* run) {
   auto args = std::make_shared<DetectArgs>();
   auto* cmd = app.add_subcommand("detect", "run a cell detector on your own images (COCO results + overlays)");
-  cmd->add_option("--detector", args->detector, "cht, yolo or frcnn")->check(CLI::IsMember({"cht", "yolo", "frcnn"}));
+  cmd->add_option("--detector", args->detector, DetectorNamesText())->check(CLI::IsMember(DetectorNames()));
   AddSetOption(cmd, &args->overrides, "a detector parameter: name=value (repeatable)");
   cmd->add_option("--scale", args->scale_um_per_px, "pixel size of the images on the comb, um/px (e.g. 67)")
       ->required()

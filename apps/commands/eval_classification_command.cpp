@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "cell_classifier.hpp"
+#include "combmap/classifier/cell_classifier.hpp"
 #include "cli_common.hpp"
 #include "combmap/eval/classification_metrics.hpp"
 #include "combmap/eval/plot.hpp"
@@ -122,7 +122,7 @@ struct Args {
 
 // The classifier's answer for every crop of the split, in batches; the net's confusion matrix.
 eval::ClassConfusion ClassifyAll(const fs::path& dir, const fs::path& model, int batch_size, std::vector<Observation>& rows) {
-  classify::CellClassifier net(model);
+  classifier::CellClassifier net(model);
   std::vector<cv::Mat> crops;
   crops.reserve(rows.size());
   for (const auto& r : rows) {

@@ -36,41 +36,6 @@ struct EvalRealArgs {
   std::vector<std::string> plugin_path;
 };
 
-// One stage made from its plugin, fed one tile at a time as a pipeline would.
-class OneStage {
- public:
-  OneStage(const PluginRegistry& registry, const std::string& stage_name, const std::string& what,
-           const std::vector<std::string>& overrides, const fs::path& out, MetricsRecorder* metrics) {
-    if (!registry.Find(stage_name))
-      throw PluginError(PluginError::Kind::kNotFound, fmt::format("{} (stage {}) is not built or not on the plugin path (searched: {})",
-                                                                  what, stage_name, registry.SearchPathText()));
-    Diagnostics d;
-    const auto params = CommandLineParams("", overrides, "name=value", &d);
-    registry.Get(stage_name).check_params(params, what, &d);
-    d.ThrowIfAny("invalid " + what + " parameters");
-    StageContext ctx;
-    ctx.node_id = what;
-    ctx.output_dir = out;
-    ctx.pipeline_dir = fs::current_path();
-    ctx.metrics = metrics;
-    handle_ = registry.Create(stage_name, params, ctx);
-    stage_ = dynamic_cast<Stage*>(handle_.get());
-    contract_ = &registry.ContractOf(stage_name);
-  }
-  ~OneStage() { stage_->Close(); }
-  // The first packet of the stage's first output for these inputs (in the contract's port order).
-  Packet Run(const MessageKey& key, std::vector<std::vector<Packet>> inputs) {
-    Outputs out(contract_);
-    stage_->Process(Inputs(contract_, key, std::move(inputs)), out);
-    return out.by_port()[0].front();
-  }
-
- private:
-  StageHandle handle_;
-  Stage* stage_ = nullptr;
-  const StageContract* contract_ = nullptr;
-};
-
 bool CalledCapped(const ClassProbabilities& p) {
   const auto best = static_cast<ObservationClass>(std::max_element(p.begin(), p.end()) - p.begin());
   return best == ObservationClass::kCappedBrood || best == ObservationClass::kHoney;
@@ -79,20 +44,22 @@ bool CalledCapped(const ClassProbabilities& p) {
 std::string CsvValue(const std::optional<double>& v) { return v ? fmt::format("{:.4f}", *v) : ""; }
 
 int EvalReal(const EvalRealArgs& args) {
-  const auto it = kDetectorStages.find(args.detector);
-  if (it == kDetectorStages.end()) throw std::invalid_argument("unknown detector '" + args.detector + "': use cht, yolo or frcnn");
+  const std::string& detector_stage = DetectorStage(args.detector);
   // Every image must have its marks before anything runs.
   auto images = eval::ReadMarkedFolder(args.folder);
   PluginRegistry registry(SearchPath(args.plugin_path));
   fs::create_directories(args.out);
   MetricsRecorder metrics;
-  OneStage detector(registry, it->second, "detector " + args.detector, args.detector_overrides, args.out, &metrics);
-  std::unique_ptr<OneStage> lattice;
+  const auto detector = MakeSingleStage(registry, detector_stage, "detector " + args.detector, args.detector_overrides,
+                                        "name=value", args.out, &metrics);
+  std::unique_ptr<SingleStage> lattice;
   if (args.lattice)
-    lattice = std::make_unique<OneStage>(registry, "lattice.complete", "lattice completion", args.lattice_overrides, args.out, &metrics);
-  std::unique_ptr<OneStage> classifier;
+    lattice = MakeSingleStage(registry, "lattice.complete", "lattice completion", args.lattice_overrides, "name=value",
+                              args.out, &metrics);
+  std::unique_ptr<SingleStage> classifier;
   if (args.classify)
-    classifier = std::make_unique<OneStage>(registry, "classify.xresnet", "classifier", args.classifier_overrides, args.out, &metrics);
+    classifier = MakeSingleStage(registry, "classify.xresnet", "classifier", args.classifier_overrides, "name=value",
+                                 args.out, &metrics);
 
   eval::RealScoreOptions options;
   options.score_threshold = args.score;
@@ -109,13 +76,14 @@ int EvalReal(const EvalRealArgs& args) {
     if (marks.open_capped_from_grey) eval::SplitOpenCappedByGrey(tile.image, &marks);
     tile.scale_mm_per_px = eval::ScaleMmPerPx(marks);
     const Packet tile_packet = Packet::Make(tile);
-    Packet found = detector.Run(tile.key(), {{tile_packet}});
-    if (lattice) found = lattice->Run(tile.key(), {{tile_packet}, {found}});  // the detections, then the cells it proposes
+    Packet found = detector->Process(tile.key(), {{"tile", tile_packet}}).First("detections");
+    if (lattice)  // the detections, then the cells it proposes
+      found = lattice->Process(tile.key(), {{"tile", tile_packet}, {"detections", found}}).First("detections");
     const auto& detections = found.Get<Detections>()->cells;
     std::vector<bool> called_capped;
     if (classifier) {
-      const Packet classes = classifier->Run(tile.key(), {{tile_packet}, {found}});
-      for (const auto& p : classes.Get<CellClasses>()->probabilities) called_capped.push_back(CalledCapped(p));
+      const auto classes = classifier->Process(tile.key(), {{"tile", tile_packet}, {"detections", found}});
+      for (const auto& p : classes.Require<CellClasses>("classes").probabilities) called_capped.push_back(CalledCapped(p));
     }
     eval::RealImageMatch match;
     const auto score = eval::ScoreRealImage(marks, detections, called_capped, options, &match);
@@ -146,7 +114,7 @@ void AddEvalRealCommand(CLI::App* eval, Command* run) {
   auto* cmd = eval->add_subcommand("real", "score a detector and the capped-vs-open answer on real images with marked cells");
   cmd->add_option("folder", args->folder, "folder of images with their marks (biorobotics JSON, brood-counter TXT, marked_cells.json)")
       ->required();
-  cmd->add_option("--detector", args->detector, "cht, yolo or frcnn")->check(CLI::IsMember({"cht", "yolo", "frcnn"}));
+  cmd->add_option("--detector", args->detector, DetectorNamesText())->check(CLI::IsMember(DetectorNames()));
   AddSetOption(cmd, &args->detector_overrides, "a detector parameter: name=value (repeatable)");
   cmd->add_flag("--lattice", args->lattice, "complete the detections along the comb's lattice (stage lattice.complete)");
   cmd->add_option("--lattice-set", args->lattice_overrides, "a lattice.complete parameter: name=value (repeatable)")

@@ -22,6 +22,8 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cli_common.hpp"
+#include "combmap/csv.hpp"
+#include "detector_stages.hpp"
 #include "combmap/registration/cell_registration.hpp"
 #include "combmap/registration/image_registration.hpp"
 #include "combmap/registration/least_squares.hpp"
@@ -34,9 +36,6 @@ using registration::CellIndex;
 using registration::CellPoint;
 
 namespace {
-
-const std::map<std::string, std::string> kDetectorStages = {
-    {"cht", "detect_cht.hough"}, {"yolo", "detect_yolo.onnx"}, {"frcnn", "detect_frcnn.onnx"}};
 
 struct EvalArgs {
   std::string dataset;
@@ -85,19 +84,26 @@ std::vector<std::map<std::string, std::string>> ReadCsv(const fs::path& file) {
     throw std::runtime_error(fmt::format("{}: no such file (export with: combmap dataset export --kind tile-pairs,map-pairs)",
                                          file.string()));
   }
+  const auto record = [&](const std::string& line, int n) {
+    std::vector<std::string> fields;
+    if (!csv::SplitRecord(line, &fields))
+      throw std::runtime_error(fmt::format("{}:{}: a quoted field is not closed", file.string(), n));
+    return fields;
+  };
   std::string line;
   std::getline(in, line);
-  std::vector<std::string> names;
-  for (std::stringstream ss(line); std::getline(ss, line, ',');) names.push_back(line);
+  csv::DropByteOrderMark(&line);
+  const std::vector<std::string> names = record(line, 1);
   std::vector<std::map<std::string, std::string>> rows;
   int n = 1;
   while (std::getline(in, line)) {
     ++n;
-    if (line.empty()) continue;
+    if (csv::Trim(line).empty()) continue;
+    const auto fields = record(line, n);
+    if (fields.size() != names.size())
+      throw std::runtime_error(fmt::format("{}:{}: {} fields, {} expected", file.string(), n, fields.size(), names.size()));
     std::map<std::string, std::string> row;
-    std::size_t i = 0;
-    for (std::stringstream ss(line); i < names.size() && std::getline(ss, line, ','); ++i) row[names[i]] = line;
-    if (i != names.size()) throw std::runtime_error(fmt::format("{}:{}: {} fields, {} expected", file.string(), n, i, names.size()));
+    for (std::size_t i = 0; i < names.size(); ++i) row[names[i]] = fields[i];
     rows.push_back(std::move(row));
   }
   return rows;
@@ -122,20 +128,18 @@ struct TileCells {
 class CellSource {
  public:
   explicit CellSource(const EvalArgs& args) : args_(args), registry_(SearchPath(args.plugin_path)) {
-    ctx_.node_id = "eval";
-    ctx_.output_dir = fs::temp_directory_path();
-    ctx_.pipeline_dir = fs::current_path();
-    ctx_.metrics = &metrics_;
-    Diagnostics d;
-    describe_ = Make("describe_cells.xresnet", {{"model", args.model}}, &d);
+    describe_ = MakeSingleStage(registry_, "describe_cells.xresnet", "cell descriptor net", {"model=" + args.model},
+                                "name=value", fs::temp_directory_path());
     if (args.detections != "truth") {
-      const auto it = kDetectorStages.find(args.detections);
-      if (it == kDetectorStages.end()) {
-        throw std::invalid_argument("--detections '" + args.detections + "': use truth, cht, yolo or frcnn");
+      std::string stage;
+      try {
+        stage = DetectorStage(args.detections);
+      } catch (const std::invalid_argument&) {
+        throw std::invalid_argument("--detections '" + args.detections + "': use truth, " + DetectorNamesText());
       }
-      detect_ = Make(it->second, {}, &d);
+      detect_ = MakeSingleStage(registry_, stage, "detector " + args.detections, {}, "name=value",
+                                fs::temp_directory_path());
     }
-    d.ThrowIfAny("invalid stage parameters");
   }
 
   // `truth`: the dataset's open cells ({cell_id, centre_px}); otherwise the detector's cells,
@@ -150,7 +154,7 @@ class CellSource {
     tile.scale_mm_per_px = scale_mm_per_px;
     Detections dets;
     dets.scale_mm_per_px = scale_mm_per_px;
-    if (!detect_.stage) {
+    if (!detect_) {
       for (const auto& c : truth) {
         Detection d;
         d.centre_px = Vec(c.at("centre_px"));
@@ -159,7 +163,7 @@ class CellSource {
         cells->ids.push_back(c.at("cell_id").get<std::int64_t>());
       }
     } else {
-      dets = *Run(detect_, {Packet::Make(tile)}).front().Get<Detections>();
+      dets = detect_->Process({}, {{"tile", Packet::Make(tile)}}).Require<Detections>("detections");
       for (const auto& d : dets.cells) {
         std::int64_t id = -1;
         double best = d.radius_px;
@@ -171,47 +175,18 @@ class CellSource {
       }
     }
     for (const auto& d : dets.cells) cells->centres_px.push_back(d.centre_px);
-    const auto out = Run(describe_, {Packet::Make(tile), Packet::Make(dets)});
-    cells->descriptors = out.front().Get<CellDescriptors>()->descriptors;
+    cells->descriptors = describe_->Process({}, {{"tile", Packet::Make(tile)}, {"detections", Packet::Make(dets)}})
+                             .Require<CellDescriptors>("descriptors")
+                             .descriptors;
     slot = cells;
     return cells;
   }
   void Forget() { cache_.clear(); }
 
  private:
-  struct Made {
-    StageHandle handle;
-    Stage* stage = nullptr;
-    const StageContract* contract = nullptr;
-  };
-  Made Make(const std::string& name, const std::map<std::string, std::string>& params, Diagnostics* d) {
-    if (!registry_.Find(name)) {
-      throw PluginError(PluginError::Kind::kNotFound, fmt::format("stage {} is not built or not on the plugin path (searched: {})",
-                                                                  name, registry_.SearchPathText()));
-    }
-    std::vector<std::string> sets;
-    for (const auto& [k, v] : params) sets.push_back(k + "=" + v);
-    const auto p = CommandLineParams("", sets, "", d);
-    Made m;
-    m.handle = registry_.Create(name, p, ctx_);
-    m.stage = dynamic_cast<Stage*>(m.handle.get());
-    m.contract = &registry_.ContractOf(name);
-    return m;
-  }
-  std::vector<Packet> Run(Made& m, std::vector<Packet> inputs) {
-    std::vector<std::vector<Packet>> by_port;
-    for (auto& p : inputs) by_port.push_back({std::move(p)});
-    Outputs out(m.contract);
-    m.stage->Process(Inputs(m.contract, {}, std::move(by_port)), out);
-    if (out.by_port().empty() || out.by_port()[0].empty()) throw std::runtime_error("a stage gave no output");
-    return out.by_port()[0];
-  }
-
   const EvalArgs& args_;
   PluginRegistry registry_;
-  MetricsRecorder metrics_;
-  StageContext ctx_;
-  Made describe_, detect_;
+  std::unique_ptr<SingleStage> describe_, detect_;
   std::map<std::string, std::shared_ptr<TileCells>> cache_;
 };
 
@@ -555,7 +530,7 @@ void AddEvalRegistrationCommand(CLI::App& app, Command* run) {
   cmd->add_option("--parts", args->parts, "tiles (Tab. 6/7), pairs (Tab. 8/9), map (Tab. 10)")
       ->delimiter(',')
       ->check(CLI::IsMember({"tiles", "pairs", "map"}));
-  cmd->add_option("--detections", args->detections, "cells from: truth (the dataset's open cells), cht, yolo or frcnn");
+  cmd->add_option("--detections", args->detections, "cells from: truth (the dataset's open cells), " + DetectorNamesText());
   cmd->add_option("--model", args->model, "descriptor net for the visual criteria (describe_cells.xresnet's model)");
   cmd->add_option("--max-pairs", args->max_pairs, "at most this many pairs per set (evenly spaced), 0 = all")->check(CLI::NonNegativeNumber);
   cmd->add_option("--map-g-mm", args->map_g_mm, "G_threshold for image to map (mm)")->check(CLI::PositiveNumber);

@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "cli_common.hpp"
+#include "detector_stages.hpp"
 #include "combmap/options_yaml.hpp"
 #include "combmap/registration/cell_registration.hpp"
 #include "combmap/registration/image_registration.hpp"
@@ -57,53 +58,6 @@ Options MethodOptions(const std::vector<std::string>& overrides, const std::stri
   d.ThrowIfAny("invalid parameters for --method " + method);
   return options;
 }
-
-// One stage of a plugin, loaded through the registry as a pipeline would, called once.
-class OneStage {
- public:
-  OneStage(PluginRegistry& registry, const std::string& name, const std::vector<std::string>& overrides,
-           const std::string& what) : contract_(nullptr) {
-    if (!registry.Find(name)) {
-      throw PluginError(PluginError::Kind::kNotFound, fmt::format("{} (stage {}) is not built or not on the plugin path "
-                                                                  "(searched: {})", what, name, registry.SearchPathText()));
-    }
-    Diagnostics d;
-    const auto params = CommandLineParams("", overrides, "name=value", &d);
-    registry.Get(name).check_params(params, what, &d);
-    d.ThrowIfAny("invalid parameters for the " + what);
-    context_.node_id = what;
-    context_.output_dir = fs::current_path();
-    context_.pipeline_dir = fs::current_path();
-    context_.metrics = &metrics_;
-    handle_ = registry.Create(name, params, context_);
-    stage_ = dynamic_cast<Stage*>(handle_.get());
-    contract_ = &registry.ContractOf(name);
-  }
-  ~OneStage() {
-    if (stage_) stage_->Close();
-  }
-  template <class T>
-  T Run(const Tile& tile, const std::map<std::string, Packet>& inputs, const std::string& output) {
-    std::vector<std::vector<Packet>> by_port;
-    for (const auto& port : contract_->info.inputs) {
-      auto it = inputs.find(port.name);
-      by_port.push_back(it == inputs.end() ? std::vector<Packet>{} : std::vector<Packet>{it->second});
-    }
-    Outputs out(contract_);
-    stage_->Process(Inputs(contract_, tile.key(), std::move(by_port)), out);
-    for (std::size_t i = 0; i < contract_->info.outputs.size(); ++i) {
-      if (contract_->info.outputs[i].name == output && !out.by_port()[i].empty()) return *out.by_port()[i].front().Get<T>();
-    }
-    throw std::runtime_error(fmt::format("{} emitted nothing on '{}'", context_.node_id, output));
-  }
-
- private:
-  const StageContract* contract_;
-  MetricsRecorder metrics_;
-  StageContext context_;
-  StageHandle handle_;
-  Stage* stage_ = nullptr;
-};
 
 std::vector<registration::CellPoint> CellPoints(const Tile& tile, const Detections& d, const std::vector<Descriptor>* descriptors) {
   std::vector<registration::CellPoint> points;
@@ -188,16 +142,20 @@ int Register(const RegisterArgs& args) {
     auto options = MethodOptions<registration::CellRegistrationOptions>(args.overrides, args.method, "g_threshold_mm=4.1");
     options.criterion = args.method == "cells-spatial" ? RegistrationCriterion::kSpatial : RegistrationCriterion::kVisual;
     PluginRegistry registry(SearchPath(args.plugin_path));
-    OneStage detector(registry, "detect_cht.hough", args.detect_overrides, "CHT detector");
-    fixed_cells = detector.Run<Detections>(fixed, {{"tile", Packet::Make(fixed)}}, "detections");
-    moving_cells = detector.Run<Detections>(moving, {{"tile", Packet::Make(moving)}}, "detections");
+    const auto detector = MakeSingleStage(registry, DetectorStage("cht"), "CHT detector", args.detect_overrides,
+                                          "name=value", fs::current_path());
+    fixed_cells = detector->Process(fixed.key(), {{"tile", Packet::Make(fixed)}}).Require<Detections>("detections");
+    moving_cells = detector->Process(moving.key(), {{"tile", Packet::Make(moving)}}).Require<Detections>("detections");
     std::optional<CellDescriptors> fixed_d, moving_d;
     if (options.criterion == RegistrationCriterion::kVisual) {
-      OneStage describer(registry, "describe_cells.xresnet", {"model=" + args.model}, "cell descriptor net");
-      fixed_d = describer.Run<CellDescriptors>(fixed, {{"tile", Packet::Make(fixed)}, {"detections", Packet::Make(*fixed_cells)}},
-                                               "descriptors");
-      moving_d = describer.Run<CellDescriptors>(moving, {{"tile", Packet::Make(moving)}, {"detections", Packet::Make(*moving_cells)}},
-                                                "descriptors");
+      const auto describer = MakeSingleStage(registry, "describe_cells.xresnet", "cell descriptor net",
+                                             {"model=" + args.model}, "name=value", fs::current_path());
+      fixed_d = describer
+                    ->Process(fixed.key(), {{"tile", Packet::Make(fixed)}, {"detections", Packet::Make(*fixed_cells)}})
+                    .Require<CellDescriptors>("descriptors");
+      moving_d = describer
+                     ->Process(moving.key(), {{"tile", Packet::Make(moving)}, {"detections", Packet::Make(*moving_cells)}})
+                     .Require<CellDescriptors>("descriptors");
     }
     const registration::CellIndex index(CellPoints(fixed, *fixed_cells, fixed_d ? &fixed_d->descriptors : nullptr));
     result = registration::RegisterCells(index, CellPoints(moving, *moving_cells, moving_d ? &moving_d->descriptors : nullptr),

@@ -10,8 +10,8 @@
 #include "cli_common.hpp"
 #include "combmap/map_io.hpp"
 #include "combmap/options_yaml.hpp"
-#include "map_pictures.hpp"
-#include "scan_mosaic.hpp"
+#include "combmap/viewer/map_pictures.hpp"
+#include "combmap/viewer/scan_mosaic.hpp"
 
 namespace combmap::cli {
 

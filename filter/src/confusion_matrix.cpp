@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include "combmap/csv.hpp"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -25,18 +27,6 @@ std::string_view Trim(std::string_view s) {
   return s.substr(first, last - first + 1);
 }
 
-std::vector<std::string_view> SplitFields(std::string_view line) {
-  std::vector<std::string_view> fields;
-  std::size_t start = 0;
-  while (true) {
-    const auto comma = line.find(',', start);
-    fields.push_back(Trim(line.substr(start, comma - start)));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
-  }
-  return fields;
-}
-
 std::string ClassOrder() {
   std::string order;
   for (int k = 0; k < kNumObservationClasses; ++k) {
@@ -50,7 +40,15 @@ std::string ClassOrder() {
   throw std::runtime_error(fmt::format("{}:{}: {}", source, line, what));
 }
 
-void CheckHeader(const std::vector<std::string_view>& fields, const std::string& source, int line) {
+// One record (RFC 4180, csv.hpp), each field without surrounding blanks.
+std::vector<std::string> Fields(const std::string& line, const std::string& source, int line_number) {
+  std::vector<std::string> fields;
+  if (!csv::SplitRecord(line, &fields)) Fail(source, line_number, "a quoted field is not closed");
+  for (auto& f : fields) f = csv::Trim(f);
+  return fields;
+}
+
+void CheckHeader(const std::vector<std::string>& fields, const std::string& source, int line) {
   if (static_cast<int>(fields.size()) != kColumns)
     Fail(source, line,
          fmt::format("header: expected {} columns ({},{}), found {}", kColumns, kCorner,
@@ -101,7 +99,7 @@ ConfusionMatrix ParseConfusionMatrixCsv(std::istream& in, const std::string& sou
     ++line_number;
     if (Trim(line).empty()) continue;  // blank lines (a trailing newline, say) carry nothing
     last_line = line_number;
-    const auto fields = SplitFields(line);
+    const auto fields = Fields(line, source, line_number);
     if (!have_header) {
       CheckHeader(fields, source, line_number);
       have_header = true;

@@ -98,6 +98,12 @@ void PluginRegistry::LoadFile(const fs::path& file) {
                                   "rebuild the plugin against this combmap",
                                   file.string(), d->abi_version, kPluginAbiVersion));
   }
+  if (d->layout_fingerprint != kPluginLayoutFingerprint) {
+    throw PluginError(PluginError::Kind::kAbiMismatch,
+                      fmt::format("plugin {} was built against other combmap headers (type layout fingerprint {:#x}, "
+                                  "this combmap {:#x}) under the same ABI version {}: rebuild the plugin against this combmap",
+                                  file.string(), d->layout_fingerprint, kPluginLayoutFingerprint, kPluginAbiVersion));
+  }
   LoadedLibraries()[key] = lib;
   AddStages(lib);
 }

@@ -390,6 +390,7 @@ void WriteRunSummaryJson(const RunSummary& s, const fs::path& file) {
                         {"skipped", n.skipped},
                         {"failed", n.failed},
                         {"packets_out", n.packets_out},
+                        {"warnings", n.warnings},
                         {"busy_seconds", n.busy_seconds},
                         {"max_call_seconds", n.max_call_seconds}};
     if (!n.variant.empty()) node["variant"] = n.variant;
@@ -410,6 +411,7 @@ namespace {
 // that the stages go before the metrics they write to.
 struct StageGraph {
   std::map<std::string, std::unique_ptr<MetricsRecorder>> metrics;
+  std::map<std::string, std::unique_ptr<StageLog>> logs;
   std::map<std::string, std::unique_ptr<StageNode>> nodes;
   std::vector<std::string> order;  // topological
   Source* source = nullptr;
@@ -509,7 +511,7 @@ void WriteEffectivePipeline(const PipelineSpec& spec, const PluginRegistry& regi
 
 // Builds every stage first: a constructor that throws stops the run before anything starts.
 void BuildStages(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options,
-                 tbb::flow::graph& graph, RunState* run, StageGraph* stages) {
+                 RunConsole* console, tbb::flow::graph& graph, RunState* run, StageGraph* stages) {
   stages->order = TopologicalOrder(spec);
   for (const auto& id : stages->order) {
     const NodeSpec& n = *spec.FindNode(id);
@@ -520,6 +522,9 @@ void BuildStages(const PipelineSpec& spec, const PluginRegistry& registry, const
     ctx.output_dir = options.output_dir;
     ctx.pipeline_dir = spec.directory();
     ctx.metrics = recorder.get();
+    auto& log = stages->logs[id] =
+        std::make_unique<StageLog>(id + " (" + n.stage + ")", [console](const std::string& line) { console->Line(line); });
+    ctx.log = log.get();
     ctx.stop_requested = [run] { return run->failed.load() || StopRequested(); };
     auto handle = registry.Create(n.stage, n.params, ctx);
     if (contract.kind == StageKind::kSource) {
@@ -712,6 +717,7 @@ RunSummary SummariseRun(const PipelineSpec& spec, const RunOptions& options, con
   for (const auto& id : stages.order) {
     NodeSummary s = stages.node(id).Summary(spec.FindNode(id)->stage);
     s.metrics = stages.metrics.at(id)->Snapshot();
+    s.warnings = stages.logs.at(id)->warnings();
     summary.nodes.push_back(std::move(s));
   }
   return summary;
@@ -731,7 +737,7 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
   auto flight = std::make_shared<InFlight>();
   RunConsole console(options);
   StageGraph stages;
-  BuildStages(spec, registry, options, graph, &run, &stages);
+  BuildStages(spec, registry, options, &console, graph, &run, &stages);
   ConnectPorts(spec, stages);
   // Stages open nothing for writing before their first tile (docs/runtime.md, "Resume"): up to
   // here a refused resume has left the run as it was.

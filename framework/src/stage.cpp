@@ -1,5 +1,6 @@
 #include "combmap/stage.hpp"
 
+#include <iostream>
 #include <stdexcept>
 
 namespace combmap {
@@ -59,5 +60,33 @@ void Outputs::Clear() {
 StageBase::~StageBase() = default;
 Stage::~Stage() = default;
 Source::~Source() = default;
+
+}  // namespace combmap
+
+namespace combmap {
+
+StageLog::StageLog(std::string who, Sink sink) : who_(std::move(who)), sink_(std::move(sink)) {}
+
+void StageLog::Warn(const std::string& message) {
+  ++warnings_;
+  Write(who_.empty() ? "warning: " + message : "warning: " + who_ + ": " + message);
+}
+
+void StageLog::Note(const std::string& message) { Write(who_.empty() ? message : who_ + ": " + message); }
+
+void StageLog::Write(const std::string& line) const {
+  if (sink_) sink_(line);
+  else std::cerr << line + "\n" << std::flush;
+}
+
+void StageContext::Warn(const std::string& message) const {
+  if (log) log->Warn(message);
+  else std::cerr << "warning: " + node_id + ": " + message + "\n" << std::flush;
+}
+
+void StageContext::Note(const std::string& message) const {
+  if (log) log->Note(message);
+  else std::cerr << node_id + ": " + message + "\n" << std::flush;
+}
 
 }  // namespace combmap

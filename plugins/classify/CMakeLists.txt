@@ -1,6 +1,6 @@
 combmap_add_plugin(classify
-  SOURCES cell_classifier.cpp xresnet_stage.cpp plugin.cpp
-  LIBRARIES opencv_dnn opencv_imgproc combmap::sim fmt::fmt yaml-cpp
+  SOURCES xresnet_stage.cpp plugin.cpp
+  LIBRARIES combmap::classifier fmt::fmt
   TESTS classify_test.cpp
   TEST_LIBRARIES combmap::sim)
 if(TARGET combmap_test_plugin_classify)
@@ -11,7 +11,7 @@ endif()
 
 if(COMBMAP_BUILD_BENCH)
   add_executable(combmap_bench_classify bench_classify.cpp)
-  target_link_libraries(combmap_bench_classify PRIVATE combmap_classify_objects fmt::fmt)
+  target_link_libraries(combmap_bench_classify PRIVATE combmap::classifier combmap::sim fmt::fmt)
   target_compile_definitions(combmap_bench_classify PRIVATE
                              COMBMAP_CLASSIFY_MODEL="${CMAKE_SOURCE_DIR}/models/cell_classifier.onnx"
                              COMBMAP_CLASSIFY_TORCH_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/bench_torch.py")

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "cell_classifier.hpp"
+#include "combmap/classifier/cell_classifier.hpp"
 #include "combmap/sim/simulator.hpp"
 
 namespace {
@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
     else model = a;
   }
   cv::setNumThreads(threads);
-  combmap::classify::CellClassifier net(model);
+  combmap::classifier::CellClassifier net(model);
 
   // A brood-nest tile of the simulator; detections at the true centres, repeated up to `crops`.
   combmap::sim::SimulatorOptions o;

@@ -8,14 +8,15 @@
 #include <fstream>
 #include <thread>
 
-#include "cell_classifier.hpp"
+#include "combmap/classifier/cell_classifier.hpp"
 #include "combmap/sim/datasets.hpp"
 #include "combmap/sim/simulator.hpp"
 #include "combmap/testing/conformance.hpp"
+#include "combmap/testing/true_detections.hpp"
 #include "combmap/testing/stage_runner.hpp"
 
 namespace fs = std::filesystem;
-using combmap::classify::CellClassifier;
+using combmap::classifier::CellClassifier;
 
 namespace {
 const fs::path kTestData = COMBMAP_CLASSIFY_TESTDATA;
@@ -38,23 +39,9 @@ combmap::Tile SimulatedTile(int tile_index = 40, std::uint64_t seed = 1) {
   return sim.RenderTile(sim.PlanScans().front(), tile_index);
 }
 
-// Detections at the true centres of the tile's cells that lie inside the image.
+// Detections at the true centres of the tile's cells (open or not) that lie inside the image.
 combmap::Detections TrueDetections(const combmap::Tile& tile, std::size_t max_cells = 1000000) {
-  combmap::Detections d;
-  d.key = tile.key();
-  d.scale_mm_per_px = tile.scale_mm_per_px;
-  for (const auto& c : tile.ground_truth->cells) {
-    if (d.cells.size() >= max_cells) break;
-    if (c.centre_px.x() < 0 || c.centre_px.y() < 0 || c.centre_px.x() >= tile.image.cols ||
-        c.centre_px.y() >= tile.image.rows)
-      continue;
-    combmap::Detection det;
-    det.centre_px = c.centre_px;
-    det.radius_px = c.radius_px;
-    det.box_px = cv::Rect2d(c.centre_px.x() - c.radius_px, c.centre_px.y() - c.radius_px, 2 * c.radius_px, 2 * c.radius_px);
-    d.cells.push_back(det);
-  }
-  return d;
+  return combmap::testing::TrueDetections(tile, {.open_cells_only = false, .inside_image = true, .max_cells = max_cells});
 }
 }  // namespace
 
@@ -81,11 +68,20 @@ TEST_CASE("a sidecar with a missing key or a bad value names the file and the ke
   combmap::testing::TempDir dir;
   fs::copy_file(kTestData / "tiny7.onnx", dir.path() / "m.onnx");
   const auto write = [&](const std::string& text) { std::ofstream(dir.path() / "m.yaml") << text; };
-  write("format: combmap_cell_classifier_v1\ninput_size_px: 128\ncrop_mm: 10.6\nstd: 0.2\nclasses: [egg]\n");
-  CHECK(ErrorOf(dir.path() / "m.onnx").find("m.yaml: missing key 'mean'") != std::string::npos);
+  write("format: combmap_cell_classifier_v1\ninput_size_px: 128\ncrop_mm: 10.6\nstd: 0.2\nclasses: [egg]\n"
+        "output: probabilities\n");
+  const std::string missing = ErrorOf(dir.path() / "m.onnx");
+  CHECK(missing.find("m.yaml") != std::string::npos);
+  CHECK(missing.find("missing key 'mean'") != std::string::npos);
   write("format: combmap_cell_classifier_v1\ninput_size_px: 128\ncrop_mm: 10.6\nmean: 0.5\nstd: 0\n"
-        "classes: [egg, larva, capped_brood, pollen, nectar, honey, other]\n");
-  CHECK(ErrorOf(dir.path() / "m.onnx").find("std must be > 0") != std::string::npos);
+        "classes: [egg, larva, capped_brood, pollen, nectar, honey, other]\noutput: probabilities\n");
+  const std::string bound = ErrorOf(dir.path() / "m.onnx");
+  CHECK(bound.find("m.yaml:5") != std::string::npos);  // the line of the value
+  CHECK(bound.find("'std'") != std::string::npos);
+  CHECK(bound.find("must be > 0") != std::string::npos);
+  write("format: combmap_classifier_v0\ninput_size_px: 128\ncrop_mm: 10.6\nmean: 0.5\nstd: 0.2\n"
+        "classes: [egg, larva, capped_brood, pollen, nectar, honey, other]\noutput: probabilities\n");
+  CHECK(ErrorOf(dir.path() / "m.onnx").find("combmap_cell_classifier_v1") != std::string::npos);  // the format it takes
   fs::remove(dir.path() / "m.yaml");
   CHECK(ErrorOf(dir.path() / "m.onnx").find("m.yaml not found") != std::string::npos);
 }

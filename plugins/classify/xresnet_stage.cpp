@@ -9,7 +9,9 @@ namespace combmap::classify {
 StageInfo XResNetClassifier::Info() {
   return {.name = "classify.xresnet",
           .summary = "cell content (7 classes) per detection by the XResNet-18 classifier through OpenCV DNN",
-          .yaml_example = "id: classify\nstage: classify.xresnet\ninputs: {tile: gantry/tile, detections: detect/detections}\n"
+          .yaml_example = "id: classify\n"
+                          "stage: classify.xresnet\n"
+                          "inputs: {tile: gantry/tile, detections: detect/detections}\n"
                           "params: {model: cell_classifier.onnx, crop_mm: 10.6, batch_size: 50}",
           .inputs = {kTile, kDetections},
           .outputs = {kClasses}};

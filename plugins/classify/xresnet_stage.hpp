@@ -12,7 +12,7 @@
 
 #include <string>
 
-#include "cell_classifier.hpp"
+#include "combmap/classifier/cell_classifier.hpp"
 #include "combmap/stage.hpp"
 #include "combmap/tile.hpp"
 
@@ -45,7 +45,7 @@ class XResNetClassifier final : public Stage {
 
  private:
   Options options_;
-  CellClassifier classifier_;
+  classifier::CellClassifier classifier_;
 };
 
 }  // namespace combmap::classify

@@ -1,6 +1,6 @@
 combmap_add_plugin(describe_cells
   SOURCES cell_descriptor_net.cpp xresnet_describer.cpp plugin.cpp
-  LIBRARIES opencv_dnn opencv_imgproc
+  LIBRARIES combmap::imaging opencv_dnn opencv_imgproc
   TESTS describe_cells_test.cpp
   TEST_LIBRARIES combmap::sim)
 

@@ -7,15 +7,16 @@
 #include <fstream>
 
 #include "cell_descriptor_net.hpp"
-#include "combmap/cell_truth.hpp"
 #include "combmap/sim/simulator.hpp"
 #include "combmap/testing/conformance.hpp"
+#include "combmap/testing/true_detections.hpp"
 
 using combmap::CellDescriptors;
 using combmap::Detections;
 using combmap::Packet;
 using combmap::Tile;
 using combmap::testing::StageRunner;
+using combmap::testing::TrueDetections;
 
 namespace {
 
@@ -28,22 +29,6 @@ combmap::sim::SimulatorOptions SmallWorld() {
   o.render.bee_coverage = 0.1;
   o.gantry.scan_region_side0_mm = {170, 100, 250, 150};  // the brood nest: open cells
   return o;
-}
-
-Detections TrueDetections(const Tile& tile, std::vector<std::int64_t>* ids = nullptr) {
-  Detections d;
-  d.key = tile.key();
-  d.scale_mm_per_px = tile.scale_mm_per_px;
-  for (const auto& c : tile.ground_truth->cells) {
-    if (!combmap::OpenInView(c)) continue;  // what an open-cell detector finds
-    combmap::Detection det;
-    det.centre_px = c.centre_px;
-    det.radius_px = c.radius_px;
-    det.box_px = cv::Rect2d(c.centre_px.x() - c.radius_px, c.centre_px.y() - c.radius_px, 2 * c.radius_px, 2 * c.radius_px);
-    d.cells.push_back(det);
-    if (ids) ids->push_back(c.cell_id);
-  }
-  return d;
 }
 
 struct TwoDays {
@@ -98,7 +83,7 @@ TEST_CASE("describe_cells gives one unit-length descriptor per detection") {
 TEST_CASE("describe_cells: a cell a scan later is closer to itself than to the other cells in view") {
   const TwoDays& w = Days();
   std::vector<std::int64_t> ida, idb;
-  const auto da = TrueDetections(w.a, &ida), db = TrueDetections(w.b, &idb);
+  const auto da = TrueDetections(w.a, {}, &ida), db = TrueDetections(w.b, {}, &idb);
   StageRunner r("describe_cells.xresnet");
   combmap::testing::Emitted ea, eb;
   const auto& xa = DescribeWith(r, w.a, da, ea);
@@ -127,10 +112,15 @@ TEST_CASE("describe_cells names a missing model, a corrupt one and a missing sid
   const auto bad = dir.path() / "bad.onnx";
   std::ofstream(bad) << "not a model";
   CHECK_THROWS_WITH(combmap::describe_cells::CellDescriptorNet{bad}, doctest::Contains("bad.yaml"));
-  std::ofstream(dir.path() / "bad.yaml") << "input_px: 64\ncrop_mm: 15.9\nmean: 0.5\nstd: 0.25\n";
+  std::ofstream(dir.path() / "bad.yaml")
+      << "format: combmap_cell_descriptor_v1\ninput_size_px: 64\ncrop_mm: 15.9\nmean: 0.5\nstd: 0.25\nembedding: 64\n";
   CHECK_THROWS_WITH(combmap::describe_cells::CellDescriptorNet{bad}, doctest::Contains("is not an ONNX model"));
-  std::ofstream(dir.path() / "bad.yaml") << "input_px: 64\ncrop_mm: 15.9\nmean: 0.5\n";
-  CHECK_THROWS_WITH(combmap::describe_cells::CellDescriptorNet{bad}, doctest::Contains("lacks the key 'std'"));
+  std::ofstream(dir.path() / "bad.yaml")
+      << "format: combmap_cell_descriptor_v1\ninput_size_px: 64\ncrop_mm: 15.9\nmean: 0.5\nembedding: 64\n";
+  CHECK_THROWS_WITH(combmap::describe_cells::CellDescriptorNet{bad}, doctest::Contains("missing key 'std'"));
+  // A sidecar of the old schema (no format, input_px) names what it lacks.
+  std::ofstream(dir.path() / "bad.yaml") << "input_px: 64\ncrop_mm: 15.9\nmean: 0.5\nstd: 0.25\n";
+  CHECK_THROWS_WITH(combmap::describe_cells::CellDescriptorNet{bad}, doctest::Contains("missing key 'format'"));
 }
 
 TEST_CASE("describe_cells.xresnet conforms to the stage contract") {

@@ -9,7 +9,9 @@ namespace combmap::describe_cells {
 StageInfo XResNetDescriber::Info() {
   return {.name = "describe_cells.xresnet",
           .summary = "64-d cell descriptors (cell + neighbourhood crops through the descriptor net), L2-normalised",
-          .yaml_example = "id: describe\nstage: describe_cells.xresnet\ninputs: {tile: gantry/tile, detections: detect/detections}\n"
+          .yaml_example = "id: describe\n"
+                          "stage: describe_cells.xresnet\n"
+                          "inputs: {tile: gantry/tile, detections: detect/detections}\n"
                           "params: {model: cell_descriptor.onnx, batch_size: 64}",
           .inputs = {kTile, kDetections},
           .outputs = {kDescriptors}};

@@ -69,7 +69,11 @@ std::vector<Detection> DetectCells(const cv::Mat& image, double scale_mm_per_px,
 StageInfo HoughDetector::Info() {
   return {.name = "detect_cht.hough",
           .summary = "open cells by the circular Hough transform (parameters in mm)",
-          .yaml_example = "id: detect\nstage: detect_cht.hough\ninputs: {tile: gantry/tile}\nparams: {contrast: clahe, denoise: bilateral}",
+          .yaml_example = "id: detect\n"
+                          "stage: detect_cht.hough\n"
+                          "inputs: {tile: gantry/tile}\n"
+                          "concurrency: 2\n"
+                          "params: {contrast: clahe, denoise: bilateral, min_radius_mm: 2.0, max_radius_mm: 3.0}",
           .inputs = {kTile},
           .outputs = {kDetections}};
 }

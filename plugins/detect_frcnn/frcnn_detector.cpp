@@ -49,7 +49,10 @@ std::vector<Detection> DetectCells(const FasterRcnn& model, const cv::Mat& image
 StageInfo FrcnnDetector::Info() {
   return {.name = "detect_frcnn.onnx",
           .summary = "open cells by a torchvision Faster R-CNN (two ONNX graphs + C++ glue)",
-          .yaml_example = "id: detect\nstage: detect_frcnn.onnx\ninputs: {tile: gantry/tile}\nparams: {model: cell_frcnn_r18.yaml}",
+          .yaml_example = "id: detect\n"
+                          "stage: detect_frcnn.onnx\n"
+                          "inputs: {tile: gantry/tile}\n"
+                          "params: {model: cell_frcnn_r18.yaml, working_scale_mm_per_px: 0.19143, min_score: 0.05, nms_iou: 0.3}",
           .inputs = {kTile},
           .outputs = {kDetections}};
 }

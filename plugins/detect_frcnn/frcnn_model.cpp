@@ -11,6 +11,7 @@
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "combmap/model_sidecar.hpp"
 #include "combmap/options_yaml.hpp"
 
 namespace combmap::detect_frcnn {
@@ -95,17 +96,7 @@ bool FrcnnSettings::IsValid(std::string* error) const {
 }
 
 FrcnnSettings LoadFrcnnSettings(const std::filesystem::path& file) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const std::exception& e) {
-    throw std::runtime_error(fmt::format("detect_frcnn: cannot read settings {}: {}", file.string(), e.what()));
-  }
-  FrcnnSettings s;
-  Diagnostics diagnostics;
-  LoadOptions(root, file.string(), "Faster R-CNN settings", &s, &diagnostics);
-  if (!diagnostics.empty()) throw std::runtime_error("detect_frcnn: " + diagnostics.ToString());
-  return s;
+  return LoadModelSidecar<FrcnnSettings>(file, "detect_frcnn: Faster R-CNN settings", "training/frcnn/export.py");
 }
 
 cv::Size ResizedSize(cv::Size image, int min_size, int max_size) {

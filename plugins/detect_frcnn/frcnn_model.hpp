@@ -25,7 +25,8 @@
 
 namespace combmap::detect_frcnn {
 
-// The sidecar YAML (keys as export.py writes them; torchvision's names).
+// The sidecar YAML (keys as export.py writes them; torchvision's names), loaded as every model's
+// sidecar is (combmap/model_sidecar.hpp: `format:` first, every key required).
 struct FrcnnSettings {
   std::string format = "combmap-frcnn-1";
   std::string backbone_onnx;

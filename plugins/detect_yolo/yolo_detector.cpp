@@ -12,6 +12,7 @@
 
 #include "combmap/detection/windows.hpp"
 #include "combmap/model_path.hpp"
+#include "combmap/model_sidecar.hpp"
 #include "combmap/tile.hpp"
 
 namespace combmap::detect_yolo {
@@ -19,6 +20,21 @@ namespace combmap::detect_yolo {
 namespace {
 constexpr int kStride = 32;         // the coarsest YOLOv5 head: inputs are multiples of it
 constexpr double kLetterboxGrey = 114;
+// With a sidecar beside the model, the stage's input size and class count must be the export's.
+void CheckAgainstSidecar(const std::filesystem::path& model, const YoloOptions& o) {
+  const auto file = SidecarPath(model);
+  if (!std::filesystem::exists(file)) return;
+  const auto s = LoadModelSidecar<YoloSidecar>(file, "detect_yolo: the model's sidecar", "training/yolo/train.py");
+  if (s.input_width_px != o.input_width_px || s.input_height_px != o.input_height_px)
+    throw std::runtime_error(fmt::format("detect_yolo: '{}' was exported at {}x{} ({}); the stage has input_width_px = {}, "
+                                         "input_height_px = {}: set them to the export's",
+                                         model.string(), s.input_width_px, s.input_height_px, file.string(),
+                                         o.input_width_px, o.input_height_px));
+  if (static_cast<int>(s.classes.size()) != o.num_classes)
+    throw std::runtime_error(fmt::format("detect_yolo: '{}' has {} classes ({}), the stage num_classes = {}", model.string(),
+                                         s.classes.size(), file.string(), o.num_classes));
+}
+
 }  // namespace
 
 bool YoloOptions::IsValid(std::string* error) const {
@@ -66,6 +82,7 @@ cv::Mat ExportOutput(cv::dnn::Net& net, const cv::Mat& blob, const std::string& 
 
 YoloCellDetector::YoloCellDetector(const std::filesystem::path& model_file, const YoloOptions& options)
     : model_file_(model_file), options_(options), nets_(std::make_unique<OnnxNetPool>(model_file, "detect_yolo")) {
+  CheckAgainstSidecar(model_file_, options_);
   // Load and run once now, so a wrong model fails when the pipeline is built, not on a tile.
   auto net = nets_->Borrow();
   const cv::Mat blob(std::vector<int>{1, 3, options_.input_height_px, options_.input_width_px}, CV_32F, cv::Scalar(0.5));
@@ -135,8 +152,11 @@ std::vector<Detection> YoloCellDetector::Detect(const cv::Mat& image, double sca
 StageInfo YoloDetector::Info() {
   return {.name = "detect_yolo.onnx",
           .summary = "open cells by a YOLOv5-style ONNX model (OpenCV DNN), fully visible or partially occluded",
-          .yaml_example = "id: detect\nstage: detect_yolo.onnx\ninputs: {tile: gantry/tile}\n"
-                          "params: {model: cell_yolo.onnx, working_scale_mm_per_px: 0.1675, confidence_threshold: 0.1}",
+          .yaml_example = "id: detect\n"
+                          "stage: detect_yolo.onnx\n"
+                          "inputs: {tile: gantry/tile}\n"
+                          "params: {model: cell_yolo.onnx, input_width_px: 768, input_height_px: 448,\n"
+                          "         working_scale_mm_per_px: 0.1675, confidence_threshold: 0.1}",
           .inputs = {kTile},
           .outputs = {kDetections}};
 }

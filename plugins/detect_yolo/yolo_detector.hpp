@@ -56,6 +56,23 @@ struct YoloOptions {
   bool IsValid(std::string* error) const;
 };
 
+// The model's sidecar (`<model stem>.yaml`, combmap/model_sidecar.hpp), written by
+// training/yolo/train.py: the input size the model was exported at and its classes. A model
+// without one (an export from before it existed, ultralytics' own) runs on the stage's
+// parameters alone; with one, the parameters must agree with it.
+struct YoloSidecar {
+  std::string format = "combmap_yolo_v1";
+  int input_width_px = 768;
+  int input_height_px = 448;
+  std::vector<std::string> classes;
+  template <class V> void VisitParams(V&& v) {
+    v("format", format, Param().OneOf({"combmap_yolo_v1"}).Doc("sidecar schema and version"));
+    v("input_width_px", input_width_px, Param().Unit("px").Min(32).Max(8192).Doc("input width the model was exported at"));
+    v("input_height_px", input_height_px, Param().Unit("px").Min(32).Max(8192).Doc("input height the model was exported at"));
+    v("classes", classes, Param().Doc("the class order of the model's scores"));
+  }
+};
+
 // The detector without a pipeline (combmap detect goes through the stage; benchmarks use this).
 // Thread-safe: concurrent calls each take a network of their own from a pool.
 class YoloCellDetector {

@@ -14,7 +14,10 @@ bool CountCsv::Options::IsValid(std::string* error) const {
 StageInfo CountCsv::Info() {
   return {.name = "example.count_csv",
           .summary = "writes detections per tile to CSV and reports totals",
-          .yaml_example = "id: counts\nstage: example.count_csv\ninputs: {detections: spots/detections}",
+          .yaml_example = "id: counts\n"
+                          "stage: example.count_csv\n"
+                          "inputs: {detections: spots/detections}\n"
+                          "params: {file: spot_counts.csv}",
           .inputs = {kDetections}};
 }
 

@@ -17,7 +17,10 @@ bool DarkSpots::Options::IsValid(std::string* error) const {
 StageInfo DarkSpots::Info() {
   return {.name = "example.dark_spots",
           .summary = "detects dark round spots by threshold and contours",
-          .yaml_example = "id: spots\nstage: example.dark_spots\ninputs: {tile: source/tile}\nparams: {threshold: 100}",
+          .yaml_example = "id: spots\n"
+                          "stage: example.dark_spots\n"
+                          "inputs: {tile: source/tile}\n"
+                          "params: {threshold: 100, min_radius_mm: 1.0, max_radius_mm: 4.0}",
           .inputs = {kTile},
           .outputs = {kDetections}};
 }

@@ -7,7 +7,9 @@ namespace combmap::example {
 StageInfo SyntheticTiles::Info() {
   return {.name = "example.synthetic_tiles",
           .summary = "synthetic comb-like tiles (dark cells on wax) for examples and tests",
-          .yaml_example = "id: source\nstage: example.synthetic_tiles\nparams: {scans: 2, tiles_per_scan: 4}",
+          .yaml_example = "id: source\n"
+                          "stage: example.synthetic_tiles\n"
+                          "params: {scans: 2, tiles_per_scan: 4, cell_spacing_mm: 5.3, seed: 1}",
           .outputs = {kTile}};
 }
 

@@ -49,7 +49,9 @@ CombMap ForecastMap(const filter::CellFilter& filter, CombMap map, int days) {
 StageInfo Forecast::Info() {
   return {.name = "filter_bayes.forecast",
           .summary = "every cell's belief predicted forecast_days past the map's time (prediction only)",
-          .yaml_example = "id: forecast\nstage: filter_bayes.forecast\ninputs: {map: map/map}\n"
+          .yaml_example = "id: forecast\n"
+                          "stage: filter_bayes.forecast\n"
+                          "inputs: {map: map/map}\n"
                           "params: {forecast_days: 5, confusion_matrix_path: cell_classifier_confusion.csv}",
           .inputs = {kMapIn},
           .outputs = {kMapOut}};

@@ -19,7 +19,10 @@ bool FolderRecorder::Options::IsValid(std::string* error) const {
 StageInfo FolderRecorder::Info() {
   return {.name = "gantry.record_folder",
           .summary = "records tiles as image files plus a manifest CSV (read back by gantry.folder)",
-          .yaml_example = "id: record\nstage: gantry.record_folder\ninputs: {tile: gantry/tile}\nparams: {folder: recording}",
+          .yaml_example = "id: record\n"
+                          "stage: gantry.record_folder\n"
+                          "inputs: {tile: gantry/tile}\n"
+                          "params: {folder: recording, image_format: png}",
           .inputs = {kTile},
           // The manifest lists tiles in the order they arrive; gantry.folder needs scans contiguous.
           .scan_ordered = true};

@@ -21,7 +21,9 @@ bool FolderSource::Options::IsValid(std::string* error) const {
 StageInfo FolderSource::Info() {
   return {.name = "gantry.folder",
           .summary = "recorded scans from image files and a manifest CSV",
-          .yaml_example = "id: gantry\nstage: gantry.folder\nparams: {manifest: recording/manifest.csv}",
+          .yaml_example = "id: gantry\n"
+                          "stage: gantry.folder\n"
+                          "params: {manifest: recordings/2024-10-09/manifest.csv, undistort: false}",
           .outputs = {kTile}};
 }
 
@@ -35,7 +37,7 @@ FolderSource::FolderSource(const Options& options, const StageContext& context)
 void FolderSource::Skip(int line, const std::string& metric, const std::string& reason) {
   const std::string where = fmt::format("{}:{}", manifest_.string(), line);
   if (options_.strict) throw std::runtime_error(fmt::format("{}: {}", where, reason));
-  std::cerr << fmt::format("warning: {} ({}): {}: {}; tile skipped\n", context_.node_id, Info().name, where, reason);
+  context_.Warn(fmt::format("{}: {}; tile skipped", where, reason));
   context_.metrics->Add(metric, 1);
   context_.metrics->Add("tiles_skipped", 1);
   // A line that belongs to no scan yet counts towards the scan that follows it.

@@ -77,8 +77,11 @@ bool LiveGantry::Options::IsValid(std::string* error) const {
 StageInfo LiveGantry::Info() {
   return {.name = "gantry.live",
           .summary = "drives the XY table along the snake path and grabs a camera frame at every stop",
-          .yaml_example = "id: gantry\nstage: gantry.live\nparams: {device: /dev/ttyUSB0, capture: \"0\", side: 0, "
-                          "scan_region_mm: [0, 0, 420, 220], scale_mm_per_px: 0.067, scans: 1}",
+          .yaml_example = "id: gantry\n"
+                          "stage: gantry.live\n"
+                          "params: {device: /dev/ttyUSB0, capture: \"0\", side: 0, scan_region_mm: [0, 0, 420, 220],\n"
+                          "         scale_mm_per_px: 0.067, overlap: 0.73, scans: 4, scan_interval_s: 3600,\n"
+                          "         record_folder: recordings/side0}",
           .outputs = {kTile}};
 }
 
@@ -174,8 +177,7 @@ xy_table::Position LiveGantry::Reconnect(const xy_table::Command& command, const
   const std::string where = fmt::format("scan {} tile {}", scan_id(), tile_);
   if (options_.reconnect_s <= 0)
     throw std::runtime_error(fmt::format("gantry.live: {} ({}; reconnect_s = 0: no reconnection)", failure, where));
-  std::cerr << fmt::format("warning: {} (gantry.live): {} ({}); reopening '{}' for up to reconnect_s = {} s\n",
-                           context_.node_id, failure, where, options_.device, options_.reconnect_s);
+  context_.Warn(fmt::format("{} ({}); reopening '{}' for up to reconnect_s = {} s", failure, where, options_.device, options_.reconnect_s));
   link_.reset();
   const auto start = Clock::now();
   auto elapsed_s = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
@@ -190,8 +192,7 @@ xy_table::Position LiveGantry::Reconnect(const xy_table::Command& command, const
       const double down_s = elapsed_s();
       context_.metrics->Add("link_reconnects", 1);
       context_.metrics->Add("link_down_s", down_s, "s");
-      std::cerr << fmt::format("warning: {} (gantry.live): '{}' reopened after {:.2f} s ({} attempt{}); {} continues\n",
-                               context_.node_id, options_.device, down_s, attempt, attempt == 1 ? "" : "s", where);
+      context_.Warn(fmt::format("'{}' reopened after {:.2f} s ({} attempt{}); {} continues", options_.device, down_s, attempt, attempt == 1 ? "" : "s", where));
       return p;
     } catch (const std::runtime_error& e) {
       last = e.what();

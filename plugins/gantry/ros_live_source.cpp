@@ -45,8 +45,10 @@ bool RosLiveSource::Options::IsValid(std::string* error) const {
 StageInfo RosLiveSource::Info() {
   return {.name = "gantry.ros_live",
           .summary = "live scans from ROS 1 camera and pose topics, paired by time",
-          .yaml_example = "id: gantry\nstage: gantry.ros_live\nparams: {image_topic: /camera/image_mono/compressed, "
-                          "position_topic: /xy_position, scan_start_topic: /combmap/scan_start}",
+          .yaml_example = "id: gantry\n"
+                          "stage: gantry.ros_live\n"
+                          "params: {image_topic: /hive_2/xy_0/camera/image_mono/compressed, position_topic: /hive_2/xy_0/xy_position,\n"
+                          "         scan_start_topic: /combmap/scan_start, scale_mm_per_px: 0.033}",
           .outputs = {kTile}};
 }
 
@@ -62,9 +64,8 @@ RosLiveSource::RosLiveSource(const Options& options, const StageContext& context
   } catch (const std::exception& e) {
     throw std::runtime_error(fmt::format("{} ({}): {}", context_.node_id, Info().name, e.what()));
   }
-  std::cerr << fmt::format("{} ({}): subscribed to {} ({}) and {} on {}\n", context_.node_id, Info().name,
-                           options_.image_topic, names.compressed ? "sensor_msgs/CompressedImage" : "sensor_msgs/Image",
-                           options_.position_topic, subscriber_->master_uri());
+  context_.Note(fmt::format("subscribed to {} ({}) and {} on {}", options_.image_topic, names.compressed ? "sensor_msgs/CompressedImage" : "sensor_msgs/Image",
+                           options_.position_topic, subscriber_->master_uri()));
 }
 
 RosLiveSource::~RosLiveSource() = default;
@@ -192,7 +193,7 @@ void RosLiveSource::QueueScan(CompletedScan scan) {
       const std::string what = fmt::format("image at {:.9f} s on '{}': {}", image.stamp_s, options_.image_topic,
                                            image.mono.empty() ? image.error : geometry_problem);
       if (options_.strict) throw std::runtime_error(fmt::format("{} ({}): {}", context_.node_id, Info().name, what));
-      std::cerr << fmt::format("warning: {} ({}): {}; tile skipped\n", context_.node_id, Info().name, what);
+      context_.Warn(fmt::format("{}; tile skipped", what));
       CountSkip(image.mono.empty() ? "skipped_corrupt_image" : "skipped_bad_geometry", &boundary);
       continue;
     }

@@ -23,7 +23,10 @@ bool RosbagRecorder::Options::IsValid(std::string* error) const {
 StageInfo RosbagRecorder::Info() {
   return {.name = "gantry.record_rosbag",
           .summary = "records tiles into a ROS 1 bag of images and positions (read back by gantry.rosbag)",
-          .yaml_example = "id: bag\nstage: gantry.record_rosbag\ninputs: {tile: gantry/tile}\nparams: {bag: recording.bag}",
+          .yaml_example = "id: bag\n"
+                          "stage: gantry.record_rosbag\n"
+                          "inputs: {tile: gantry/tile}\n"
+                          "params: {bag: recording.bag, compressed: true, position_units: m}",
           .inputs = {kTile},
           // Scan starts are written at a scan's first tile, so tiles must come in scan order.
           .scan_ordered = true};

@@ -28,7 +28,9 @@ bool RosbagSource::Options::IsValid(std::string* error) const {
 StageInfo RosbagSource::Info() {
   return {.name = "gantry.rosbag",
           .summary = "recorded scans from a ROS 1 bag of camera images and gantry positions",
-          .yaml_example = "id: gantry\nstage: gantry.rosbag\nparams: {bag: recording.bag, scale_mm_per_px: 0.033}",
+          .yaml_example = "id: gantry\n"
+                          "stage: gantry.rosbag\n"
+                          "params: {bag: recordings/hive2.bag, scale_mm_per_px: 0.033, undistort: true}",
           .outputs = {kTile}};
 }
 
@@ -145,8 +147,7 @@ void RosbagSource::Plan() {
     const char* why = metric == "skipped_no_position"         ? "have no position within position_tolerance_s"
                       : metric == "skipped_before_scan_start" ? "come before the first scan start"
                                                               : "belong to a scan that had already ended";
-    std::cerr << fmt::format("warning: {} ({}): {}: {} of {} images on '{}' {}; they are skipped\n", context_.node_id,
-                             Info().name, file_.string(), n, plan_.size(), options_.image_topic, why);
+    context_.Warn(fmt::format("{}: {} of {} images on '{}' {}; they are skipped", file_.string(), n, plan_.size(), options_.image_topic, why));
   }
 }
 
@@ -186,7 +187,7 @@ bool RosbagSource::Next(SourceOutputs& out) {
       const std::string what =
           fmt::format("{}: image at {:.9f} s on '{}': {}", file_.string(), stamp_s, options_.image_topic, reason);
       if (options_.strict) throw std::runtime_error(what);
-      std::cerr << fmt::format("warning: {} ({}): {}; tile skipped\n", context_.node_id, Info().name, what);
+      context_.Warn(fmt::format("{}; tile skipped", what));
       CountSkip(metric);
     };
     if (image.empty()) {

@@ -15,7 +15,9 @@ bool SimulatedGantry::Options::IsValid(std::string* error) const {
 StageInfo SimulatedGantry::Info() {
   return {.name = "gantry.sim",
           .summary = "simulated gantry scans of a living comb, with ground truth",
-          .yaml_example = "id: gantry\nstage: gantry.sim\nparams: {side: 0, season_days: 2, scans_per_day: 2}",
+          .yaml_example = "id: gantry\n"
+                          "stage: gantry.sim\n"
+                          "params: {side: 0, season_days: 2, scans_per_day: 2, bee_coverage: 0.3, seed: 7}",
           .outputs = {kTile}};
 }
 

@@ -347,8 +347,10 @@ Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const s
 StageInfo LatticeCompletion::Info() {
   return {.name = "lattice.complete",
           .summary = "fits the comb's local hexagonal lattice to a tile's cells and proposes the cells no detector found",
-          .yaml_example = "id: lattice\nstage: lattice.complete\ninputs: {tile: gantry/tile, detections: detect/detections}\n"
-                          "params: {min_support: 3, evidence_threshold: 0, max_patch_radius_mm: 30}",
+          .yaml_example = "id: lattice\n"
+                          "stage: lattice.complete\n"
+                          "inputs: {tile: gantry/tile, detections: detect/detections}\n"
+                          "params: {min_score: 0.4, min_support: 3, evidence_threshold: 0, max_patch_radius_mm: 30, max_rings: 6}",
           .inputs = {kTile, kDetections},
           .outputs = {kCompleted, kProposed}};
 }

@@ -84,7 +84,7 @@ StageInfo ColonyCountSink::Info() {
           .yaml_example = R"(- id: counts
   stage: map.counts
   inputs: {map: map/map, forecast: map/forecast}
-  params: {samples: 5000})",
+  params: {samples: 5000, comb_width_mm: 420, comb_height_mm: 220})",
           .inputs = {kMap, kForecast},
           .outputs = {}};
 }

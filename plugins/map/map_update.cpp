@@ -93,8 +93,10 @@ StageInfo MapUpdate::Info() {
           .summary = "builds the comb map from the first scans and updates it with every later tile",
           .yaml_example = R"(- id: map
   stage: map.update
-  inputs: {tile: gantry/tile, detections: detect/detections, descriptors: describe/descriptors, classes: classify/classes}
-  params: {initial_scans: 5, update_criterion: weighted_visual})",
+  inputs: {tile: gantry/tile, detections: detect/detections,
+           descriptors: describe/descriptors, classes: classify/classes}
+  params: {initial_scans: 5, update_criterion: weighted_visual,
+           confusion_matrix_path: cell_classifier_confusion.csv})",
           .inputs = {kTile, kDetections, kDescriptors, kClasses},
           .outputs = {kMap, kForecast, kRegisteredTile, kRegistration},
           .scan_ordered = true};
@@ -212,8 +214,7 @@ void MapUpdate::TakeReviewCorrections(std::int64_t scan_id, double time_days) {
   m->Add("review_added", applied.added);
   if (applied.unknown_cells) {
     m->Add("review_unknown_cells", applied.unknown_cells);
-    std::cerr << fmt::format("warning: {}: {} corrections in '{}' name cells this map does not hold (another run's map?); skipped\n",
-                             context_.node_id, applied.unknown_cells, file.string());
+    context_.Warn(fmt::format("{} corrections in '{}' name cells this map does not hold (another run's map?); skipped", applied.unknown_cells, file.string()));
   }
 }
 

@@ -19,7 +19,8 @@ StageInfo TileToTile::Info() {
   return {.name = "register_cells.tile_to_tile",
           .summary = "Algorithm 1 between neighbouring tiles of a scan and the same tile of consecutive scans",
           .yaml_example =
-              "id: register\nstage: register_cells.tile_to_tile\n"
+              "id: register\n"
+              "stage: register_cells.tile_to_tile\n"
               "inputs: {tile: gantry/tile, detections: detect/detections, descriptors: describe/descriptors}\n"
               "params: {criterion: visual, g_threshold_mm: 3.5, l_threshold_mm: 1.3}",
           .inputs = {kTile, kDetections, kDescriptors},

@@ -5,9 +5,9 @@
 
 #include <random>
 
-#include "combmap/cell_truth.hpp"
 #include "combmap/sim/simulator.hpp"
 #include "combmap/testing/conformance.hpp"
+#include "combmap/testing/true_detections.hpp"
 #include "tile_to_tile.hpp"
 
 using combmap::CellDescriptors;
@@ -16,6 +16,7 @@ using combmap::Detections;
 using combmap::Packet;
 using combmap::Tile;
 using combmap::testing::StageRunner;
+using combmap::testing::TrueDetections;
 
 namespace {
 
@@ -33,22 +34,6 @@ combmap::sim::SimulatorOptions SmallWorld() {
   o.odometry.odometry_offset_max_mm = 2.5;
   o.odometry.odometry_tile_noise_mm = 0.6;
   return o;
-}
-
-// The open cells the simulator knows of, as a perfect detector would report them.
-Detections TrueDetections(const Tile& tile) {
-  Detections d;
-  d.key = tile.key();
-  d.scale_mm_per_px = tile.scale_mm_per_px;
-  for (const auto& c : tile.ground_truth->cells) {
-    if (!combmap::OpenInView(c)) continue;  // what an open-cell detector finds
-    combmap::Detection det;
-    det.centre_px = c.centre_px;
-    det.radius_px = c.radius_px;
-    det.box_px = cv::Rect2d(c.centre_px.x() - c.radius_px, c.centre_px.y() - c.radius_px, 2 * c.radius_px, 2 * c.radius_px);
-    d.cells.push_back(det);
-  }
-  return d;
 }
 
 // Descriptors that identify the cell (seeded by its id) with per-view noise: the registration,

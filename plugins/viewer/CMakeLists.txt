@@ -1,11 +1,6 @@
-# The viewer (docs/method.md §4.8): a picture library that `combmap render` also uses, the sinks
-# viewer.pictures and viewer.rviz, and the ROS 1 marker code in ros/ (C++17).
-add_library(combmap_viewer SHARED map_canvas.cpp map_pictures.cpp spatial_view.cpp semantic_view.cpp debug_view.cpp
-            scan_mosaic.cpp rviz_markers.cpp)
-add_library(combmap::viewer ALIAS combmap_viewer)
-target_include_directories(combmap_viewer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(combmap_viewer PUBLIC combmap::framework opencv_imgproc opencv_imgcodecs
-                      PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
+# The viewer (docs/method.md §4.8): the sinks viewer.pictures, viewer.rviz and viewer.review over
+# the picture library combmap::viewer (top-level viewer/, which `combmap render` also uses), and the
+# ROS 1 marker code in ros/ (C++17).
 
 set(viewer_libraries combmap::viewer combmap::review fmt::fmt)
 if(COMBMAP_HAVE_ROS)

@@ -8,8 +8,8 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include "map_pictures.hpp"
-#include "scan_mosaic.hpp"
+#include "combmap/viewer/map_pictures.hpp"
+#include "combmap/viewer/scan_mosaic.hpp"
 #include "test_maps.hpp"
 
 using namespace combmap::viewer;

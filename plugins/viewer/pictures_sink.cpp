@@ -30,8 +30,10 @@ bool MapPictures::Options::IsValid(std::string* error) const {
 StageInfo MapPictures::Info() {
   return {.name = "viewer.pictures",
           .summary = "draws the spatial and semantic maps and the stitched debug view as PNG pictures",
-          .yaml_example = "id: pictures\nstage: viewer.pictures\ninputs: {map: map/map, tile: map/tile}\n"
-                          "params: {views: [spatial, semantic, debug], write: each_scan}",
+          .yaml_example = "id: pictures\n"
+                          "stage: viewer.pictures\n"
+                          "inputs: {map: map/map, tile: map/tile}\n"
+                          "params: {views: [spatial, semantic, debug], write: each_scan, px_per_mm: 10}",
           .inputs = {kMap, kTile},
           // Tiles are kept per scan and the map follows its scan's tiles: keys must come in order.
           .scan_ordered = true};
@@ -93,8 +95,7 @@ void MapPictures::RestoreCheckpoint(std::int64_t scan_id) {
 
 void MapPictures::EndOfStream(Outputs&) {
   if (!latest_) {
-    std::cerr << fmt::format("warning: {} ({}): no map arrived (is its 'map' input connected?); nothing drawn\n",
-                             context_.node_id, Info().name);
+    context_.Warn("no map arrived (is its 'map' input connected?); nothing drawn");
     return;
   }
   if (options_.write == "end") Draw(*latest_, latest_scan_, "");

@@ -23,9 +23,9 @@
 
 #include "combmap/scan_journal.hpp"
 #include "combmap/stage.hpp"
-#include "map_pictures.hpp"
-#include "picture_options.hpp"
-#include "scan_mosaic.hpp"
+#include "combmap/viewer/map_pictures.hpp"
+#include "combmap/viewer/picture_options.hpp"
+#include "combmap/viewer/scan_mosaic.hpp"
 
 namespace combmap::viewer {
 

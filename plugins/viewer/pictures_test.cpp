@@ -12,13 +12,13 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "class_colours.hpp"
+#include "combmap/viewer/class_colours.hpp"
 #include "combmap/map_io.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "combmap/testing/skip.hpp"
-#include "map_canvas.hpp"
-#include "map_pictures.hpp"
-#include "scan_mosaic.hpp"
+#include "combmap/viewer/map_canvas.hpp"
+#include "combmap/viewer/map_pictures.hpp"
+#include "combmap/viewer/scan_mosaic.hpp"
 #include "test_maps.hpp"
 
 namespace fs = std::filesystem;

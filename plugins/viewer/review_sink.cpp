@@ -65,7 +65,8 @@ bool ReviewSink::Options::IsValid(std::string* error) const {
 StageInfo ReviewSink::Info() {
   return {.name = "viewer.review",
           .summary = "saves each mapped scan as a JPEG tile pyramid and its detections by cell, for `combmap review`",
-          .yaml_example = "id: review\nstage: viewer.review\n"
+          .yaml_example = "id: review\n"
+                          "stage: viewer.review\n"
                           "inputs: {map: map/map, tile: map/tile, detections: detect/detections, classes: classify/classes}\n"
                           "params: {px_per_mm: 12, jpeg_quality: 85}",
           .inputs = {kMap, kTile, kDetections, kClasses},

@@ -23,7 +23,7 @@
 
 #include "combmap/review/observation_log.hpp"
 #include "combmap/stage.hpp"
-#include "scan_mosaic.hpp"
+#include "combmap/viewer/scan_mosaic.hpp"
 
 namespace combmap::viewer {
 

@@ -24,7 +24,7 @@
 #include <sstream>
 #include <thread>
 
-#include "class_colours.hpp"
+#include "combmap/viewer/class_colours.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "combmap/testing/processes.hpp"
 #include "combmap/testing/skip.hpp"

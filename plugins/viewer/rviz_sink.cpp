@@ -33,7 +33,10 @@ bool RvizMarkers::Options::IsValid(std::string* error) const {
 StageInfo RvizMarkers::Info() {
   return {.name = "viewer.rviz",
           .summary = "the map as RViz markers: into a ROS 1 bag, and live when a ROS master answers",
-          .yaml_example = "id: rviz\nstage: viewer.rviz\ninputs: {map: map/map}\nparams: {bag: markers.bag, publish_live: true}",
+          .yaml_example = "id: rviz\n"
+                          "stage: viewer.rviz\n"
+                          "inputs: {map: map/map}\n"
+                          "params: {bag: markers.bag, publish_live: true}",
           .inputs = {kMap},
           // Bag records must be written in time order.
           .scan_ordered = true};
@@ -48,11 +51,9 @@ RvizMarkers::RvizMarkers(const Options& options, const StageContext& context)
     if (ros1::MasterReachable(uri, 1.0, &why)) {
       live_ = std::make_unique<ros1::MarkerPublisher>(uri, options.topic, "combmap_" + context.node_id);
       live_->PublishStaticTransform(HiveFrameTransform(options.parent_frame_id, options.frame_id));
-      std::cerr << fmt::format("{} ({}): publishing markers live on {} through the ROS master at {}\n", context.node_id,
-                               Info().name, options.topic, uri);
+      context.Note(fmt::format("publishing markers live on {} through the ROS master at {}", options.topic, uri));
     } else {
-      std::cerr << fmt::format("{} ({}): no live markers: {}{}\n", context.node_id, Info().name, why,
-                               options.bag.empty() ? "" : "; markers go to the bag only");
+      context.Note(fmt::format("no live markers: {}{}", why, options.bag.empty() ? "" : "; markers go to the bag only"));
     }
   }
 }

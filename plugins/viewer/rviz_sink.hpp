@@ -19,7 +19,7 @@
 #include "combmap/scan_journal.hpp"
 #include "combmap/stage.hpp"
 #include "ros/marker_io.hpp"
-#include "rviz_markers.hpp"
+#include "combmap/viewer/rviz_markers.hpp"
 
 namespace combmap::viewer {
 

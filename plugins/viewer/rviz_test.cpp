@@ -11,12 +11,12 @@
 #include <iostream>
 #include <sstream>
 
-#include "class_colours.hpp"
+#include "combmap/viewer/class_colours.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "combmap/testing/processes.hpp"
 #include "combmap/testing/skip.hpp"
 #include "ros/marker_io.hpp"
-#include "rviz_markers.hpp"
+#include "combmap/viewer/rviz_markers.hpp"
 #include "test_maps.hpp"
 
 namespace fs = std::filesystem;

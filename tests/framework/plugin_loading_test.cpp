@@ -1,5 +1,8 @@
 // Plugin load errors, each with its own clear message (deliberately broken plugins).
 #include <doctest/doctest.h>
+#include <fmt/format.h>
+
+#include "combmap/plugin.hpp"
 
 #include "combmap/plugin_info.hpp"
 #include "test_util.hpp"
@@ -25,8 +28,16 @@ TEST_CASE("a plugin built for another ABI version is refused, naming both versio
   std::string msg;
   CHECK(LoadFails({TestPluginDir("bad_abi")}, &msg) == PluginError::Kind::kAbiMismatch);
   CHECK(msg.find("combmap_plugin_bad_abi.so") != std::string::npos);
-  CHECK(msg.find("ABI version 42") != std::string::npos);
-  CHECK(msg.find("this combmap uses version 1") != std::string::npos);
+  CHECK(msg.find(fmt::format("ABI version {}", combmap::kPluginAbiVersion + 41)) != std::string::npos);
+  CHECK(msg.find(fmt::format("this combmap uses version {}", combmap::kPluginAbiVersion)) != std::string::npos);
+}
+
+TEST_CASE("a plugin of this ABI version built against other headers is refused by its layout fingerprint") {
+  std::string msg;
+  CHECK(LoadFails({TestPluginDir("bad_layout")}, &msg) == PluginError::Kind::kAbiMismatch);
+  CHECK(msg.find("combmap_plugin_bad_layout.so") != std::string::npos);
+  CHECK(msg.find("layout fingerprint") != std::string::npos);
+  CHECK(msg.find(fmt::format("{:#x}", combmap::kPluginLayoutFingerprint)) != std::string::npos);
 }
 
 TEST_CASE("each loaded plugin reports its name, version, ABI version and stages") {

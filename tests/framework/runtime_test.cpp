@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "combmap/runtime.hpp"
 #include "test_util.hpp"
 
@@ -138,6 +140,27 @@ nodes:
   CHECK(summary.find("\"status\": \"ok\"") != std::string::npos);
   CHECK(s.FindNode("source")->calls == 6);  // 4 tiles, 1 end of scan, 1 end of stream
   CHECK(s.FindNode("record")->calls == 6);
+}
+
+TEST_CASE("a stage's warnings go to the run's console and are counted per node in run_summary.json") {
+  combmap::testing::TempDir dir;
+  std::ostringstream console;
+  combmap::RunOptions options;
+  options.output_dir = dir.path();
+  options.quiet = true;
+  options.progress = &console;
+  const auto s = combmap::RunPipeline(ParseValid(R"(version: 1
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 2, tiles: 5}}
+  - {id: warn, stage: testing.warn, inputs: {tile: source/tile}, params: {every: 2}}
+  - {id: record, stage: testing.order_recorder, inputs: {tile: warn/tile}}
+)"), TestRegistry(), options);
+  REQUIRE(s.status == "ok");
+  CHECK(s.FindNode("warn")->warnings == 6);  // tiles 0, 2, 4 of two scans
+  CHECK(s.FindNode("record")->warnings == 0);
+  CHECK(console.str().find("warning: warn (testing.warn): tile 2 of scan 1\n") != std::string::npos);
+  const auto summary = nlohmann::json::parse(std::ifstream(dir.path() / "run_summary.json"));
+  for (const auto& node : summary["nodes"]) CHECK(node["warnings"].get<int>() == (node["id"] == "warn" ? 6 : 0));
 }
 
 TEST_CASE("max_in_flight 1 runs one message at a time to the end") {

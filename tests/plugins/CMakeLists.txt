@@ -1,5 +1,5 @@
 # Test-only plugins, each in its own directory so a test picks exactly the one it means.
-foreach(p testing bad_abi no_descriptor duplicate_stage)
+foreach(p testing bad_abi bad_layout no_descriptor duplicate_stage)
   set(src ${p}.cpp)
   if(p STREQUAL "testing")
     set(src testing_stages.cpp)

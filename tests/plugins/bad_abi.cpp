@@ -4,6 +4,7 @@
 #include "combmap/plugin.hpp"
 
 namespace {
-const combmap::PluginDescriptor kDescriptor{combmap::kPluginAbiVersion + 41, "bad_abi", "0.0", 0, nullptr};
+const combmap::PluginDescriptor kDescriptor{combmap::kPluginAbiVersion + 41, combmap::kPluginLayoutFingerprint,
+                                            "bad_abi", "0.0", 0, nullptr};
 }
 BOOST_DLL_ALIAS(kDescriptor, combmap_plugin_descriptor)

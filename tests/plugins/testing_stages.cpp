@@ -287,6 +287,33 @@ class RaiseSignal final : public Stage {
   std::atomic<bool> raised_{false};
 };
 
+// Warns once for every tile whose index is a multiple of `every` (through the context's log).
+class Warn final : public Stage {
+ public:
+  struct Options {
+    int every = 2;
+    template <class V> void VisitParams(V&& v) { v("every", every, Param().Min(1).Doc("warn on tiles every-th tile")); }
+  };
+  static constexpr Input<Tile> kIn{"tile", "any tile"};
+  static constexpr Output<Tile> kOut{"tile", "the same tile"};
+  static StageInfo Info() {
+    return {.name = "testing.warn",
+            .summary = "warns on every every-th tile",
+            .yaml_example = "id: warn\nstage: testing.warn\ninputs: {tile: source/tile}\nparams: {every: 2}",
+            .inputs = {kIn},
+            .outputs = {kOut}};
+  }
+  Warn(const Options& o, const StageContext& context) : o_(o), context_(context) {}
+  void Process(const Inputs& in, Outputs& out) override {
+    if (in.key().tile % o_.every == 0) context_.Warn(fmt::format("tile {} of scan {}", in.key().tile, in.key().scan));
+    out.Share(kOut, in.Share(kIn));
+  }
+
+ private:
+  Options o_;
+  StageContext context_;
+};
+
 // A stage whose constructor throws.
 class ThrowingConstructor final : public Stage {
  public:
@@ -309,4 +336,5 @@ class ThrowingConstructor final : public Stage {
 COMBMAP_PLUGIN("testing", "1.0", COMBMAP_STAGE(combmap::testing_stages::CounterSource),
                COMBMAP_STAGE(combmap::testing_stages::Delay), COMBMAP_STAGE(combmap::testing_stages::Busy), COMBMAP_STAGE(combmap::testing_stages::Fanout),
                COMBMAP_STAGE(combmap::testing_stages::OrderRecorder), COMBMAP_STAGE(combmap::testing_stages::JoinCheck),
-               COMBMAP_STAGE(combmap::testing_stages::ThrowingConstructor), COMBMAP_STAGE(combmap::testing_stages::RaiseSignal));
+               COMBMAP_STAGE(combmap::testing_stages::ThrowingConstructor), COMBMAP_STAGE(combmap::testing_stages::RaiseSignal),
+               COMBMAP_STAGE(combmap::testing_stages::Warn));

@@ -26,7 +26,7 @@ def main():
     ap.add_argument("--split", default="test")
     args = ap.parse_args()
     side = yaml.safe_load(Path(args.model).with_suffix(".yaml").read_text())
-    crops, triplets = load_split(args.data, args.split, int(side["input_px"]))
+    crops, triplets = load_split(args.data, args.split, int(side["input_size_px"]))
     net = cv2.dnn.readNetFromONNX(args.model)
     emb = []
     for s in range(0, len(crops), 256):

@@ -146,7 +146,8 @@ def export(model, path, args, val_crops):
     sidecar = Path(path).with_suffix(".yaml")
     sidecar.write_text(
         "# Input contract of " + Path(path).name + " (training/descriptor/train.py); read by describe_cells.xresnet\n"
-        f"input_px: {args.input_px}          # square grey crop, resized with INTER_AREA\n"
+        "format: combmap_cell_descriptor_v1\n"
+        f"input_size_px: {args.input_px}     # square grey crop, resized with INTER_AREA\n"
         f"crop_mm: {args.crop_mm}         # crop side on the comb, centred on the cell\n"
         f"mean: {MEAN}              # input = (pixel / 255 - mean) / std\n"
         f"std: {STD}\n"

@@ -317,6 +317,16 @@ def export_onnx(model, path, height_px, width_px):
     inline_identities(path)
 
 
+def write_sidecar(onnx_path, height_px, width_px):
+    """The model's sidecar (combmap/model_sidecar.hpp): detect_yolo.onnx checks its parameters against it."""
+    onnx_path.with_suffix(".yaml").write_text(
+        f"# Written by training/yolo/train.py: the input {onnx_path.name} was exported at and its classes.\n"
+        "format: combmap_yolo_v1\n"
+        f"input_width_px: {width_px}\n"
+        f"input_height_px: {height_px}\n"
+        "classes: [fully_visible, partially_occluded]\n")
+
+
 def inline_identities(path):
     """torch de-duplicates equal initialisers into Identity nodes, which OpenCV 4.6 cannot read:
     give each Identity's output a copy of its initialiser instead."""
@@ -532,6 +542,7 @@ def export_and_check(final, args, out, images, log):
     h, w = (int(v) for v in args.export_size.lower().split("x"))
     onnx_path = out / f"{args.name}.onnx"
     export_onnx(final, onnx_path, h, w)
+    write_sidecar(onnx_path, h, w)
     log(f"exported {onnx_path} ({onnx_path.stat().st_size / 1e6:.1f} MB), input 1x3x{h}x{w}")
     worst = check_opencv(final, onnx_path, h, w, images, log)
     if worst > 0.05:

@@ -1,6 +1,6 @@
 #pragma once
-// What the describe and classify stages add to each detection of a tile: the cell's crop,
-// its 64-d visual descriptor (docs/method.md §4.3) and the classifier's softmax (docs/method.md §4.6).
+// What the describe and classify stages add to each detection of a tile: its 64-d visual
+// descriptor (docs/method.md §4.3) and the classifier's softmax (docs/method.md §4.6).
 
 #include <array>
 #include <opencv2/core.hpp>
@@ -18,29 +18,6 @@ using ClassProbabilities = std::array<float, kNumObservationClasses>;
 
 // Cosine distance 1 - a.b of two L2-normalised descriptors, in [0, 2].
 float CosineDistance(const Descriptor& a, const Descriptor& b);
-
-struct CellObservation {
-  Detection detection;
-  Eigen::Vector2d centre_mm{0, 0};  // hive frame, from the tile's (registered) position
-  double radius_mm = 0;
-  bool has_descriptor = false;
-  Descriptor descriptor{};
-  bool has_class = false;
-  ClassProbabilities class_probabilities{};
-  ObservationClass observed_class = ObservationClass::kOther;  // argmax
-};
-
-struct CellObservations {
-  MessageKey key;
-  double time_days = 0;
-  std::vector<CellObservation> cells;
-};
-
-// A cell crop for the classifier or descriptor net: 128 x 128 grayscale around a detection.
-struct CellCrops {
-  MessageKey key;
-  std::vector<cv::Mat> crops;  // CV_8UC1, one per detection, same order
-};
 
 // One descriptor per detection of a tile, in the order of that tile's Detections (describe
 // stage, docs/method.md §4.3). The map stage joins it with the detections by key.

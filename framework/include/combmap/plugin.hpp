@@ -5,7 +5,8 @@
 //   COMBMAP_PLUGIN("example", "1.0", COMBMAP_STAGE(combmap::example::SyntheticTiles),
 //                  COMBMAP_STAGE(combmap::example::DarkSpots), COMBMAP_STAGE(combmap::example::CountCsv));
 //
-// The runtime checks abi_version before it reads anything else from the descriptor.
+// The runtime checks abi_version before it reads anything else from the descriptor, then the
+// layout fingerprint.
 
 #include <boost/dll/alias.hpp>
 #include <cstdint>
@@ -18,14 +19,17 @@
 #include <yaml-cpp/yaml.h>
 
 #include "combmap/diagnostics.hpp"
+#include "combmap/map.hpp"
 #include "combmap/options_yaml.hpp"
 #include "combmap/stage.hpp"
 
 namespace combmap {
 
-// Bump whenever anything a plugin sees changes layout: the descriptor, the stage base classes,
-// the vocabulary types.
-inline constexpr std::uint32_t kPluginAbiVersion = 1;
+// Bump whenever anything a plugin sees changes: the descriptor, the stage base classes and their
+// virtual functions, StageContext, the vocabulary types. tests/framework/plugin_abi_test.cpp
+// hashes the declarations of those headers and fails when they change while this stays.
+// 2: StageBase/Source virtual functions, Cell fields, StageContext::log, the fingerprint.
+inline constexpr std::uint32_t kPluginAbiVersion = 2;
 inline constexpr const char* kPluginDescriptorSymbol = "combmap_plugin_descriptor";
 
 // Parameters of a node, in the order they apply: the pipeline file's, then `--set` overrides.
@@ -45,12 +49,37 @@ struct StageFactory {
 };
 
 struct PluginDescriptor {
-  std::uint32_t abi_version;
+  std::uint32_t abi_version;         // first, whatever else changes: the loader reads it before anything else
+  std::uint64_t layout_fingerprint;  // kPluginLayoutFingerprint of the headers the plugin was built with
   const char* plugin_name;
   const char* plugin_version;
   std::size_t stage_count;
   const StageFactory* stages;
 };
+
+namespace detail {
+constexpr std::uint64_t MixLayout(std::uint64_t h, std::uint64_t v) {
+  for (int i = 0; i < 8; ++i) h = (h ^ ((v >> (8 * i)) & 0xff)) * 0x100000001b3ULL;  // FNV-1a
+  return h;
+}
+template <class... T>
+constexpr std::uint64_t LayoutFingerprint() {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  ((h = MixLayout(MixLayout(h, sizeof(T)), alignof(T))), ...);
+  return h;
+}
+}  // namespace detail
+
+// The sizes and alignments of the types that cross the plugin boundary as the headers a build
+// includes lay them out (the standard library's too). The compiler computes it, so a plugin built
+// against other headers carries another value even where nobody bumped kPluginAbiVersion, and
+// the loader refuses it. Sizes cannot see a virtual function added or two fields swapped: the
+// version and its test cover those.
+inline constexpr std::uint64_t kPluginLayoutFingerprint = detail::LayoutFingerprint<
+    PluginDescriptor, StageFactory, ParamSource, StageInfo, StageContract, StageContext, StageLog, PortSpec, ParamSpec,
+    Param, Inputs, Outputs, SourceOutputs, StageBase, Stage, Source, Packet, MessageKey, ScanBoundary, Metric,
+    Diagnostic, SourceLocation, Tile, Detection, Detections, Descriptor, ClassProbabilities, CellDescriptors,
+    CellClasses, Correspondence, Correspondences, Cell, CombMap>();
 
 namespace detail {
 template <class S>
@@ -119,7 +148,7 @@ StageFactory StageFactoryOf() {
   namespace {                                                                                      \
   const ::combmap::StageFactory combmap_plugin_stages_[] = {__VA_ARGS__};                          \
   const ::combmap::PluginDescriptor combmap_plugin_descriptor_impl_{                               \
-      ::combmap::kPluginAbiVersion, NAME, VERSION, std::size(combmap_plugin_stages_),              \
-      combmap_plugin_stages_};                                                                     \
+      ::combmap::kPluginAbiVersion, ::combmap::kPluginLayoutFingerprint, NAME, VERSION,            \
+      std::size(combmap_plugin_stages_), combmap_plugin_stages_};                                  \
   }                                                                                                \
   BOOST_DLL_ALIAS(combmap_plugin_descriptor_impl_, combmap_plugin_descriptor)

@@ -12,8 +12,6 @@
 
 COMBMAP_PORT_TYPE(combmap::Tile, "Tile");
 COMBMAP_PORT_TYPE(combmap::Detections, "Detections");
-COMBMAP_PORT_TYPE(combmap::CellCrops, "CellCrops");
-COMBMAP_PORT_TYPE(combmap::CellObservations, "CellObservations");
 COMBMAP_PORT_TYPE(combmap::CellDescriptors, "CellDescriptors");
 COMBMAP_PORT_TYPE(combmap::CellClasses, "CellClasses");
 COMBMAP_PORT_TYPE(combmap::Correspondences, "Correspondences");

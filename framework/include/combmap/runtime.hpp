@@ -46,6 +46,7 @@ struct NodeSummary {
   std::int64_t skipped = 0;  // keys with a required input empty
   std::int64_t failed = 0;   // tiles whose Process threw, skipped (the pipeline's max_failed_tiles)
   std::int64_t packets_out = 0;
+  std::int64_t warnings = 0;  // StageContext::Warn lines (printed on the run's console)
   double busy_seconds = 0;
   double max_call_seconds = 0;
   std::map<std::string, Metric> metrics;

@@ -41,6 +41,7 @@
 #include "combmap/options.hpp"
 #include "combmap/packet.hpp"
 #include "combmap/port_types.hpp"
+#include "combmap/stage_log.hpp"
 
 namespace combmap {
 
@@ -94,7 +95,15 @@ struct StageContext {
   std::filesystem::path output_dir;    // the run's output directory (exists)
   std::filesystem::path pipeline_dir;  // relative paths in params resolve against it
   MetricsRecorder* metrics = nullptr;  // never null in a run
+  // Where Warn and Note go: the runtime gives each node its own, written between progress lines
+  // and counted in run_summary.json. Null (a context made by hand): stderr.
+  StageLog* log = nullptr;
   std::function<bool()> stop_requested = [] { return false; };
+
+  // "warning: <node> (<stage>): <message>", counted for the node. Never print to stderr yourself.
+  void Warn(const std::string& message) const;
+  // "<node> (<stage>): <message>", not counted (what a stage connected to, where it writes).
+  void Note(const std::string& message) const;
 
   std::filesystem::path Resolve(const std::filesystem::path& p) const {
     return p.is_absolute() || p.empty() ? p : pipeline_dir / p;

@@ -3,9 +3,16 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
+
 #include <opencv2/core.hpp>
 
+#include "combmap/plugin.hpp"
 #include "combmap/port_types.hpp"
+#include "test_search_path.hpp"
 
 namespace combmap::testing {
 
@@ -19,6 +26,66 @@ std::string Hash(const cv::Mat& m) {
   for (std::size_t i = 0; i < c.total() * c.elemSize(); ++i) h = (h ^ p[i]) * 1099511628211ull;
   return fmt::format("{}x{}x{}:{:016x}", c.cols, c.rows, c.type(), h);
 }
+
+bool IsBlank(const std::string& s) { return s.find_first_not_of(" \t\r") == std::string::npos; }
+
+// The paste-ready YAML a stage's header opens with: in the leading comment of a header in `dir`,
+// the indented lines around `stage: <name>`, without the comment marks and the common indent.
+std::optional<std::string> HeaderExample(const std::filesystem::path& dir, const std::string& stage,
+                                         std::filesystem::path* header) {
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    if (entry.path().extension() != ".hpp") continue;
+    std::ifstream in(entry.path());
+    std::vector<std::string> comment;
+    for (std::string line; std::getline(in, line);) {
+      if (line.rfind("#pragma", 0) == 0) continue;
+      if (line.rfind("//", 0) != 0) break;
+      comment.push_back(line.substr(2));
+    }
+    const auto indented = [&](std::size_t i) { return comment[i].rfind("  ", 0) == 0 && !IsBlank(comment[i]); };
+    for (std::size_t i = 0; i < comment.size(); ++i) {
+      const auto at = comment[i].find("stage: " + stage);
+      if (at == std::string::npos || !indented(i)) continue;
+      const auto rest = comment[i].substr(at + 7 + stage.size());
+      const auto next = rest.find_first_not_of(" \t");
+      if (next != std::string::npos && rest[next] != '#') continue;  // a stage whose name starts with this one
+      std::size_t first = i, last = i;
+      while (first > 0 && indented(first - 1)) --first;
+      while (last + 1 < comment.size() && indented(last + 1)) ++last;
+      std::size_t indent = std::string::npos;
+      for (std::size_t k = first; k <= last; ++k) indent = std::min(indent, comment[k].find_first_not_of(' '));
+      std::string yaml;
+      for (std::size_t k = first; k <= last; ++k) yaml += comment[k].substr(indent) + "\n";
+      *header = entry.path();
+      return yaml;
+    }
+  }
+  return std::nullopt;
+}
+
+// The same YAML content, whatever the style (flow or block) and comments.
+bool SameYaml(const YAML::Node& a, const YAML::Node& b) {
+  if (a.Type() != b.Type()) return false;
+  switch (a.Type()) {
+    case YAML::NodeType::Scalar: return a.Scalar() == b.Scalar();
+    case YAML::NodeType::Sequence:
+      if (a.size() != b.size()) return false;
+      for (std::size_t i = 0; i < a.size(); ++i)
+        if (!SameYaml(a[i], b[i])) return false;
+      return true;
+    case YAML::NodeType::Map:
+      if (a.size() != b.size()) return false;
+      for (const auto& kv : a) {
+        const YAML::Node other = b[kv.first.Scalar()];
+        if (!other || !SameYaml(kv.second, other)) return false;
+      }
+      return true;
+    default: return true;
+  }
+}
+
+YAML::Node FirstNode(const YAML::Node& example) { return example.IsSequence() && example.size() > 0 ? example[0] : example; }
 
 std::string DetectionText(const Detection& d) {
   return fmt::format("({:.4f},{:.4f},{:.4f},{},{:.5f})", d.centre_px.x(), d.centre_px.y(), d.radius_px,
@@ -36,20 +103,6 @@ std::string Fingerprint(const Packet& p) {
   if (const auto* d = p.Get<Detections>()) {
     std::string s = fmt::format("Detections[{} n={}", d->key.ToString(), d->cells.size());
     for (const auto& c : d->cells) s += DetectionText(c);
-    return s + "]";
-  }
-  if (const auto* c = p.Get<CellCrops>()) {
-    std::string s = fmt::format("CellCrops[{}", c->crops.size());
-    for (const auto& m : c->crops) s += " " + Hash(m);
-    return s + "]";
-  }
-  if (const auto* o = p.Get<CellObservations>()) {
-    std::string s = fmt::format("CellObservations[{}", o->cells.size());
-    for (const auto& c : o->cells) {
-      s += DetectionText(c.detection) + fmt::format("{:.4f},{:.4f}", c.centre_mm.x(), c.centre_mm.y());
-      for (float v : c.descriptor) s += fmt::format(",{:.5f}", v);
-      for (float v : c.class_probabilities) s += fmt::format(",{:.5f}", v);
-    }
     return s + "]";
   }
   if (const auto* d = p.Get<CellDescriptors>()) {
@@ -111,6 +164,56 @@ std::vector<Emitted> RunOnce(const ConformanceSpec& spec, std::uint64_t seed) {
 
 }  // namespace
 
+namespace {
+
+// The one YAML example of a stage: Info().yaml_example is what `combmap inspect` prints, the
+// header's leading comment is what a reader of the source sees first; they must be the same
+// node, name the stage, connect only ports it has (every required one), and its params must
+// pass the stage's own checks.
+template <class Fail>
+void CheckYamlExample(const StageContract& c, const ConformanceSpec& spec, const Fail& fail) {
+  YAML::Node node;
+  try {
+    node = FirstNode(YAML::Load(c.info.yaml_example));
+  } catch (const YAML::Exception& e) {
+    fail(std::string("its YAML example is not valid YAML: ") + e.what());
+    return;
+  }
+  if (!node.IsMap() || !node["stage"] || node["stage"].Scalar() != c.info.name) {
+    fail("its YAML example does not name 'stage: " + c.info.name + "'");
+    return;
+  }
+  const YAML::Node inputs = node["inputs"];
+  if (inputs && inputs.IsMap()) {
+    for (const auto& kv : inputs)
+      if (!c.FindInput(kv.first.Scalar())) fail("its YAML example connects '" + kv.first.Scalar() + "', not one of its input ports");
+  }
+  for (const auto& port : c.info.inputs)
+    if (!port.optional && !(inputs && inputs.IsMap() && inputs[port.name]))
+      fail("its YAML example leaves the required input '" + port.name + "' unconnected");
+  Diagnostics d;
+  const PluginRegistry registry(TestSearchPath(spec.extra_plugin_dirs));
+  registry.Get(c.info.name).check_params({{node["params"], "<yaml_example>"}}, "its YAML example", &d);
+  if (!d.empty()) fail("the params of its YAML example are rejected: " + d.ToString());
+
+  std::filesystem::path header;
+  const auto from_header = HeaderExample(std::filesystem::current_path(), c.info.name, &header);
+  if (!from_header) {
+    fail("no header in " + std::filesystem::current_path().string() + " opens with its YAML example ('stage: " +
+         c.info.name + "' in the leading comment)");
+    return;
+  }
+  try {
+    if (!SameYaml(FirstNode(YAML::Load(*from_header)), node))
+      fail("the YAML example in " + header.filename().string() + " differs from Info().yaml_example:\n" + *from_header +
+           "versus\n" + c.info.yaml_example);
+  } catch (const YAML::Exception& e) {
+    fail("the YAML example in " + header.filename().string() + " is not valid YAML: " + e.what());
+  }
+}
+
+}  // namespace
+
 std::vector<std::string> CheckConformance(const ConformanceSpec& spec) {
   std::vector<std::string> failures;
   auto fail = [&](std::string s) { failures.push_back(spec.stage + ": " + std::move(s)); };
@@ -131,15 +234,7 @@ std::vector<std::string> CheckConformance(const ConformanceSpec& spec) {
   for (const auto& p : c.info.outputs) if (p.doc.empty()) fail("output '" + p.name + "' has no doc line");
   for (const auto& p : c.params) if (p.meta.doc().empty()) fail("parameter '" + p.name + "' has no doc line");
   if (c.kind == StageKind::kSource && !c.info.inputs.empty()) fail("is a source but declares inputs");
-  try {
-    const YAML::Node example = YAML::Load(c.info.yaml_example);
-    const YAML::Node node = example.IsSequence() ? example[0] : example;
-    if (!node.IsMap() || !node["stage"] || node["stage"].Scalar() != c.info.name) {
-      fail("its YAML example does not name 'stage: " + c.info.name + "'");
-    }
-  } catch (const YAML::Exception& e) {
-    fail(std::string("its YAML example is not valid YAML: ") + e.what());
-  }
+  CheckYamlExample(c, spec, fail);
   probe->Close();
   probe.reset();
 

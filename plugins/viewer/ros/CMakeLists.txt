@@ -6,6 +6,6 @@ if(NOT VIEWER_ROS_FOUND)
   return()
 endif()
 combmap_add_ros_library(combmap_viewer_ros SOURCES marker_io.cpp LIBRARIES PkgConfig::VIEWER_ROS combmap_ros_bag combmap_ros_node)
-target_include_directories(combmap_viewer_ros PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_include_directories(combmap_viewer_ros PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/viewer/include)
 # The plugin's ros_unavailable.cpp stands in for marker_io.cpp when this library is absent.
 target_compile_definitions(combmap_viewer_ros PUBLIC COMBMAP_VIEWER_HAVE_ROS=1)

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "rviz_markers.hpp"
+#include "combmap/viewer/rviz_markers.hpp"
 
 #include "combmap/bag_compression.hpp"
 

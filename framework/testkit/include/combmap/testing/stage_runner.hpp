@@ -6,7 +6,8 @@
 //   const auto* detections = out.Get<combmap::Detections>("detections");
 //
 // The stage is loaded from its plugin through the registry (the build's plugin directory plus
-// any extra directories), so a test exercises the same .so a pipeline would.
+// any extra directories), so a test exercises the same .so a pipeline would; it is called
+// through combmap::SingleStage, as the CLI's one-stage commands call theirs.
 
 #include <filesystem>
 #include <map>
@@ -15,25 +16,11 @@
 #include <vector>
 
 #include "combmap/registry.hpp"
+#include "combmap/single_stage.hpp"
 
 namespace combmap::testing {
 
-// What a stage emitted for one call, by output port.
-struct Emitted {
-  MessageKey key;
-  std::map<std::string, std::vector<Packet>> by_port;
-  std::optional<ScanBoundary> boundary;  // sources: this item was the end of a scan
-
-  template <class T>
-  const T* Get(const std::string& port, std::size_t i = 0) const {
-    auto it = by_port.find(port);
-    return it == by_port.end() || it->second.size() <= i ? nullptr : it->second[i].template Get<T>();
-  }
-  std::size_t Count(const std::string& port) const {
-    auto it = by_port.find(port);
-    return it == by_port.end() ? 0 : it->second.size();
-  }
-};
+using combmap::Emitted;  // what a stage emitted for one call, by output port
 
 class StageRunner {
  public:
@@ -43,30 +30,28 @@ class StageRunner {
                        std::filesystem::path output_dir = {});
   ~StageRunner();
 
-  const StageContract& contract() const { return *contract_; }
-  StageBase& stage() { return *stage_; }
+  const StageContract& contract() const { return stage_->contract(); }
+  StageBase& stage() { return stage_->stage(); }
   MetricsRecorder& metrics() { return metrics_; }
   const std::filesystem::path& output_dir() const { return output_dir_; }
 
   // Transforms and sinks.
-  Emitted Process(MessageKey key, const std::map<std::string, std::vector<Packet>>& inputs);
-  Emitted Process(MessageKey key, const std::map<std::string, Packet>& inputs);
-  Emitted EndOfScan(const ScanBoundary& boundary);
-  Emitted EndOfStream();
+  Emitted Process(MessageKey key, const std::map<std::string, std::vector<Packet>>& inputs) {
+    return stage_->Process(key, inputs);
+  }
+  Emitted Process(MessageKey key, const std::map<std::string, Packet>& inputs) { return stage_->Process(key, inputs); }
+  Emitted EndOfScan(const ScanBoundary& boundary) { return stage_->EndOfScan(boundary); }
+  Emitted EndOfStream() { return stage_->EndOfStream(); }
   // Sources: every item until the stream ends (or max_items).
-  std::vector<Emitted> Drain(std::size_t max_items = 1000000);
-  void Close();
+  std::vector<Emitted> Drain(std::size_t max_items = 1000000) { return stage_->Drain(max_items); }
+  void Close() { stage_->Close(); }
 
  private:
-  Emitted Collect(MessageKey key, Outputs& out) const;
-
   std::unique_ptr<PluginRegistry> registry_;
-  const StageContract* contract_ = nullptr;
   MetricsRecorder metrics_;
   std::filesystem::path output_dir_;
   bool own_output_dir_ = false;
-  StageHandle stage_;
-  bool closed_ = false;
+  std::unique_ptr<SingleStage> stage_;
 };
 
 // A fresh empty directory under the system temp dir, removed by the destructor.

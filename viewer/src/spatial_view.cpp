@@ -4,8 +4,8 @@
 #include <opencv2/imgproc.hpp>
 #include <unordered_map>
 
-#include "map_canvas.hpp"
-#include "map_pictures.hpp"
+#include "combmap/viewer/map_canvas.hpp"
+#include "combmap/viewer/map_pictures.hpp"
 
 namespace combmap::viewer {
 

@@ -1,4 +1,4 @@
-#include "map_pictures.hpp"
+#include "combmap/viewer/map_pictures.hpp"
 
 #include <algorithm>
 #include <opencv2/imgcodecs.hpp>

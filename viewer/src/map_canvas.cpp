@@ -1,6 +1,6 @@
-#include "map_canvas.hpp"
+#include "combmap/viewer/map_canvas.hpp"
 
-#include "class_colours.hpp"
+#include "combmap/viewer/class_colours.hpp"
 
 #include <fmt/format.h>
 

@@ -1,4 +1,4 @@
-#include "rviz_markers.hpp"
+#include "combmap/viewer/rviz_markers.hpp"
 
 #include <fmt/format.h>
 
@@ -7,7 +7,7 @@
 #include <stdexcept>
 #include <unordered_map>
 
-#include "class_colours.hpp"
+#include "combmap/viewer/class_colours.hpp"
 #include "combmap/map.hpp"
 
 namespace combmap::viewer {

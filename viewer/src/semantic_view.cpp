@@ -5,9 +5,9 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
-#include "class_colours.hpp"
-#include "map_canvas.hpp"
-#include "map_pictures.hpp"
+#include "combmap/viewer/class_colours.hpp"
+#include "combmap/viewer/map_canvas.hpp"
+#include "combmap/viewer/map_pictures.hpp"
 
 namespace combmap::viewer {
 

@@ -1,63 +1,33 @@
-#include "cell_classifier.hpp"
+#include "combmap/classifier/cell_classifier.hpp"
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
-#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <stdexcept>
 
-#include "combmap/sim/datasets.hpp"
+#include "combmap/imaging/cell_crop.hpp"
 
-namespace combmap::classify {
+namespace combmap::classifier {
 
-std::filesystem::path SidecarPath(const std::filesystem::path& onnx_path) {
-  auto p = onnx_path;
-  return p.replace_extension(".yaml");
+bool ModelCard::IsValid(std::string* error) const {
+  if (classes.size() != kObservationClassNames.size()) {
+    *error = fmt::format("classes lists {} classes, the classifier must output {} ({})", classes.size(),
+                         kNumObservationClasses, fmt::join(kObservationClassNames, ", "));
+    return false;
+  }
+  for (int i = 0; i < kNumObservationClasses; ++i) {
+    if (classes[i] != kObservationClassNames[i]) {
+      *error = fmt::format("classes[{}] is '{}', expected '{}' (order {})", i, classes[i], kObservationClassNames[i],
+                           fmt::join(kObservationClassNames, ", "));
+      return false;
+    }
+  }
+  return true;
 }
 
 ModelCard ReadModelCard(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path))
-    throw std::runtime_error(fmt::format("classifier description {} not found (train.py writes it next to the .onnx)",
-                                         path.string()));
-  YAML::Node y;
-  try {
-    y = YAML::LoadFile(path.string());
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(fmt::format("{}: not valid YAML: {}", path.string(), e.what()));
-  }
-  const auto need = [&](const char* key) {
-    if (!y[key]) throw std::runtime_error(fmt::format("{}: missing key '{}'", path.string(), key));
-    return y[key];
-  };
-  ModelCard c;
-  try {
-    if (need("format").as<std::string>() != "combmap_cell_classifier_v1")
-      throw std::runtime_error(fmt::format("{}: format '{}' is not combmap_cell_classifier_v1", path.string(),
-                                           y["format"].as<std::string>()));
-    c.input_size_px = need("input_size_px").as<int>();
-    c.crop_mm = need("crop_mm").as<double>();
-    c.mean = need("mean").as<double>();
-    c.std = need("std").as<double>();
-    c.classes = need("classes").as<std::vector<std::string>>();
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(fmt::format("{}: {}", path.string(), e.what()));
-  }
-  if (c.input_size_px < 8 || c.input_size_px > 1024)
-    throw std::runtime_error(fmt::format("{}: input_size_px = {} is outside [8, 1024]", path.string(), c.input_size_px));
-  if (!(c.std > 0) || !std::isfinite(c.mean))
-    throw std::runtime_error(fmt::format("{}: std must be > 0 and mean finite (got mean {}, std {})", path.string(),
-                                         c.mean, c.std));
-  if (c.classes.size() != kObservationClassNames.size())
-    throw std::runtime_error(fmt::format("{}: classes lists {} classes, the classifier must output {} ({})",
-                                         path.string(), c.classes.size(), kNumObservationClasses,
-                                         fmt::join(kObservationClassNames, ", ")));
-  for (int i = 0; i < kNumObservationClasses; ++i)
-    if (c.classes[i] != kObservationClassNames[i])
-      throw std::runtime_error(fmt::format("{}: classes[{}] is '{}', expected '{}' (order {})", path.string(), i,
-                                           c.classes[i], kObservationClassNames[i],
-                                           fmt::join(kObservationClassNames, ", ")));
-  return c;
+  return LoadModelSidecar<ModelCard>(path, "classifier description", "training/classifier/train.py");
 }
 
 CellClassifier::CellClassifier(const std::filesystem::path& onnx_path) : path_(onnx_path) {
@@ -89,7 +59,7 @@ std::vector<cv::Mat> CellClassifier::CropDetections(const cv::Mat& image, const 
   std::vector<cv::Mat> crops;
   crops.reserve(detections.size());
   for (const auto& d : detections)
-    crops.push_back(sim::CropSquare(image, d.centre_px, crop_mm / scale_mm_per_px, card_.input_size_px));
+    crops.push_back(imaging::CropSquare(image, d.centre_px, crop_mm / scale_mm_per_px, card_.input_size_px));
   return crops;
 }
 
@@ -124,4 +94,4 @@ std::vector<ClassProbabilities> CellClassifier::Classify(const std::vector<cv::M
   return all;
 }
 
-}  // namespace combmap::classify
+}  // namespace combmap::classifier

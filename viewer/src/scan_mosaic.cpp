@@ -1,4 +1,4 @@
-#include "scan_mosaic.hpp"
+#include "combmap/viewer/scan_mosaic.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>

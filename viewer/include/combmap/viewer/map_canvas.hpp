@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "combmap/map.hpp"
-#include "picture_options.hpp"
+#include "combmap/viewer/picture_options.hpp"
 
 namespace combmap::viewer {
 

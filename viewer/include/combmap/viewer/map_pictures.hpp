@@ -21,8 +21,8 @@
 #include <string_view>
 
 #include "combmap/map.hpp"
-#include "picture_options.hpp"
-#include "scan_mosaic.hpp"
+#include "combmap/viewer/picture_options.hpp"
+#include "combmap/viewer/scan_mosaic.hpp"
 
 namespace combmap::viewer {
 
