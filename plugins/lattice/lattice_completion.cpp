@@ -207,16 +207,32 @@ bool LatticeOptions::IsValid(std::string* error) const {
   return true;
 }
 
+namespace {
+
+// The gradient magnitude divided by its RMS over one cell: a capping's faint walls then weigh like
+// the dark rim of an open cell beside it, which would otherwise win every outline fit nearby.
+cv::Mat LocallyNormalised(const cv::Mat& magnitude) {
+  const int window = static_cast<int>(kEvidenceSpacingPx) | 1;
+  cv::Mat mean_square, rms;
+  cv::boxFilter(magnitude.mul(magnitude), mean_square, CV_32F, cv::Size(window, window));
+  cv::sqrt(mean_square, rms);
+  return magnitude / (rms + kFlatPatch);
+}
+
+}  // namespace
+
 cv::Mat WallEvidenceImage(const cv::Mat& image, double scale_mm_per_px, double* factor) {
-  *factor = std::min(1.0, kEvidenceSpacingPx * scale_mm_per_px / kWorkerSpacingMm);
+  // Resampled both ways: a low-resolution image (cells under 16 px apart) is enlarged, so the
+  // outline is drawn at the size the check was designed for.
+  *factor = kEvidenceSpacingPx * scale_mm_per_px / kWorkerSpacingMm;
   cv::Mat small, gx, gy, magnitude;
   image.convertTo(small, CV_32F);
-  if (*factor < 1) cv::resize(small, small, cv::Size(), *factor, *factor, cv::INTER_AREA);
+  if (*factor != 1) cv::resize(small, small, cv::Size(), *factor, *factor, *factor < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
   cv::GaussianBlur(small, small, cv::Size(), 0.8);
   cv::Sobel(small, gx, CV_32F, 1, 0);
   cv::Sobel(small, gy, CV_32F, 0, 1);
   cv::magnitude(gx, gy, magnitude);
-  return magnitude;
+  return LocallyNormalised(magnitude);
 }
 
 double WallEvidence(const cv::Mat& gradient, const Eigen::Vector2d& site_px, const Eigen::Vector2d& a_px, const Eigen::Vector2d& b_px) {

@@ -86,8 +86,8 @@ struct Completion {
 Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const std::vector<Detection>& detections,
                            const LatticeOptions& options);
 
-// The image the wall check runs on: the gradient magnitude of a copy shrunk so that cells are
-// ~16 px apart (factor: that copy's size over the image's).
+// The image the wall check runs on: the gradient magnitude, divided by its RMS over one cell, of a
+// copy resampled so that cells are ~16 px apart (factor: that copy's size over the image's).
 cv::Mat WallEvidenceImage(const cv::Mat& image, double scale_mm_per_px, double* factor);
 // Wall evidence at `site_px` (in the shrunk copy) for the lattice vectors `a_px`, `b_px`: the NCC
 // of the gradient magnitude with the outline of a hexagonal cell's walls centred there, minus the

@@ -98,8 +98,8 @@ TEST_SUITE_BEGIN("slow");
 // Issue 14: a cell capped before the first scan (capped brood, honey) is in the map, and its
 // belief says so. The brood-nest patch of world 102 over four scans (1.5 days): cells capped at
 // the last scan were capped at the first (capping lasts 8-13 days), and the open-cell detector
-// finds none. Cells are judged after 3 views here, so that two days confirm them. Measured: 36
-// capped cells matched with the lattice (91.7 % called capped brood or honey), 4 without.
+// finds none. Cells are judged after 3 views here, so that two days confirm them. Measured: 38
+// capped cells matched with the lattice (89.5 % called capped brood or honey), 4 without.
 TEST_CASE("cells capped before the first scan are mapped as capped brood or honey with lattice.complete, and not without it") {
   const fs::path pipeline = kPipelines / "default.yaml";
   std::map<std::string, std::map<std::string, double>> metrics;
