@@ -1,5 +1,6 @@
 #include "combmap/eval/map_metrics.hpp"
 
+#include "combmap/csv.hpp"
 #include "combmap/registration/cell_index.hpp"
 
 #include <fmt/format.h>
@@ -7,7 +8,6 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 namespace combmap::eval {
@@ -181,9 +181,8 @@ std::vector<TrueCellState> ReadTruthCsv(const std::filesystem::path& path) {
   while (std::getline(in, line)) {
     ++n;
     if (line.empty()) continue;
-    std::stringstream ss(line);
     std::vector<std::string> f;
-    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    if (!csv::SplitRecord(line, &f)) throw std::runtime_error(fmt::format("{}:{}: a quoted field is not closed", path.string(), n));
     if (f.size() != fields)
       throw std::runtime_error(fmt::format("{}:{}: expected {} fields, got {}", path.string(), n, fields, f.size()));
     TrueCellState t;
@@ -218,10 +217,9 @@ Eigen::Vector2d ReadMapAnchorCsv(const std::filesystem::path& path) {
   if (header != "anchor_error_x_mm,anchor_error_y_mm")
     throw std::runtime_error(fmt::format("{}:1: not a map anchor file (header '{}')", path.string(), header));
   std::getline(in, line);
+  std::vector<std::string> f;
   double x = 0, y = 0;
-  char comma = 0, rest = 0;
-  std::stringstream ss(line);
-  if (!(ss >> x >> comma >> y) || comma != ',' || (ss >> rest) || !std::isfinite(x) || !std::isfinite(y))
+  if (!csv::SplitRecord(line, &f) || f.size() != 2 || !csv::ParseNumber(f[0], &x) || !csv::ParseNumber(f[1], &y))
     throw std::runtime_error(fmt::format("{}:2: expected 'x_mm,y_mm', got '{}'", path.string(), line));
   return {x, y};
 }

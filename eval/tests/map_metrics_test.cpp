@@ -128,6 +128,10 @@ TEST_CASE("the map anchor file survives writing and reading; a malformed one is 
   CHECK(back.y() == doctest::Approx(7.5));
   std::ofstream(file) << "anchor_error_x_mm,anchor_error_y_mm\n1.5;2\n";
   CHECK_THROWS_WITH(combmap::eval::ReadMapAnchorCsv(file), doctest::Contains((file.string() + ":2: expected 'x_mm,y_mm'").c_str()));
+  std::ofstream(file) << "anchor_error_x_mm,anchor_error_y_mm\n1.5,2mm\n";  // the whole field must be the number
+  CHECK_THROWS_WITH(combmap::eval::ReadMapAnchorCsv(file), doctest::Contains(":2: expected 'x_mm,y_mm'"));
+  std::ofstream(file) << "anchor_error_x_mm,anchor_error_y_mm\n\"1.5\",\"-2\"\n";  // RFC 4180 quotes
+  CHECK(combmap::eval::ReadMapAnchorCsv(file).y() == doctest::Approx(-2));
   std::ofstream(file) << "dx,dy\n1,2\n";
   CHECK_THROWS_WITH(combmap::eval::ReadMapAnchorCsv(file), doctest::Contains(":1: not a map anchor file"));
   CHECK_THROWS_WITH(combmap::eval::ReadMapAnchorCsv(dir / "missing.csv"), doctest::Contains("missing.csv"));
@@ -154,5 +158,13 @@ TEST_CASE("the truth file keeps which cells were ever seen open; a file from bef
   CHECK(old[0].in_view_now);
   std::ofstream(file) << "cell_id,x_mm,y_mm,class,ever_visible,ever_visible_open,in_view_now\n7,1.0,2.0,honey,1,1\n";
   CHECK_THROWS_WITH(combmap::eval::ReadTruthCsv(file), doctest::Contains(":2: expected 7 fields, got 6"));
+  // Fields as RFC 4180 writes them (csv::SplitRecord): quotes removed; an unclosed one is named.
+  std::ofstream(file) << "cell_id,x_mm,y_mm,class,ever_visible,ever_visible_open,in_view_now\n7,\"1.0\",2.0,\"honey\",1,0,1\n";
+  const auto quoted = combmap::eval::ReadTruthCsv(file);
+  REQUIRE(quoted.size() == 1);
+  CHECK(quoted[0].observation == ObservationClass::kHoney);
+  CHECK_FALSE(quoted[0].ever_visible_open);
+  std::ofstream(file) << "cell_id,x_mm,y_mm,class,ever_visible,ever_visible_open,in_view_now\n7,1.0,2.0,\"honey,1,0,1\n";
+  CHECK_THROWS_WITH(combmap::eval::ReadTruthCsv(file), doctest::Contains(":2: a quoted field is not closed"));
   std::filesystem::remove_all(dir);
 }

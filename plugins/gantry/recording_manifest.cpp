@@ -21,19 +21,8 @@ constexpr std::array<const char*, 10> kColumns = {"scan",     "side", "time_days
 enum Column { kScan, kSide, kTime, kTileIndex, kRow, kCol, kX, kY, kScale, kPath };
 
 using csv::SplitRecord;
+using csv::ParseNumber;
 using csv::Trim;
-
-template <class T>
-bool ParseNumber(const std::string& text, T* value) {
-  const std::string t = Trim(text);
-  if (t.empty()) return false;
-  const char* end = t.data() + t.size();
-  const auto [ptr, ec] = std::from_chars(t.data(), end, *value);
-  if constexpr (std::is_floating_point_v<T>) {
-    if (ec == std::errc() && !std::isfinite(*value)) return false;
-  }
-  return ec == std::errc() && ptr == end;
-}
 
 }  // namespace
 

@@ -1,10 +1,11 @@
 #include "colony_counts_sink.hpp"
 #include "counts_plot.hpp"
 
+#include "combmap/csv.hpp"
+
 #include <fmt/format.h>
 
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 namespace combmap::map {
@@ -46,8 +47,8 @@ std::vector<ColonyCountSink::Row> ReadColonyCounts(const fs::path& path) {
     ++line_no;
     if (line.empty()) continue;
     std::vector<std::string> f;
-    std::stringstream ss(line);
-    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    if (!csv::SplitRecord(line, &f))
+      throw std::runtime_error(fmt::format("{}:{}: a quoted field is not closed", path.string(), line_no));
     while (f.size() < 6 + 4 * static_cast<std::size_t>(kNumObservationClasses)) f.emplace_back();
     try {
       ColonyCountSink::Row r;
@@ -134,11 +135,11 @@ std::vector<std::int64_t> ColonyCountSink::ReadHistogram() const {
   int line_no = 0;
   while (std::getline(in, line)) {
     if (++line_no == 1) continue;  // the header
-    const auto comma = line.find(',');
+    std::vector<std::string> f;
     try {
-      if (comma == std::string::npos || std::stoll(line.substr(0, comma)) != static_cast<long long>(histogram.size()))
+      if (!csv::SplitRecord(line, &f) || f.size() != 2 || std::stoll(f[0]) != static_cast<long long>(histogram.size()))
         throw std::invalid_argument("expected 'observations,cells' in order");
-      histogram.push_back(std::stoll(line.substr(comma + 1)));
+      histogram.push_back(std::stoll(f[1]));
     } catch (const std::exception& e) {
       throw std::runtime_error(fmt::format("{}:{}: malformed row ({})", HistogramPath().string(), line_no, e.what()));
     }
