@@ -11,7 +11,11 @@ add_library(combmap_sim SHARED
   src/render.cpp
   src/simulator.cpp
   src/datasets_options.cpp
-  src/datasets.cpp)
+  src/datasets.cpp
+  src/dataset_detection.cpp
+  src/dataset_crops.cpp
+  src/dataset_tile_pairs.cpp
+  src/dataset_map_pairs.cpp)
 add_library(combmap::sim ALIAS combmap_sim)
 target_include_directories(combmap_sim PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -19,7 +23,8 @@ target_include_directories(combmap_sim PUBLIC
 target_compile_features(combmap_sim PUBLIC cxx_std_20)
 target_link_libraries(combmap_sim
   PUBLIC combmap::framework opencv_core Eigen3::Eigen
-  PRIVATE opencv_imgproc opencv_imgcodecs opencv_calib3d fmt::fmt nlohmann_json::nlohmann_json)
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_calib3d fmt::fmt nlohmann_json::nlohmann_json
+  combmap::imaging TBB::tbb)  # the dataset export: the cell crop, parallel rendering and writing
 
 if(COMBMAP_BUILD_TESTS)
   find_package(doctest REQUIRED)

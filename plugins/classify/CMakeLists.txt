@@ -2,7 +2,7 @@ combmap_add_plugin(classify
   SOURCES xresnet_stage.cpp plugin.cpp
   LIBRARIES combmap::classifier fmt::fmt
   TESTS classify_test.cpp
-  TEST_LIBRARIES combmap::sim)
+  TEST_LIBRARIES combmap::sim combmap::imaging)
 if(TARGET combmap_test_plugin_classify)
   target_compile_definitions(combmap_test_plugin_classify PRIVATE
                              COMBMAP_CLASSIFY_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}/testdata"

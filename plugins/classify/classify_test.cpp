@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "combmap/classifier/cell_classifier.hpp"
+#include "combmap/imaging/cell_crop.hpp"
 #include "combmap/sim/datasets.hpp"
 #include "combmap/sim/simulator.hpp"
 #include "combmap/testing/conformance.hpp"
@@ -99,7 +100,7 @@ TEST_CASE("crops of detections are the dataset export's crops: crop_mm around th
   for (std::size_t i = 0; i < crops.size(); ++i) {
     CHECK(crops[i].rows == 128);
     CHECK(crops[i].cols == 128);
-    const cv::Mat same = combmap::sim::CropSquare(tile.image, d.cells[i].centre_px, 10.6 / tile.scale_mm_per_px, 128);
+    const cv::Mat same = combmap::imaging::CropSquare(tile.image, d.cells[i].centre_px, 10.6 / tile.scale_mm_per_px, 128);
     CHECK(cv::countNonZero(crops[i] != same) == 0);
   }
   CHECK(cv::countNonZero(crops[3](cv::Rect(0, 0, 60, 60))) == 0);     // outside the tile: black

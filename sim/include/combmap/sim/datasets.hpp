@@ -14,7 +14,6 @@
 #include <string>
 #include <string_view>
 #include <vector>
-#include <opencv2/core/mat.hpp>
 
 #include "combmap/diagnostics.hpp"
 #include "combmap/options.hpp"
@@ -122,10 +121,5 @@ struct ExportSummary {
 // I/O errors. Same options -> identical files, whatever `threads`.
 ExportSummary ExportDatasets(const ExportOptions& options, const std::vector<DatasetKind>& kinds,
                              const std::filesystem::path& out_dir, const std::string& command);
-
-// The classification and triplet crop: the square of side_px around centre_px (black outside
-// the image), resized to out_px x out_px (area interpolation when shrinking). The classify stage
-// crops detections with it, so that it sees what the classifier was trained on.
-cv::Mat CropSquare(const cv::Mat& image, const Eigen::Vector2d& centre_px, double side_px, int out_px);
 
 }  // namespace combmap::sim
