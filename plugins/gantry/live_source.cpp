@@ -26,6 +26,14 @@ bool IsDeviceIndex(const std::string& s) {
   return !s.empty() && s.size() < 6 && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); });
 }
 
+// A video file or an image sequence ("frame_%04d.png") is read by the file backends only: with
+// every backend, a path that does not open also sets off camera autodetection (gPhoto2 scans
+// the USB bus, slowly, and leaks what it lists).
+void OpenFile(cv::VideoCapture& capture, const std::string& path) {
+  for (const int backend : {cv::CAP_FFMPEG, cv::CAP_IMAGES, cv::CAP_GSTREAMER})
+    if (capture.open(path, backend)) return;
+}
+
 // Time a move of d mm takes at top speed v with acceleration a (trapezoid, or triangle when
 // the move is too short to reach v).
 double TravelTime_s(double d, double v, double a) {
@@ -92,11 +100,12 @@ LiveGantry::LiveGantry(const Options& options, const StageContext& context)
   if (IsDeviceIndex(options_.capture)) {
     capture_name_ = "camera " + options_.capture;
     capture_.open(std::stoi(options_.capture));
-  } else {
-    // URLs pass as they are; paths are the pipeline's.
-    const bool url = options_.capture.find("://") != std::string::npos;
-    capture_name_ = url ? options_.capture : context_.Resolve(options_.capture).string();
+  } else if (options_.capture.find("://") != std::string::npos) {
+    capture_name_ = options_.capture;  // a URL passes as it is
     capture_.open(capture_name_);
+  } else {
+    capture_name_ = context_.Resolve(options_.capture).string();  // paths are the pipeline's
+    OpenFile(capture_, capture_name_);
   }
   if (!capture_.isOpened()) {
     throw std::runtime_error(fmt::format("gantry.live: cannot open capture '{}' (param capture = \"{}\")", capture_name_,
