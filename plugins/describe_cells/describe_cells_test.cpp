@@ -8,6 +8,7 @@
 
 #include "cell_descriptor_net.hpp"
 #include "combmap/sim/simulator.hpp"
+#include "combmap/sim/small_world.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "combmap/testing/true_detections.hpp"
 
@@ -20,16 +21,7 @@ using combmap::testing::TrueDetections;
 
 namespace {
 
-combmap::sim::SimulatorOptions SmallWorld() {
-  combmap::sim::SimulatorOptions o;
-  o.render.image_width_px = 640;
-  o.render.image_height_px = 480;
-  o.gantry.season_days = 2;
-  o.gantry.tile_overlap = 0.5;
-  o.render.bee_coverage = 0.1;
-  o.gantry.scan_region_side0_mm = {170, 100, 250, 150};  // the brood nest: open cells
-  return o;
-}
+combmap::sim::SimulatorOptions SmallWorld() { return combmap::sim::SmallWorld({170, 100, 250, 150}); }  // the brood nest: open cells
 
 struct TwoDays {
   Tile a, b;  // one grid position of side 0, first and second scan of that side

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "combmap/sim/simulator.hpp"
+#include "combmap/sim/small_world.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "combmap/testing/true_detections.hpp"
 #include "tile_to_tile.hpp"
@@ -21,13 +22,7 @@ using combmap::testing::TrueDetections;
 namespace {
 
 combmap::sim::SimulatorOptions SmallWorld() {
-  combmap::sim::SimulatorOptions o;
-  o.render.image_width_px = 640;
-  o.render.image_height_px = 480;
-  o.render.bee_coverage = 0.1;
-  o.gantry.season_days = 2;
-  o.gantry.tile_overlap = 0.5;
-  o.gantry.scan_region_side0_mm = {150, 80, 250, 140};
+  combmap::sim::SimulatorOptions o = combmap::sim::SmallWorld({150, 80, 250, 140});
   // Scan offsets up to 2.5 mm: a temporal pair (two offsets) stays within g_threshold_mm 5.7.
   o.odometry.odometry_profile = "custom";
   o.odometry.odometry_offset_sigma_mm = 1.5;
