@@ -64,3 +64,20 @@ function(combmap_add_script_test name)
   add_test(NAME ${name} COMMAND ${S_COMMAND})
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT ${S_TIMEOUT} LABELS "${S_LABELS}")
 endfunction()
+
+# combmap_add_library_tests(<library> PREFIX <name> [LINK target ...] [WORKING_DIRECTORY dir])
+#
+# The doctest suite of a top-level library: every tests/*_test.cpp beside its CMakeLists.txt in
+# one executable combmap_test_<name>, linked to <library> (and LINK), registered as "<name>: <case>".
+function(combmap_add_library_tests library)
+  cmake_parse_arguments(T "" "PREFIX;WORKING_DIRECTORY" "LINK" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
+  set(target combmap_test_${T_PREFIX})
+  add_executable(${target} ${sources} ${CMAKE_SOURCE_DIR}/tests/framework/main_test.cpp)
+  target_link_libraries(${target} PRIVATE ${library} doctest::doctest ${T_LINK})
+  if(T_WORKING_DIRECTORY)
+    combmap_discover_tests(${target} PREFIX ${T_PREFIX} WORKING_DIRECTORY ${T_WORKING_DIRECTORY})
+  else()
+    combmap_discover_tests(${target} PREFIX ${T_PREFIX})
+  endif()
+endfunction()

@@ -7,10 +7,7 @@ target_link_libraries(combmap_eval PUBLIC combmap::framework opencv_core PRIVATE
 target_link_libraries(combmap_eval PRIVATE opencv_imgproc opencv_imgcodecs  # plot.cpp
   combmap::registration)  # map metrics: the registration's k-d tree over the true cells
 if(COMBMAP_BUILD_TESTS)
-  file(GLOB eval_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
-  add_executable(combmap_test_eval ${eval_tests} ${CMAKE_SOURCE_DIR}/tests/framework/main_test.cpp)
-  target_link_libraries(combmap_test_eval PRIVATE combmap::eval doctest::doctest)
-  combmap_discover_tests(combmap_test_eval PREFIX eval)
+  combmap_add_library_tests(combmap::eval PREFIX eval)
 endif()
 if(COMBMAP_BUILD_TESTS)
   # coco_eval_test.cpp checks COCO mode against coco_reference.py run by Debian's python (numpy).

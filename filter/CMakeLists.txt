@@ -8,8 +8,5 @@ target_include_directories(combmap_filter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inc
 target_link_libraries(combmap_filter PUBLIC combmap::framework PRIVATE fmt::fmt)
 
 if(COMBMAP_BUILD_TESTS)
-  file(GLOB combmap_filter_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
-  add_executable(combmap_test_filter ${combmap_filter_tests} ${CMAKE_SOURCE_DIR}/tests/framework/main_test.cpp)
-  target_link_libraries(combmap_test_filter PRIVATE combmap::filter doctest::doctest)
-  combmap_discover_tests(combmap_test_filter PREFIX filter WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  combmap_add_library_tests(combmap::filter PREFIX filter WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 endif()

@@ -7,8 +7,5 @@ target_include_directories(combmap_imaging PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
 target_link_libraries(combmap_imaging PUBLIC opencv_core Eigen3::Eigen PRIVATE opencv_imgproc)
 
 if(COMBMAP_BUILD_TESTS)
-  file(GLOB combmap_imaging_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
-  add_executable(combmap_test_imaging ${combmap_imaging_tests} ${CMAKE_SOURCE_DIR}/tests/framework/main_test.cpp)
-  target_link_libraries(combmap_test_imaging PRIVATE combmap::imaging doctest::doctest)
-  combmap_discover_tests(combmap_test_imaging PREFIX imaging)
+  combmap_add_library_tests(combmap::imaging PREFIX imaging)
 endif()
