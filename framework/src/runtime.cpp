@@ -6,6 +6,7 @@
 
 #include <condition_variable>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -79,6 +80,7 @@ struct RunState {
   std::int64_t tiles_failed = 0;
   std::vector<RunError> failed_tiles;  // the first kListedFailures
   static constexpr std::size_t kListedFailures = 100;
+  std::function<void(const std::string&)> print_line;  // the run console's Line: never inside a progress line
 
   void Fail(RunError e) {
     std::lock_guard lock(error_mutex);
@@ -96,7 +98,7 @@ struct RunState {
       failed = true;
       return false;
     }
-    std::cerr << fmt::format("warning: {}; tile skipped ({} of at most {})\n", e.ToString(), tiles_failed, max_failed_tiles);
+    print_line(fmt::format("warning: {}; tile skipped ({} of at most {})", e.ToString(), tiles_failed, max_failed_tiles));
     if (failed_tiles.size() < kListedFailures) failed_tiles.push_back(std::move(e));
     return true;
   }
@@ -736,6 +738,7 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
   run.max_failed_tiles = spec.max_failed_tiles;
   auto flight = std::make_shared<InFlight>();
   RunConsole console(options);
+  run.print_line = [&console](const std::string& line) { console.Line(line); };
   StageGraph stages;
   BuildStages(spec, registry, options, &console, graph, &run, &stages);
   ConnectPorts(spec, stages);

@@ -194,15 +194,22 @@ nodes:
   CHECK(s.FindNode("fan")->packets_out == 18);
 }
 
-TEST_CASE("a stage that throws on one tile has that tile skipped and counted; the run goes on to the end") {
+TEST_CASE("a stage that throws on one tile has that tile skipped, counted and warned about on the run's console; the run goes on to the end") {
   combmap::testing::TempDir dir;
-  const auto s = Run(R"(version: 1
+  std::ostringstream console;
+  combmap::RunOptions options;
+  options.output_dir = dir.path();
+  options.quiet = true;
+  options.progress = &console;
+  const auto s = combmap::RunPipeline(ParseValid(R"(version: 1
 max_in_flight: 2
 nodes:
   - {id: source, stage: testing.counter_source, params: {scans: 3, tiles: 10}}
   - {id: delay, stage: testing.delay, inputs: {tile: source/tile}, params: {throw_scan: 1, throw_tile: 3}}
   - {id: record, stage: testing.order_recorder, inputs: {tile: delay/tile}}
-)", dir.path());
+)"), TestRegistry(), options);
+  CHECK(console.str() ==
+        "warning: stage 'delay' (testing.delay) failed on scan 1 tile 3: deliberate failure for the test; tile skipped (1 of at most 10)\n");
   CHECK(s.status == "ok");
   CHECK_FALSE(s.error.has_value());
   CHECK(s.tiles_failed == 1);
