@@ -15,10 +15,12 @@ using combmap::test::ParseValid;
 using combmap::test::TestRegistry;
 
 namespace {
-combmap::RunSummary Run(const std::string& yaml, const std::filesystem::path& out) {
+// console: where the run's lines go (warnings), else stderr.
+combmap::RunSummary Run(const std::string& yaml, const std::filesystem::path& out, std::ostream* console = nullptr) {
   combmap::RunOptions options;
   options.output_dir = out;
   options.quiet = true;
+  options.progress = console;
   return combmap::RunPipeline(ParseValid(yaml), TestRegistry(), options);
 }
 
@@ -145,16 +147,12 @@ nodes:
 TEST_CASE("a stage's warnings go to the run's console and are counted per node in run_summary.json") {
   combmap::testing::TempDir dir;
   std::ostringstream console;
-  combmap::RunOptions options;
-  options.output_dir = dir.path();
-  options.quiet = true;
-  options.progress = &console;
-  const auto s = combmap::RunPipeline(ParseValid(R"(version: 1
+  const auto s = Run(R"(version: 1
 nodes:
   - {id: source, stage: testing.counter_source, params: {scans: 2, tiles: 5}}
   - {id: warn, stage: testing.warn, inputs: {tile: source/tile}, params: {every: 2}}
   - {id: record, stage: testing.order_recorder, inputs: {tile: warn/tile}}
-)"), TestRegistry(), options);
+)", dir.path(), &console);
   REQUIRE(s.status == "ok");
   CHECK(s.FindNode("warn")->warnings == 6);  // tiles 0, 2, 4 of two scans
   CHECK(s.FindNode("record")->warnings == 0);
@@ -197,17 +195,13 @@ nodes:
 TEST_CASE("a stage that throws on one tile has that tile skipped, counted and warned about on the run's console; the run goes on to the end") {
   combmap::testing::TempDir dir;
   std::ostringstream console;
-  combmap::RunOptions options;
-  options.output_dir = dir.path();
-  options.quiet = true;
-  options.progress = &console;
-  const auto s = combmap::RunPipeline(ParseValid(R"(version: 1
+  const auto s = Run(R"(version: 1
 max_in_flight: 2
 nodes:
   - {id: source, stage: testing.counter_source, params: {scans: 3, tiles: 10}}
   - {id: delay, stage: testing.delay, inputs: {tile: source/tile}, params: {throw_scan: 1, throw_tile: 3}}
   - {id: record, stage: testing.order_recorder, inputs: {tile: delay/tile}}
-)"), TestRegistry(), options);
+)", dir.path(), &console);
   CHECK(console.str() ==
         "warning: stage 'delay' (testing.delay) failed on scan 1 tile 3: deliberate failure for the test; tile skipped (1 of at most 10)\n");
   CHECK(s.status == "ok");
