@@ -329,19 +329,20 @@ RealImageScore Pooled(const std::vector<RealImageScore>& scores) {
 }
 
 std::string ScoreRow(const RealImageScore& s, const std::string& um_per_px) {
-  return fmt::format("{:<28} {:>6} {:>6} {:>5} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}\n", s.image, um_per_px, s.marked,
-                     s.marked_open, s.marked_capped, s.detections, Pct(s.precision()), Pct(s.recall_all()), Pct(s.recall_open()),
+  return fmt::format("{:<28} {:>6} {:>6} {:>5} {:>5} {:>6} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}\n", s.image, um_per_px, s.marked,
+                     s.marked_open, s.marked_capped, s.detections, s.outside_region, Pct(s.precision()), Pct(s.recall_all()), Pct(s.recall_open()),
                      Pct(s.recall_capped()), Pct(s.capped_agreement()), Pct(s.open_agreement()));
 }
 
 }  // namespace
 
 std::string FormatRealScores(const std::vector<RealImageScore>& scores) {
-  std::string t = fmt::format("{:<28} {:>6} {:>6} {:>5} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}\n", "image", "um/px", "marked",
-                              "open", "capd", "dets", "prec%", "rec%", "open%", "capd%", "c->c%", "o->o%");
+  std::string t = fmt::format("{:<28} {:>6} {:>6} {:>5} {:>5} {:>6} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}\n", "image", "um/px",
+                              "marked", "open", "capd", "dets", "out", "prec%", "rec%", "open%", "capd%", "c->c%", "o->o%");
   for (const auto& s : scores) t += ScoreRow(s, fmt::format("{:.1f}", 1000 * s.scale_mm_per_px));
   t += ScoreRow(Pooled(scores), "");
-  t += "prec: matched / (matched + detections on no mark in the marked region), images with every cell marked;\n"
+  t += "out: detections outside the marked region (no cell is marked there, so they are not scored);\n"
+       "prec: matched / (matched + detections on no mark in the marked region), images with every cell marked;\n"
        "rec: matched / marked (all, open, capped); c->c: capped marks the classifier calls capped_brood or honey;\n"
        "o->o: open marks it calls neither. n/a: not defined for the image's marks.\n";
   return t;
