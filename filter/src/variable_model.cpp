@@ -93,6 +93,22 @@ void AddStoreRow(Eigen::MatrixXd& t, int i, const State& s, const FilterOptions&
 
 bool IsBrood(Stage s) { return s == Stage::kEgg || s == Stage::kLarva || s == Stage::kCapped; }
 
+// A cell vacated during a day (the bee emerges, brood is removed, a store is eaten) is empty for
+// the rest of that day, on average half of it, and may be relaid or refilled in that time: the
+// vacated mass follows half a day of the empty cell's row (its per-day rates halved). Without
+// this a cell seen capped one day and holding an egg the next could only be a classifier error.
+void RefillWithinTheDay(Eigen::MatrixXd& t, const StateList& states) {
+  const int empty = states.empty_index();
+  Eigen::RowVectorXd half_day = 0.5 * t.row(empty);
+  half_day(empty) = 1.0 - (half_day.sum() - half_day(empty));
+  for (int i = 0; i < states.size(); ++i) {
+    if (i == empty) continue;
+    const double vacated = t(i, empty);
+    t(i, empty) = 0;
+    t.row(i) += vacated * half_day;
+  }
+}
+
 }  // namespace
 
 DevelopmentDurations DurationsOf(const FilterOptions& options) {
@@ -124,6 +140,7 @@ Eigen::MatrixXd BuildVariableTransitionMatrix(const FilterOptions& o, const Deve
     if (IsBrood(states[i].stage)) AddBroodRow(t, i, states[i], o, d, states);
     else AddStoreRow(t, i, states[i], o, states);
   }
+  RefillWithinTheDay(t, states);
   return t;
 }
 

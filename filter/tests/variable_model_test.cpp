@@ -96,6 +96,14 @@ TEST_CASE("a nectar cell unseen for 10 days is most likely honey (variable); the
   CHECK(thesis.Summarize(thesis.Forecast(t, 10)).predicted_class == ObservationClass::kNectar);
 }
 
+TEST_CASE("a cell vacated during a day may be relaid in it: capped brood until emergence, an egg the next day, is an egg (variable)") {
+  const CellFilter variable(Variable());
+  Belief b = variable.InitialBelief(0);
+  for (int day = 0; day <= 12; ++day) variable.Observe(b, day, ObservationClass::kCappedBrood);
+  variable.Observe(b, 13, ObservationClass::kEgg);
+  CHECK(variable.Summarize(b).predicted_class == ObservationClass::kEgg);
+}
+
 TEST_CASE("every row of the variable model sums to 1 for any durations file") {
   std::mt19937 rng(16);
   std::uniform_real_distribution<double> u(0, 1);
@@ -138,7 +146,10 @@ TEST_CASE("without spread the variable chain keeps each stage exactly its mean d
   for (int day = 0; day < 5; ++day) b = b * t;
   CHECK(b(states.IndexOf("worker_capped_1")) == doctest::Approx(1));
   for (int day = 0; day < 13; ++day) b = b * t;
-  CHECK(b(states.empty_index()) == doctest::Approx(1));  // emerged
+  // Emerged: empty, or relaid or refilled in the half day left on average.
+  const double refilled = 0.5 * (o.laying_per_day + o.pollen_storing_per_day + o.nectar_storing_per_day);
+  CHECK(b(states.empty_index()) == doctest::Approx(1 - refilled));
+  CHECK(b(states.IndexOf("worker_egg_1")) + b(states.IndexOf("drone_egg_1")) == doctest::Approx(0.5 * o.laying_per_day));
 }
 
 TEST_CASE("the variable model's state list, transitions and initial belief") {
@@ -160,6 +171,10 @@ TEST_CASE("the variable model's state list, transitions and initial belief") {
   CHECK(t(s.IndexOf("nectar"), s.IndexOf("honey")) == doctest::Approx(model.options().ripening_per_day));
   CHECK(t(empty, s.IndexOf("worker_egg_1")) == doctest::Approx(model.options().laying_per_day * 20 / 21));
   CHECK(t(empty, s.IndexOf("drone_egg_1")) == doctest::Approx(model.options().laying_per_day / 21));
+  // A cell emptied during the day may be relaid in the half day left on average.
+  const int pollen = s.IndexOf("pollen");
+  CHECK(t(pollen, s.IndexOf("worker_egg_1")) ==
+        doctest::Approx(model.options().pollen_eaten_per_day * 0.5 * model.options().laying_per_day * 20 / 21));
   CHECK((t.rowwise().sum().array() - 1).abs().maxCoeff() < 1e-5);
 
   const Eigen::VectorXf& b0 = model.InitialBelief();
