@@ -60,4 +60,9 @@ if(TARGET combmap_plugin_detect_yolo AND TARGET combmap_plugin_detect_frcnn AND 
   target_link_libraries(combmap_test_detector_scale PRIVATE combmap::testkit combmap::sim fmt::fmt)
   combmap_depends_on_plugins(combmap_test_detector_scale)
   combmap_discover_tests(combmap_test_detector_scale PREFIX detectors.scale LABELS slow ENVIRONMENT "COMBMAP_PLUGIN_PATH=")
+  # The shipped detectors scored by eval.detection on a held-out world (issue 19).
+  add_executable(combmap_test_detector_heldout detectors/heldout_test.cpp framework/main_test.cpp)
+  target_link_libraries(combmap_test_detector_heldout PRIVATE combmap::testkit combmap::sim)
+  combmap_depends_on_plugins(combmap_test_detector_heldout)
+  combmap_discover_tests(combmap_test_detector_heldout PREFIX detectors.heldout LABELS slow ENVIRONMENT "COMBMAP_PLUGIN_PATH=")
 endif()

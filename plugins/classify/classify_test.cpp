@@ -1,10 +1,13 @@
 // classify.xresnet: the model checks (missing file, wrong input size, wrong class count, wrong
 // class order), crops identical to the dataset export's, one softmax per detection in order, and
-// the shipped model on a simulated tile.
+// both shipped models on cells of a held-out world.
 #define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN
 #include <doctest/doctest.h>
 
+#include <array>
+#include <cmath>
 #include <filesystem>
+#include <map>
 #include <fstream>
 #include <thread>
 
@@ -32,9 +35,8 @@ std::string ErrorOf(const fs::path& model) {
   return {};
 }
 
-combmap::Tile SimulatedTile(int tile_index = 40, std::uint64_t seed = 1) {
+combmap::Tile SimulatedTile(int tile_index = 40) {
   combmap::sim::SimulatorOptions o;
-  o.seed = seed;
   o.gantry.season_days = 1;
   combmap::sim::HiveSimulator sim(o);
   return sim.RenderTile(sim.PlanScans().front(), tile_index);
@@ -163,26 +165,114 @@ TEST_CASE("classify.xresnet names a missing model in its error") {
   CHECK(threw);
 }
 
-TEST_CASE("the shipped classifier gets most cells of a simulated tile right") {
-  REQUIRE(fs::exists(kModel));
-  CellClassifier net(kModel);
-  // A tile of the brood nest, so that more than honey is in view.
-  const combmap::Tile tile = SimulatedTile(44, 2);
-  const combmap::Detections d = TrueDetections(tile);
-  const auto p = net.Classify(net.CropDetections(tile.image, d.cells, tile.scale_mm_per_px, net.card().crop_mm), 64);
-  int scored = 0, right = 0;
-  std::size_t k = 0;
-  for (const auto& c : tile.ground_truth->cells) {
-    if (c.centre_px.x() < 0 || c.centre_px.y() < 0 || c.centre_px.x() >= tile.image.cols || c.centre_px.y() >= tile.image.rows)
-      continue;
-    const auto& probs = p[k++];
-    if (c.visibility == combmap::CellVisibility::kHiddenByBee) continue;  // under a bee: no label to see
-    const int argmax = static_cast<int>(std::max_element(probs.begin(), probs.end()) - probs.begin());
-    ++scored;
-    right += argmax == static_cast<int>(c.observation());
+namespace {
+// Tiles of world 104, held out (no model trained on it: docs/datasets.md "Worlds"): on days 0, 3,
+// 6 and 9 a tile of the brood nest and one of the stores above it, so that eggs, larvae, capped
+// brood, pollen, honey and empty cells are all in view.
+const std::vector<combmap::Tile>& HeldOutTiles() {
+  static const std::vector<combmap::Tile> tiles = [] {
+    combmap::sim::SimulatorOptions o;
+    o.seed = 104;
+    o.gantry.season_days = 10;
+    o.gantry.scans_per_day = 1;
+    combmap::sim::HiveSimulator sim(o);
+    const auto plans = sim.PlanScans();
+    std::vector<combmap::Tile> v;
+    for (const auto& [scan, tile_index] : {std::pair{0, 44}, {0, 12}, {3, 34}, {3, 17}, {6, 46}, {6, 15}, {9, 54}, {9, 13}})
+      v.push_back(sim.RenderTile(plans.at(scan), tile_index));
+    return v;
+  }();
+  return tiles;
+}
+
+struct HeldOutScore {
+  int cells = 0, right = 0;
+  std::array<int, combmap::kNumObservationClasses> cells_of_class{}, right_of_class{};
+  double accuracy() const { return cells > 0 ? static_cast<double>(right) / cells : 0; }
+};
+
+// The held-out tiles through classify.xresnet as a pipeline runs it (its default crop_mm, batch
+// size), fed the true cell centres; scored like the card's test split: every cell not under a
+// bee whose crop lies inside the tile (the export's most central views).
+HeldOutScore ScoreOnHeldOutWorld(const fs::path& model) {
+  combmap::testing::StageRunner stage("classify.xresnet", "{model: '" + model.string() + "'}");
+  const double crop_mm = CellClassifier(model).card().crop_mm;
+  HeldOutScore s;
+  for (const combmap::Tile& tile : HeldOutTiles()) {
+    std::map<std::int64_t, const combmap::CellTruth*> truth;
+    for (const auto& c : tile.ground_truth->cells) truth[c.cell_id] = &c;
+    const double half_px = crop_mm / 2 / tile.scale_mm_per_px;
+    std::vector<std::int64_t> all_ids;
+    const combmap::Detections all =
+        combmap::testing::TrueDetections(tile, {.open_cells_only = false, .inside_image = true}, &all_ids);
+    combmap::Detections d = all;
+    d.cells.clear();
+    std::vector<const combmap::CellTruth*> kept;
+    for (std::size_t i = 0; i < all.cells.size(); ++i) {
+      const combmap::CellTruth& c = *truth.at(all_ids[i]);
+      const auto& p = c.centre_px;
+      if (c.visibility == combmap::CellVisibility::kHiddenByBee) continue;  // under a bee: no label to see
+      if (p.x() < half_px || p.y() < half_px || p.x() > tile.image.cols - half_px || p.y() > tile.image.rows - half_px)
+        continue;
+      d.cells.push_back(all.cells[i]);
+      kept.push_back(&c);
+    }
+    const auto out = stage.Process(tile.key(), {{"tile", combmap::Packet::Make(tile)}, {"detections", combmap::Packet::Make(d)}});
+    const auto* classes = out.Get<combmap::CellClasses>("classes");
+    REQUIRE(classes != nullptr);
+    REQUIRE(classes->probabilities.size() == kept.size());
+    for (std::size_t i = 0; i < kept.size(); ++i) {
+      const auto& probs = classes->probabilities[i];
+      const int predicted = static_cast<int>(std::max_element(probs.begin(), probs.end()) - probs.begin());
+      const int true_class = static_cast<int>(kept[i]->observation());
+      ++s.cells;
+      ++s.cells_of_class[true_class];
+      s.right += predicted == true_class;
+      s.right_of_class[true_class] += predicted == true_class;
+    }
   }
-  REQUIRE(scored > 50);
-  CHECK(static_cast<double>(right) / scored >= 0.8);
+  return s;
+}
+}  // namespace
+
+// The card (models/cell_classifier.md, "Held-out world 104") measured each net on world 104's
+// classification export (30,517 crops): 99.3 % of crops right (w32) and 98.7 % (w16), every class
+// but nectar at >= 98.3 % (w32, egg) and >= 97.0 % (w16, egg) recall; on world 11's test split,
+// the world they trained on, they had 99.4 / 99.3 % macro recall. The ~1,200 cells here are a
+// small sample of that world, so each bound is the card's figure less three binomial standard
+// errors of the sample (a model as good as its card falls below about once in 700 samples), per
+// class for every class with >= 50 cells here. A wrong crop scale (1.2x: 96.8 / 96.1 % of cells,
+// pollen 86 / 90 %), normalisation or class order, or a broken model falls below it.
+struct CardHeldOut {
+  std::string model;
+  double accuracy, lowest_class_recall;  // world 104's export, the classes other than nectar
+};
+
+double LessThreeStandardErrors(double p, int n) { return p - 3 * std::sqrt(p * (1 - p) / n); }
+
+TEST_CASE("the shipped classifiers get the cells of a held-out world right at their card's accuracy" *
+          doctest::test_suite("slow")) {
+  for (const CardHeldOut& card : {CardHeldOut{"cell_classifier.onnx", 0.993, 0.983}, CardHeldOut{"cell_classifier_w16.onnx", 0.987, 0.970}}) {
+    CAPTURE(card.model);
+    const fs::path model = kModel.parent_path() / card.model;
+    REQUIRE(fs::exists(model));
+    const HeldOutScore s = ScoreOnHeldOutWorld(model);
+    std::string per_class;
+    for (int k = 0; k < combmap::kNumObservationClasses; ++k)
+      per_class += " " + std::to_string(s.right_of_class[k]) + "/" + std::to_string(s.cells_of_class[k]);
+    MESSAGE(card.model << ": " << s.right << " of " << s.cells << " cells of world 104 right; per class (egg..other)" << per_class);
+    REQUIRE(s.cells > 1000);
+    CHECK(s.accuracy() >= LessThreeStandardErrors(card.accuracy, s.cells));
+    int classes_scored = 0;
+    for (int k = 0; k < combmap::kNumObservationClasses; ++k) {
+      if (s.cells_of_class[k] < 50) continue;
+      CAPTURE(k);
+      ++classes_scored;
+      CHECK(static_cast<double>(s.right_of_class[k]) / s.cells_of_class[k] >=
+            LessThreeStandardErrors(card.lowest_class_recall, s.cells_of_class[k]));
+    }
+    CHECK(classes_scored >= 6);  // egg, larva, capped brood, pollen, honey, other: only nectar is rare
+  }
 }
 
 TEST_CASE("classify.xresnet conforms") {
