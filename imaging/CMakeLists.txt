@@ -7,5 +7,5 @@ target_include_directories(combmap_imaging PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
 target_link_libraries(combmap_imaging PUBLIC opencv_core Eigen3::Eigen PRIVATE opencv_imgproc)
 
 if(COMBMAP_BUILD_TESTS)
-  combmap_add_library_tests(combmap::imaging PREFIX imaging)
+  combmap_add_library_tests(combmap::imaging PREFIX imaging LINK opencv_imgproc)
 endif()

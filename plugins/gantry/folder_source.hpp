@@ -3,7 +3,10 @@
 // (docs/recordings.md). Emits the tiles in manifest order and an end of scan whenever the scan
 // id changes and at the end. A row that cannot be used (malformed, image missing or corrupt,
 // a tile or scan that came before) is reported with manifest:line and the reason, counted, and
-// skipped; with `strict: true` it stops the run instead.
+// skipped; with `strict: true` it stops the run instead. With burst_group_by: position the
+// frames a camera took at one stop (consecutive rows at one position) make one tile, by
+// burst_fuse (burst_grouping.hpp); a frame that cannot be used is skipped, the tile is made
+// from the others.
 //
 //   - id: gantry
 //     stage: gantry.folder
@@ -12,6 +15,7 @@
 #include <set>
 #include <utility>
 
+#include "burst_grouping.hpp"
 #include "combmap/stage.hpp"
 #include "recording_camera.hpp"
 #include "recording_manifest.hpp"
@@ -24,10 +28,12 @@ class FolderSource final : public Source {
     std::string manifest;
     bool strict = false;
     UndistortOptions camera;
+    BurstOptions burst;
     template <class V> void VisitParams(V&& v) {
       v("manifest", manifest, Param().Doc("the manifest CSV; relative to the pipeline file's directory"));
       v("strict", strict, Param().Doc("stop the run at the first unusable row instead of skipping it"));
       camera.VisitParams(v);
+      burst.VisitParams(v);
     }
     bool IsValid(std::string* error) const;
   };
@@ -39,9 +45,15 @@ class FolderSource final : public Source {
   std::optional<std::int64_t> ExpectedMessages() const override { return expected_; }
 
  private:
-  // Counts and reports an unusable line, or throws when strict.
-  void Skip(int line, const std::string& metric, const std::string& reason);
+  // Counts and reports an unusable line (a whole tile, or one frame of a burst), or throws when strict.
+  void Skip(int line, const std::string& metric, const std::string& reason, bool whole_tile = true);
   void EndScan(SourceOutputs& out);
+  // One past the last line of the stop that starts at line index `first` (a row).
+  std::size_t StopEnd(std::size_t first) const;
+  // Whether the stop's first row may start a tile (scan order, side, tile index, scale); reports it if not.
+  bool AcceptTile(const ManifestLine& ml, std::size_t frames);
+  // The image of a row; empty (reported) when missing, corrupt or of a bad size.
+  cv::Mat ReadFrame(const ManifestLine& ml, bool whole_tile);
 
   Options options_;
   StageContext context_;

@@ -273,6 +273,82 @@ TEST_CASE("gantry.folder undistorts with K and D from the YAML, as cv::undistort
   }
 }
 
+TEST_CASE("gantry.folder reads a burst recorded at each stop back as one tile per stop") {
+  TempDir dir;
+  const fs::path manifest = WriteBurstFolder(dir.path() / "burst", 2, 3, true);
+  // By default every image is its own tile, as before.
+  CHECK(Drain("gantry.folder", FolderParams(manifest)).tiles.size() == 6);
+  std::map<std::string, double> metrics;
+  const Stream read = Drain("gantry.folder", FolderParams(manifest, "burst_group_by: position, burst_fuse: first"), &metrics);
+  CHECK(read.order == std::vector<std::string>{"t", "t", "b"});
+  REQUIRE(read.tiles.size() == 2);
+  CHECK(read.boundaries[0].tiles_emitted == 2);
+  CHECK(metrics["burst_frames"] == 6);
+  for (int s = 0; s < 2; ++s) {
+    const Tile& t = read.tiles[static_cast<std::size_t>(s)];
+    CHECK(t.tile_index == 3 * s);  // the stop's first frame's row
+    CHECK(t.grid_col == s);
+    CHECK(t.camera_position_mm.x() == doctest::Approx(10 + 25 * s));
+    CHECK(t.time_days == doctest::Approx(1 + 10.0 * s / 86400).epsilon(1e-12));
+    CHECK(SamePixels(t.image, BurstFrame(s, 0)));  // first: the stop's first frame
+  }
+  // Frames 0.1 mm apart fall out of a stop when the largest delta is smaller.
+  CHECK(Drain("gantry.folder", FolderParams(manifest, "burst_group_by: position, burst_max_position_delta_mm: 0.05"))
+            .tiles.size() == 6);
+  // Rows that share their stop's tile index read back the same.
+  const fs::path shared = WriteBurstFolder(dir.path() / "shared", 2, 3, false);
+  CHECK(Drain("gantry.folder", FolderParams(shared, "burst_group_by: position")).tiles.size() == 2);
+}
+
+TEST_CASE("gantry.folder: the median of a stop's burst reveals the cell a moving bee hid in one frame (known answer)") {
+  TempDir dir;
+  const fs::path manifest = WriteBurstFolder(dir.path() / "burst", 2, 3, false);
+  const Stream read = Drain("gantry.folder", FolderParams(manifest, "burst_group_by: position, burst_fuse: median"));
+  REQUIRE(read.tiles.size() == 2);
+  for (int s = 0; s < 2; ++s) {
+    const cv::Mat& fused = read.tiles[static_cast<std::size_t>(s)].image;
+    CHECK(SamePixels(fused, BurstComb(s)));                       // every bee gone
+    CHECK(BurstFrame(s, 1).at<std::uint8_t>(40, 56) == 100);       // frame 1: the bee over the cell
+    CHECK(fused.at<std::uint8_t>(40, 56) == 60 + 10 * s);          // fused: the open cell
+  }
+}
+
+TEST_CASE("gantry.folder: a burst frame that cannot be read is skipped, the stop's tile made from the others") {
+  TempDir dir;
+  const fs::path manifest = WriteBurstFolder(dir.path() / "burst", 2, 3, false);
+  std::ofstream(dir.path() / "burst" / "stop_1_frame_0.png") << "not a PNG";  // manifest line 5
+  std::map<std::string, double> metrics;
+  CaptureStderr err;
+  const Stream read = Drain("gantry.folder", FolderParams(manifest, "burst_group_by: position, burst_fuse: first"), &metrics);
+  REQUIRE(read.tiles.size() == 2);
+  CHECK(SamePixels(read.tiles[1].image, BurstFrame(1, 1)));  // the first frame that could be read
+  CHECK(metrics["burst_frames_skipped"] == 1);
+  CHECK(metrics.count("tiles_skipped") == 0);
+  CHECK(err.text().find(manifest.string() + ":5: image 'stop_1_frame_0.png'") != std::string::npos);
+  CHECK(err.text().find("burst frame skipped") != std::string::npos);
+}
+
+TEST_CASE("gantry.folder refuses a burst whose frames disagree in size, naming the file") {
+  TempDir dir;
+  const fs::path manifest = WriteBurstFolder(dir.path() / "burst", 2, 3, false);
+  REQUIRE(cv::imwrite((dir.path() / "burst" / "stop_1_frame_2.png").string(), cv::Mat(64, 80, CV_8UC1, cv::Scalar(9))));
+  const std::string params = FolderParams(manifest, "burst_group_by: position, burst_fuse: median");
+  CHECK_THROWS_WITH_AS(Drain("gantry.folder", params),
+                       doctest::Contains((manifest.string() + ":7: image 'stop_1_frame_2.png': the frame is 80 x 64 px").c_str()),
+                       std::runtime_error);
+  CHECK_THROWS_WITH(Drain("gantry.folder", params), doctest::Contains("stop_1_frame_0.png') is 96 x 64 px"));
+}
+
+TEST_CASE("gantry.folder: a fusion without grouping is refused, naming both parameters") {
+  TempDir dir;
+  const fs::path manifest = WriteBurstFolder(dir.path() / "burst", 1, 3, false);
+  CHECK_THROWS_WITH(Drain("gantry.folder", FolderParams(manifest, "burst_fuse: median")),
+                    doctest::Contains("burst_fuse = median needs burst_group_by: position"));
+  CHECK_THROWS_WITH(Drain("gantry.folder", FolderParams(manifest, "burst_group_by: time")), doctest::Contains("burst_group_by"));
+  CHECK_THROWS_WITH(Drain("gantry.folder", FolderParams(manifest, "burst_group_by: position, burst_max_position_delta_mm: 0")),
+                    doctest::Contains("burst_max_position_delta_mm"));
+}
+
 TEST_CASE("gantry.folder conforms") {
   TempDir dir;
   RecordSimulatedScans(dir.path());

@@ -2,6 +2,8 @@
 #define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN
 #include <doctest/doctest.h>
 
+#include "combmap/imaging/burst_fusion.hpp"
+#include "combmap/sim/simulator.hpp"
 #include "combmap/testing/conformance.hpp"
 
 using combmap::Tile;
@@ -35,4 +37,51 @@ TEST_CASE("gantry.sim conforms (deterministic for a seed, bad parameters named)"
   spec.max_source_items = 6;
   spec.bad_params = {{"{bee_coverage: 0.9}", "bee_coverage"}, {"{side: 2}", "side"}, {"{scale_mm_per_px: 0}", "scale_mm_per_px"}};
   COMBMAP_CHECK_CONFORMANCE(spec);
+}
+
+namespace {
+int Hidden(const combmap::Tile& t) {
+  int n = 0;
+  for (const auto& c : t.ground_truth->cells) n += c.visibility == combmap::CellVisibility::kHiddenByBee;
+  return n;
+}
+}  // namespace
+
+TEST_CASE("gantry.sim with a burst per stop: the median tile is the median of the frames, its truth hides fewer cells") {
+  const std::string params =
+      "{side: 0, max_scans: 1, season_days: 1, image_width_px: 480, image_height_px: 360, scale_mm_per_px: 0.134, "
+      "tile_overlap: 0.2, missing_tile_probability: 0, bee_coverage: 0.35, frames_per_stop: 5, seconds_per_tile: 6";
+  StageRunner median("gantry.sim", params + ", burst_fuse: median}");
+  StageRunner first("gantry.sim", params + "}");
+  const auto fused_items = median.Drain(), first_items = first.Drain();
+  REQUIRE(fused_items.size() == first_items.size());
+  // The simulator's own frames of tile 0.
+  combmap::sim::SimulatorOptions o;
+  o.gantry.season_days = 1;
+  o.render.image_width_px = 480;
+  o.render.image_height_px = 360;
+  o.render.scale_mm_per_px = 0.134;
+  o.gantry.tile_overlap = 0.2;
+  o.gantry.missing_tile_probability = 0;
+  o.render.bee_coverage = 0.35;
+  o.burst.frames_per_stop = 5;
+  o.gantry.seconds_per_tile = 6;
+  const combmap::sim::HiveSimulator sim(o);
+  const auto plan = sim.PlanScans().front();
+  std::vector<cv::Mat> frames;
+  for (int k = 0; k < 5; ++k) frames.push_back(sim.RenderFrame(plan, 0, k).image);
+  const Tile* t0 = fused_items[0].Get<Tile>("tile");
+  REQUIRE(t0 != nullptr);
+  CHECK(cv::norm(t0->image, combmap::imaging::MedianOfFrames(frames), cv::NORM_INF) == 0);
+  CHECK(cv::norm(first_items[0].Get<Tile>("tile")->image, frames[0], cv::NORM_INF) == 0);
+  int hidden_fused = 0, hidden_first = 0;
+  for (std::size_t i = 0; i < fused_items.size(); ++i) {
+    if (fused_items[i].boundary) continue;
+    hidden_fused += Hidden(*fused_items[i].Get<Tile>("tile"));
+    hidden_first += Hidden(*first_items[i].Get<Tile>("tile"));
+  }
+  MESSAGE("cells hidden by bees, first frame ", hidden_first, ", median of 5 ", hidden_fused);
+  CHECK(hidden_first > 0);
+  CHECK(hidden_fused < hidden_first);
+  CHECK_THROWS_WITH(StageRunner("gantry.sim", "{burst_fuse: median}"), doctest::Contains("needs frames_per_stop > 1"));
 }

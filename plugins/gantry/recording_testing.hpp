@@ -5,13 +5,17 @@
 #include <doctest/doctest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
 #include "combmap/runtime.hpp"
 #include "combmap/testing/conformance.hpp"
+#include "recording_manifest.hpp"
 
 namespace combmap::gantry::testing {
 
@@ -129,6 +133,51 @@ inline void CheckSameStream(const Stream& a, const Stream& b, double time_tolera
     CHECK(a.boundaries[i].tiles_emitted == b.boundaries[i].tiles_emitted);
     CHECK(a.boundaries[i].tiles_skipped == b.boundaries[i].tiles_skipped);
   }
+}
+
+// A synthetic burst with a known answer. The comb: light wax (170) with dark open cells (60,
+// radius 5 px) every 16 px, shifted per stop so that stops differ. In frame f a bee (a grey disc,
+// 100, radius 12 px) sits at (20 + 30 f, 32): 30 px apart, so no pixel is covered in two frames
+// and the per-pixel median of 3 frames is the bare comb. Frame 1 hides the cell at (56, 40).
+inline constexpr int kBurstWidthPx = 96, kBurstHeightPx = 64;
+inline cv::Mat BurstComb(int stop) {
+  cv::Mat comb(kBurstHeightPx, kBurstWidthPx, CV_8UC1, cv::Scalar(170));
+  for (int y = 8; y < kBurstHeightPx; y += 16)
+    for (int x = 8; x < kBurstWidthPx; x += 16) cv::circle(comb, {x, y}, 5, cv::Scalar(60 + 10 * stop), cv::FILLED);
+  return comb;
+}
+inline cv::Point BurstBee(int frame) { return {20 + 30 * frame, 32}; }
+inline cv::Mat BurstFrame(int stop, int frame) {
+  cv::Mat image = BurstComb(stop);
+  cv::circle(image, BurstBee(frame), 12, cv::Scalar(100), cv::FILLED);
+  return image;
+}
+
+// Writes `stops` stops of `frames` BurstFrame images each as a folder recording (manifest.csv in
+// `folder`): stop s at (10 + 25 s, 20) mm, each frame 0.1 mm further (dead-reckoning jitter),
+// 1.07 s apart; tile index per stop, or per frame as in the Scanning Bee series. Returns the
+// manifest.
+inline std::filesystem::path WriteBurstFolder(const std::filesystem::path& folder, int stops, int frames,
+                                              bool tile_per_frame) {
+  std::filesystem::create_directories(folder);
+  std::ofstream manifest(folder / kManifestFileName);
+  manifest << ManifestHeaderLine();
+  for (int s = 0; s < stops; ++s) {
+    for (int f = 0; f < frames; ++f) {
+      const std::string name = "stop_" + std::to_string(s) + "_frame_" + std::to_string(f) + ".png";
+      REQUIRE(cv::imwrite((folder / name).string(), BurstFrame(s, f)));
+      ManifestRow row;
+      row.time_days = 1 + (10.0 * s + 1.07 * f) / 86400;
+      row.tile_index = tile_per_frame ? s * frames + f : s;
+      row.grid_col = s;
+      row.x_mm = 10 + 25 * s + 0.1 * f;
+      row.y_mm = 20;
+      row.scale_mm_per_px = 0.067;
+      row.path = name;
+      manifest << ManifestRowLine(row);
+    }
+  }
+  return folder / kManifestFileName;
 }
 
 // A small tile for sink conformance: noise from the seed.

@@ -22,7 +22,7 @@ bool RosbagSource::Options::IsValid(std::string* error) const {
     *error = "image_topic and position_topic must not be empty";
     return false;
   }
-  return camera.IsValid(error);
+  return camera.IsValid(error) && burst.IsValid(error);
 }
 
 StageInfo RosbagSource::Info() {
@@ -122,22 +122,7 @@ void RosbagSource::Plan() {
     p.position_mm = {best->x * to_mm, best->y * to_mm};
   }
 
-  // Tile index, grid row and column within each scan, from the images that have a position.
-  for (int s = 0; s < static_cast<int>(scans_.size()); ++s) {
-    std::vector<Planned*> tiles;
-    for (auto& p : plan_) {
-      if (p.scan == s && p.skipped.empty()) tiles.push_back(&p);
-    }
-    std::vector<Eigen::Vector2d> positions_mm;
-    for (const auto* p : tiles) positions_mm.push_back(p->position_mm);
-    const auto places = GridOfScan(positions_mm, options_.grid_tolerance_mm);
-    for (std::size_t k = 0; k < tiles.size(); ++k) {
-      tiles[k]->tile_index = places[k].tile_index;
-      tiles[k]->grid_col = places[k].grid_col;
-      tiles[k]->grid_row = places[k].grid_row;
-    }
-    expected_ += static_cast<std::int64_t>(tiles.size());
-  }
+  for (int s = 0; s < static_cast<int>(scans_.size()); ++s) expected_ += static_cast<std::int64_t>(PlaceStops(s));
 
   std::map<std::string, int> skipped;
   for (const auto& p : plan_) {
@@ -151,10 +136,69 @@ void RosbagSource::Plan() {
   }
 }
 
-void RosbagSource::CountSkip(const std::string& metric) {
+std::size_t RosbagSource::PlaceStops(int s) {
+  // The scan's stops: each usable image its own, or with grouping the consecutive ones at one position.
+  std::vector<std::vector<Planned*>> stops;
+  for (auto& p : plan_) {
+    if (p.scan != s || !p.skipped.empty()) continue;
+    if (stops.empty() || !options_.burst.grouped() || !options_.burst.SameStop(stops.back().front()->position_mm, p.position_mm)) {
+      stops.emplace_back();
+    }
+    stops.back().push_back(&p);
+  }
+  std::vector<Eigen::Vector2d> positions_mm;
+  for (const auto& stop : stops) positions_mm.push_back(stop.front()->position_mm);
+  const auto places = GridOfScan(positions_mm, options_.grid_tolerance_mm);
+  for (std::size_t k = 0; k < stops.size(); ++k) {
+    for (Planned* p : stops[k]) {
+      p->tile_index = places[k].tile_index;
+      p->grid_col = places[k].grid_col;
+      p->grid_row = places[k].grid_row;
+      p->position_mm = stops[k].front()->position_mm;
+      p->stop_stamp_s = stops[k].front()->stamp_s;
+      p->last_of_stop = p == stops[k].back();
+    }
+  }
+  return stops.size();
+}
+
+void RosbagSource::CountSkip(const std::string& metric, bool whole_tile) {
   context_.metrics->Add(metric, 1);
+  if (!whole_tile) {
+    context_.metrics->Add("burst_frames_skipped", 1);
+    return;
+  }
   context_.metrics->Add("tiles_skipped", 1);
   if (current_ >= 0) ++boundary_.tiles_skipped;
+}
+
+bool RosbagSource::EmitStop(const Planned& p, SourceOutputs& out) {
+  if (burst_.empty()) {
+    // Ungrouped, the image's own skip counted the tile.
+    if (options_.burst.grouped()) {
+      context_.Warn(fmt::format("{}: no frame of the stop at {:.9f} s on '{}' can be used; tile skipped", file_.string(),
+                                p.stop_stamp_s, options_.image_topic));
+      CountSkip("skipped_empty_burst");
+    }
+    return false;
+  }
+  if (options_.burst.grouped()) context_.metrics->Add("burst_frames", static_cast<double>(burst_.size()));
+  Tile tile;
+  tile.scan_id = boundary_.scan_id;
+  tile.side = options_.side;
+  tile.time_days = p.stop_stamp_s / 86400.0;
+  tile.tile_index = p.tile_index;
+  tile.grid_row = p.grid_row;
+  tile.grid_col = p.grid_col;
+  tile.camera_position_mm = p.position_mm;
+  tile.scale_mm_per_px = options_.scale_mm_per_px;
+  cv::Mat image = burst_.Fuse(options_.burst.fuse.fusion());
+  tile.image = undistorter_ ? undistorter_->Apply(image) : std::move(image);
+  out.SetKey(tile.key());
+  out.Emit(kTile, std::move(tile));
+  if (boundary_.tiles_emitted++ == 0) boundary_.time_days = p.stop_stamp_s / 86400.0;  // the first tile's time
+  context_.metrics->Add("tiles_emitted", 1);
+  return true;
 }
 
 bool RosbagSource::Next(SourceOutputs& out) {
@@ -183,36 +227,23 @@ bool RosbagSource::Next(SourceOutputs& out) {
       continue;
     }
     // An image that cannot be used is reported and skipped, or stops a strict run.
+    const bool whole_tile = !options_.burst.grouped();
     auto skip_image = [&](const std::string& reason, const char* metric) {
       const std::string what =
           fmt::format("{}: image at {:.9f} s on '{}': {}", file_.string(), stamp_s, options_.image_topic, reason);
       if (options_.strict) throw std::runtime_error(what);
-      context_.Warn(fmt::format("{}; tile skipped", what));
-      CountSkip(metric);
+      context_.Warn(fmt::format("{}; {} skipped", what, whole_tile ? "tile" : "burst frame"));
+      CountSkip(metric, whole_tile);
     };
     if (image.empty()) {
       skip_image(error, "skipped_corrupt_image");
-      continue;
-    }
-    if (const auto problem = TileGeometryProblem(image.cols, image.rows, options_.scale_mm_per_px); !problem.empty()) {
+    } else if (const auto problem = TileGeometryProblem(image.cols, image.rows, options_.scale_mm_per_px);
+               !problem.empty()) {
       skip_image(problem, "skipped_bad_geometry");
-      continue;
+    } else {
+      burst_.Add(std::move(image), fmt::format("{}: image at {:.9f} s on '{}'", file_.string(), stamp_s, options_.image_topic));
     }
-    Tile tile;
-    tile.scan_id = boundary_.scan_id;
-    tile.side = options_.side;
-    tile.time_days = p.stamp_s / 86400.0;
-    tile.tile_index = p.tile_index;
-    tile.grid_row = p.grid_row;
-    tile.grid_col = p.grid_col;
-    tile.camera_position_mm = p.position_mm;
-    tile.scale_mm_per_px = options_.scale_mm_per_px;
-    tile.image = undistorter_ ? undistorter_->Apply(image) : std::move(image);
-    out.SetKey(tile.key());
-    out.Emit(kTile, std::move(tile));
-    if (boundary_.tiles_emitted++ == 0) boundary_.time_days = p.stamp_s / 86400.0;  // the first tile's time
-    context_.metrics->Add("tiles_emitted", 1);
-    return true;
+    if (p.last_of_stop && EmitStop(p, out)) return true;
   }
   if (current_ >= 0) {
     out.EndScan(boundary_);

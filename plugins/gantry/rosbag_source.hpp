@@ -6,7 +6,10 @@
 // images pause for more than scan_gap_s, or at each message on scan_start_topic. A bag has no
 // grid: a tile's grid row and column are the ranks of its y and x among the scan's positions
 // (positions closer than grid_tolerance_mm share a row or column); its tile index is its place
-// in the scan. Time in days = stamp seconds / 86400. The ROS code is in ros/ (C++17).
+// in the scan. Time in days = stamp seconds / 86400. With burst_group_by: position the frames
+// the camera took at one stop (consecutive images of a scan at one position) make one tile,
+// by burst_fuse (burst_grouping.hpp); grid and tile index then count stops. The ROS code is in
+// ros/ (C++17).
 //
 //   - id: gantry
 //     stage: gantry.rosbag
@@ -15,6 +18,7 @@
 #include <Eigen/Core>
 #include <memory>
 
+#include "burst_grouping.hpp"
 #include "combmap/stage.hpp"
 #include "recording_camera.hpp"
 #include "ros_scan_options.hpp"
@@ -31,6 +35,7 @@ class RosbagSource final : public Source {
     std::string camera_info_topic;
     bool strict = false;
     UndistortOptions camera;
+    BurstOptions burst;
     template <class V> void VisitParams(V&& v) {
       v("bag", bag, Param().Doc("the ROS 1 bag; relative to the pipeline file's directory"));
       v("image_topic", image_topic, Param().Doc("sensor_msgs/Image (mono8) or sensor_msgs/CompressedImage"));
@@ -40,6 +45,7 @@ class RosbagSource final : public Source {
         Param().Doc("with undistort: take K and D from this sensor_msgs/CameraInfo topic instead of the YAML"));
       v("strict", strict, Param().Doc("stop the run at an image that cannot be decoded instead of skipping it"));
       camera.VisitParams(v);
+      burst.VisitParams(v);
     }
     bool IsValid(std::string* error) const;
   };
@@ -59,12 +65,18 @@ class RosbagSource final : public Source {
     std::string skipped;  // metric name when the image is not used
     int tile_index = 0, grid_row = 0, grid_col = 0;
     Eigen::Vector2d position_mm{0, 0};
+    bool last_of_stop = true;    // the stop's tile is made after this frame
+    double stop_stamp_s = 0;     // the stop's first frame: the tile's time
   };
   struct PlannedScan {
     std::int64_t scan_id = 0;
   };
   void Plan();
-  void CountSkip(const std::string& metric);
+  // Tile index, grid place and stop of every usable image of scan s; returns the number of stops.
+  std::size_t PlaceStops(int s);
+  void CountSkip(const std::string& metric, bool whole_tile = true);
+  // The stop's tile from the frames read; false when none could be used (counted).
+  bool EmitStop(const Planned& last, SourceOutputs& out);
 
   Options options_;
   StageContext context_;
@@ -77,6 +89,7 @@ class RosbagSource final : public Source {
   std::int64_t expected_ = 0;
   int current_ = -1;  // scan in progress, index into scans_
   ScanBoundary boundary_;
+  StopBurst burst_;   // frames of the stop being read
 };
 
 }  // namespace combmap::gantry

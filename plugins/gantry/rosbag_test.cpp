@@ -125,6 +125,41 @@ TEST_CASE("gantry.rosbag splits scans at a pause longer than scan_gap_s") {
   CHECK(one.boundaries[0].tiles_emitted == 7);
 }
 
+TEST_CASE("gantry.rosbag reads a burst at each stop as one tile per stop, fused by burst_fuse") {
+  SKIP_WITHOUT_ROS();
+  TempDir dir;
+  const fs::path file = dir.path() / "burst.bag";
+  {
+    // Two stops 25 mm apart, three frames each 1.07 s apart (as in the Scanning Bee recordings).
+    BagWriter w(file.string(), BagWriter::Compression::kNone);
+    for (int s = 0; s < 2; ++s) {
+      for (int f = 0; f < 3; ++f) {
+        const double t = 1000 + 10 * s + 1.07 * f;
+        w.WriteImage("/cam", t, BurstFrame(s, f), "camera");
+        w.WritePose("/pos", t, 0.010 + 0.025 * s, 0.020, 0, "hive");
+      }
+    }
+    w.Close();
+  }
+  CHECK(Drain("gantry.rosbag", BagParams(file, "scale_mm_per_px: 0.067")).tiles.size() == 6);
+  std::map<std::string, double> metrics;
+  const Stream read =
+      Drain("gantry.rosbag", BagParams(file, "scale_mm_per_px: 0.067, burst_group_by: position, burst_fuse: median"), &metrics);
+  CHECK(read.order == std::vector<std::string>{"t", "t", "b"});
+  REQUIRE(read.tiles.size() == 2);
+  CHECK(read.boundaries[0].tiles_emitted == 2);
+  CHECK(read.boundaries[0].time_days == doctest::Approx(1000 / kDay).epsilon(1e-12));
+  CHECK(metrics["burst_frames"] == 6);
+  for (int s = 0; s < 2; ++s) {
+    const Tile& t = read.tiles[static_cast<std::size_t>(s)];
+    CHECK(t.tile_index == s);  // stops, not frames, are counted
+    CHECK(t.grid_col == s);
+    CHECK(t.camera_position_mm.x() == doctest::Approx(10 + 25 * s));
+    CHECK(std::abs(t.time_days - (1000 + 10 * s) / kDay) < kStampToleranceDays);  // the stop's first frame
+    CHECK(SamePixels(t.image, BurstComb(s)));  // the median shows the comb every bee hid in one frame
+  }
+}
+
 TEST_CASE("gantry.rosbag takes the position nearest in time, within position_tolerance_s") {
   SKIP_WITHOUT_ROS();
   TempDir dir;

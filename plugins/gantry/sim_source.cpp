@@ -9,6 +9,10 @@ bool SimulatedGantry::Options::IsValid(std::string* error) const {
     *error = fmt::format("side = {} must be < num_sides = {}", side, simulator.gantry.num_sides);
     return false;
   }
+  if (simulator.burst.frames_per_stop == 1 && burst.burst_fuse != "first") {
+    *error = fmt::format("burst_fuse = {} needs frames_per_stop > 1 (one frame per stop is its own tile)", burst.burst_fuse);
+    return false;
+  }
   return simulator.IsValid(error);
 }
 
@@ -51,13 +55,37 @@ SimulatedGantry::~SimulatedGantry() {
   for (auto& [job, f] : ahead_) f.wait();
 }
 
+Tile SimulatedGantry::RenderStop(const sim::ScanPlan& plan, int tile) const {
+  const int n = options_.simulator.burst.frames_per_stop;
+  const imaging::BurstFusion fusion = options_.burst.fusion();
+  if (n == 1 || fusion == imaging::BurstFusion::kFirst) return simulator_.RenderTile(plan, tile);
+  std::vector<Tile> frames;
+  std::vector<cv::Mat> images, bee_masks;
+  for (int k = 0; k < n; ++k) {
+    sim::TileExtras extras;
+    frames.push_back(simulator_.RenderFrame(plan, tile, k, &extras));
+    images.push_back(frames.back().image);
+    bee_masks.push_back(extras.bee_mask);
+  }
+  const imaging::FusedBurst fused = imaging::FuseBurst(images, fusion);
+  Tile out = frames.front();  // the stop's place and time
+  out.image = fused.image;
+  if (fused.frame >= 0) {
+    out.ground_truth = frames[static_cast<std::size_t>(fused.frame)].ground_truth;
+  } else {
+    out.ground_truth = std::make_shared<TileGroundTruth>(
+        simulator_.TruthUnderBeeMask(plan, tile, imaging::FusedOcclusion(bee_masks, fused)));
+  }
+  return out;
+}
+
 void SimulatedGantry::Refill() {
   while (next_job_ < jobs_.size() && ahead_.size() <= static_cast<std::size_t>(options_.prefetch_tiles)) {
     const Job job = jobs_[next_job_++];
     std::shared_future<Tile> f;
     if (job.tile >= 0) {
       const auto policy = options_.prefetch_tiles > 0 ? std::launch::async : std::launch::deferred;
-      f = std::async(policy, [this, job] { return simulator_.RenderTile(scans_[job.scan], job.tile); }).share();
+      f = std::async(policy, [this, job] { return RenderStop(scans_[job.scan], job.tile); }).share();
     }
     ahead_.emplace_back(job, std::move(f));
   }

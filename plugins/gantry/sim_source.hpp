@@ -1,7 +1,10 @@
 #pragma once
 // gantry.sim — the hive simulator as a source: the scans of one side (or both), tile by tile
 // along the snake path, each with its ground truth, then an end of scan. Every parameter of the
-// simulator (docs/simulator.md) is a parameter of this stage.
+// simulator (docs/simulator.md) is a parameter of this stage. With frames_per_stop > 1 the
+// camera takes a burst at each stop while bees walk on; burst_fuse makes the stop's tile from it
+// as the recorded sources do (burst_grouping.hpp), and the tile's ground truth is what the fused
+// image shows (a cell counts as hidden where bees still cover it).
 //
 //   - id: gantry
 //     stage: gantry.sim
@@ -10,6 +13,7 @@
 #include <deque>
 #include <future>
 
+#include "burst_grouping.hpp"
 #include "combmap/sim/simulator.hpp"
 #include "combmap/stage.hpp"
 
@@ -22,12 +26,14 @@ class SimulatedGantry final : public Source {
     int max_scans = 0;    // 0: the whole season
     int prefetch_tiles = 2;
     sim::SimulatorOptions simulator;
+    BurstFuseOptions burst;
     template <class V> void VisitParams(V&& v) {
       v("side", side, Param().Min(-1).Max(1).Doc("side to scan (0 or 1); -1 scans both"));
       v("max_scans", max_scans, Param().Min(0).Max(1000000).Doc("stop after this many scans; 0 = whole season"));
       v("prefetch_tiles", prefetch_tiles,
         Param().Min(0).Max(16).Doc("tiles rendered ahead on a worker thread while the graph works"));
       simulator.VisitParams(v);
+      burst.VisitParams(v);
     }
     bool IsValid(std::string* error) const;
   };
@@ -46,6 +52,8 @@ class SimulatedGantry final : public Source {
     int tile;          // index into the plan's tiles
   };
   void Refill();
+  // A stop's tile: frame 0, or its burst fused by burst_fuse.
+  Tile RenderStop(const sim::ScanPlan& plan, int tile) const;
 
   Options options_;
   sim::HiveSimulator simulator_;

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <initializer_list>
 #include <random>
 #include <vector>
@@ -29,7 +30,7 @@ inline std::uint64_t StreamSeed(std::initializer_list<std::uint64_t> parts) {
 }
 
 // Stream tags, so that no two purposes share a random stream.
-enum Tag : std::uint64_t { kTagComb = 1, kTagBiology, kTagScanTimes, kTagOdometry, kTagBees, kTagTile, kTagTexture, kTagCellLook };
+enum Tag : std::uint64_t { kTagComb = 1, kTagBiology, kTagScanTimes, kTagOdometry, kTagBees, kTagTile, kTagTexture, kTagCellLook, kTagBurst };
 
 // A seeded stream with distributions written out here, so that the numbers do not depend on
 // the standard library's distribution implementations.
@@ -96,10 +97,17 @@ class Renderer {
   explicit Renderer(const SimulatorOptions& o);
   // The bees on a side during a scan (seeded by the scan id).
   std::vector<Bee> BeesOfScan(const Comb& comb, std::int64_t scan_id) const;
-  // Renders the tile whose camera truly is at `true_pos`; fills image, ground-truth cells and
-  // optionally the bee mask.
-  void Render(const Comb& comb, const Biology& biology, int day, std::int64_t scan_id, int tile_index,
+  // The scan's bees at frame `frame` of the burst at a stop: frame 0 is BeesOfScan; each later
+  // frame walks them on (BurstOptions), seeded by (scan, tile, bee).
+  std::vector<Bee> BeesAtFrame(const Comb& comb, std::int64_t scan_id, int tile_index, int frame) const;
+  // Renders frame `frame` of the tile whose camera truly is at `true_pos`; fills image,
+  // ground-truth cells and optionally the bee mask.
+  void Render(const Comb& comb, const Biology& biology, int day, std::int64_t scan_id, int tile_index, int frame,
               const Eigen::Vector2d& true_pos, cv::Mat* image, TileGroundTruth* truth, cv::Mat* bee_mask) const;
+  // The ground truth of that tile were bees to cover `bee_mask` (as Render's bee_mask: after lens
+  // distortion when it is on).
+  void TruthUnderMask(const Comb& comb, const Biology& biology, int day, const Eigen::Vector2d& true_pos,
+                      const cv::Mat& bee_mask, TileGroundTruth* truth) const;
   double mean_bee_area_mm2() const { return mean_bee_area_mm2_; }
 
  private:
@@ -110,6 +118,13 @@ class Renderer {
   cv::Mat map_x_, map_y_;  // lens distortion: distorted pixel -> ideal pixel
   double mean_bee_area_mm2_ = 45;
   void Sample(const Texture& t, const Eigen::Vector2d& top_left_mm, double scale, cv::Mat* out) const;
+  Bee PlaceBee(const Comb& comb, Rng& rng) const;
+  // Indices of the comb's cells that touch the tile at true_pos.
+  std::vector<int> CellsOfTile(const Comb& comb, const Eigen::Vector2d& true_pos) const;
+  // Ground truth of `cells`; `hidden(ideal_px)` says whether a bee body covers an undistorted pixel.
+  void FillTruth(const Comb& comb, const Biology& biology, int day, const Eigen::Vector2d& true_pos,
+                 const std::vector<int>& cells, const std::function<bool(const Eigen::Vector2d&)>& hidden,
+                 TileGroundTruth* truth) const;
   Eigen::Vector2d Distort(const Eigen::Vector2d& ideal_px) const;
 };
 

@@ -74,7 +74,14 @@ double OdometryOptions::EffectiveMax_mm() const {
 }
 
 bool SimulatorOptions::IsValid(std::string* error) const {
-  return comb.IsValid(error) && biology.IsValid(error) && render.IsValid(error) && gantry.IsValid(error);
+  if (!(comb.IsValid(error) && biology.IsValid(error) && render.IsValid(error) && gantry.IsValid(error))) return false;
+  // A stop's frames must be taken before the gantry moves on to the next stop.
+  const double burst_s = (burst.frames_per_stop - 1) * burst.seconds_per_frame;
+  if (burst_s > gantry.seconds_per_tile)
+    return Fail(error, fmt::format("frames_per_stop = {} frames seconds_per_frame = {} s apart take {} s, more than "
+                                   "seconds_per_tile = {} s: raise seconds_per_tile",
+                                   burst.frames_per_stop, burst.seconds_per_frame, burst_s, gantry.seconds_per_tile));
+  return true;
 }
 
 void ValidateOrThrow(const SimulatorOptions& options) {

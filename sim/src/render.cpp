@@ -363,35 +363,134 @@ Eigen::Vector2d Renderer::Distort(const Eigen::Vector2d& p) const {
   return {xd * K[0] + K[2], yd * K[4] + K[5]};
 }
 
+namespace {
+Rect_mm BeeRegion(const Comb& comb) {
+  return {comb.extent.x0 - 10, comb.extent.y0 - 10, comb.extent.x1 + 10, comb.extent.y1 + 10};
+}
+}  // namespace
+
+Bee Renderer::PlaceBee(const Comb& comb, Rng& rng) const {
+  const auto& ro = o_.render;
+  const Rect_mm region = BeeRegion(comb);
+  Bee b;
+  if (rng.Bernoulli(ro.bee_nest_preference)) {  // nurse bees crowd the brood nest
+    const NestEllipse& e = comb.nests[rng.UniformInt(static_cast<int>(comb.nests.size()))];
+    const double rr = std::sqrt(rng.Uniform()), a = rng.Uniform(0, 2 * kPi);
+    b.centre_mm = e.centre_mm + Eigen::Vector2d(rr * e.semi_x_mm * std::cos(a), rr * e.semi_y_mm * std::sin(a));
+  } else {
+    b.centre_mm = {rng.Uniform(region.x0, region.x1), rng.Uniform(region.y0, region.y1)};
+  }
+  b.heading = rng.Uniform(0, 2 * kPi);
+  b.length_mm = rng.Uniform(ro.bee_length_min_mm, ro.bee_length_max_mm);
+  b.wing_spread = rng.Bernoulli(0.25) ? rng.Uniform(0, 0.5) : 0;
+  b.tone = std::clamp(rng.Normal(), -2.0, 2.0);
+  return b;
+}
+
 std::vector<Bee> Renderer::BeesOfScan(const Comb& comb, std::int64_t scan_id) const {
   const auto& ro = o_.render;
   std::vector<Bee> bees;
   if (ro.bee_coverage <= 0) return bees;
-  const Rect_mm region{comb.extent.x0 - 10, comb.extent.y0 - 10, comb.extent.x1 + 10, comb.extent.y1 + 10};
+  const Rect_mm region = BeeRegion(comb);
   const double area = (region.x1 - region.x0) * (region.y1 - region.y0);
   // Bodies dropped independently cover 1 - exp(-n a / A) of the area: invert for n.
   const int n = static_cast<int>(std::lround(-std::log(1 - ro.bee_coverage) * area / mean_bee_area_mm2_));
   Rng rng(StreamSeed({static_cast<std::uint64_t>(o_.seed), kTagBees, static_cast<std::uint64_t>(scan_id)}));
   bees.reserve(n);
-  for (int i = 0; i < n; ++i) {
-    Bee b;
-    if (rng.Bernoulli(ro.bee_nest_preference)) {  // nurse bees crowd the brood nest
-      const NestEllipse& e = comb.nests[rng.UniformInt(static_cast<int>(comb.nests.size()))];
-      const double rr = std::sqrt(rng.Uniform()), a = rng.Uniform(0, 2 * kPi);
-      b.centre_mm = e.centre_mm + Eigen::Vector2d(rr * e.semi_x_mm * std::cos(a), rr * e.semi_y_mm * std::sin(a));
-    } else {
-      b.centre_mm = {rng.Uniform(region.x0, region.x1), rng.Uniform(region.y0, region.y1)};
+  for (int i = 0; i < n; ++i) bees.push_back(PlaceBee(comb, rng));
+  return bees;
+}
+
+std::vector<Bee> Renderer::BeesAtFrame(const Comb& comb, std::int64_t scan_id, int tile_index, int frame) const {
+  std::vector<Bee> bees = BeesOfScan(comb, scan_id);
+  if (frame <= 0) return bees;
+  const BurstOptions& bo = o_.burst;
+  const double turn_sd = bo.bee_turn_sd_deg * kPi / 180;
+  for (std::size_t i = 0; i < bees.size(); ++i) {
+    Rng rng(StreamSeed({static_cast<std::uint64_t>(o_.seed), kTagBurst, static_cast<std::uint64_t>(scan_id),
+                        static_cast<std::uint64_t>(tile_index), i}));
+    bool still = rng.Bernoulli(bo.bee_still_share);
+    double step_mm = rng.Uniform(0.5, 1.5) * bo.bee_walk_speed_mm_per_s * bo.seconds_per_frame;
+    Bee& b = bees[i];
+    for (int f = 1; f <= frame; ++f) {
+      // Both draws every frame, so a bee's walk does not depend on what it did before.
+      const bool leaves = rng.Bernoulli(bo.bee_leave_probability);
+      const double turn = rng.Normal(0, turn_sd);
+      if (leaves) {  // another bee lands somewhere: the number on the comb stays the same
+        b = PlaceBee(comb, rng);
+        still = rng.Bernoulli(bo.bee_still_share);
+        step_mm = rng.Uniform(0.5, 1.5) * bo.bee_walk_speed_mm_per_s * bo.seconds_per_frame;
+      } else if (!still) {
+        b.heading += turn;
+        b.centre_mm += step_mm * Eigen::Vector2d(std::cos(b.heading), std::sin(b.heading));
+      }
     }
-    b.heading = rng.Uniform(0, 2 * kPi);
-    b.length_mm = rng.Uniform(ro.bee_length_min_mm, ro.bee_length_max_mm);
-    b.wing_spread = rng.Bernoulli(0.25) ? rng.Uniform(0, 0.5) : 0;
-    b.tone = std::clamp(rng.Normal(), -2.0, 2.0);
-    bees.push_back(b);
   }
   return bees;
 }
 
-void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::int64_t scan_id, int tile_index,
+std::vector<int> Renderer::CellsOfTile(const Comb& comb, const Eigen::Vector2d& true_pos) const {
+  const auto& ro = o_.render;
+  const double s = ro.scale_mm_per_px;
+  const Eigen::Vector2d top_left = true_pos - Eigen::Vector2d(ro.image_width_px * 0.5, ro.image_height_px * 0.5) * s;
+  const Rect_mm view{top_left.x(), top_left.y(), top_left.x() + ro.image_width_px * s, top_left.y() + ro.image_height_px * s};
+  const double margin = o_.comb.drone_cell_radius_mm * 1.2 + 1;
+  return comb.CellsIn(view, margin);
+}
+
+void Renderer::FillTruth(const Comb& comb, const Biology& biology, int day, const Eigen::Vector2d& true_pos,
+                         const std::vector<int>& cells, const std::function<bool(const Eigen::Vector2d&)>& masked,
+                         TileGroundTruth* truth) const {
+  const auto& ro = o_.render;
+  const int W = ro.image_width_px, H = ro.image_height_px;
+  const double s = ro.scale_mm_per_px;
+  const View v{true_pos, s, W, H};
+  truth->true_camera_position_mm = true_pos;
+  truth->cells.clear();
+  for (int i : cells) {
+    const Cell& cell = comb.cells[i];
+    CellTruth t;
+    t.cell_id = cell.id;
+    t.centre_mm = cell.centre_mm;
+    t.radius_mm = cell.radius_mm;
+    const Eigen::Vector2d ideal = v.Px(cell.centre_mm);
+    t.centre_px = ro.lens_distortion ? Distort(ideal) : ideal;
+    if (t.centre_px.x() < 0 || t.centre_px.y() < 0 || t.centre_px.x() >= W || t.centre_px.y() >= H) continue;
+    t.radius_px = cell.radius_mm / s;
+    const CellState& st = biology.At(day, i);
+    t.content = st.content;
+    t.day_in_stage = st.day_in_stage;
+    t.drone_cell = cell.drone;
+    const double rp = t.radius_px;
+    bool partial = ideal.x() - rp < 0 || ideal.y() - rp < 0 || ideal.x() + rp > W || ideal.y() + rp > H;
+    for (int k = 0; k < 16 && !partial; ++k) {
+      const double a = 2 * kPi * k / 16;
+      partial = masked(ideal + 0.9 * rp * Eigen::Vector2d(std::cos(a), std::sin(a))) ||
+                (k % 2 == 0 && masked(ideal + 0.5 * rp * Eigen::Vector2d(std::cos(a), std::sin(a))));
+    }
+    if (masked(ideal)) t.visibility = CellVisibility::kHiddenByBee;
+    else if (partial) t.visibility = CellVisibility::kPartiallyOccluded;
+    else t.visibility = CellVisibility::kFullyVisible;
+    truth->cells.push_back(t);
+  }
+}
+
+namespace {
+// Whether a mask is set at a pixel, rounded to the nearest; false outside the image.
+bool MaskAt(const cv::Mat& mask, const Eigen::Vector2d& q) {
+  const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+  return x >= 0 && y >= 0 && x < mask.cols && y < mask.rows && mask.at<std::uint8_t>(y, x) != 0;
+}
+}  // namespace
+
+void Renderer::TruthUnderMask(const Comb& comb, const Biology& biology, int day, const Eigen::Vector2d& true_pos,
+                              const cv::Mat& bee_mask, TileGroundTruth* truth) const {
+  const bool distorted = o_.render.lens_distortion;
+  FillTruth(comb, biology, day, true_pos, CellsOfTile(comb, true_pos),
+            [&](const Eigen::Vector2d& ideal) { return MaskAt(bee_mask, distorted ? Distort(ideal) : ideal); }, truth);
+}
+
+void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::int64_t scan_id, int tile_index, int frame,
                       const Eigen::Vector2d& true_pos, cv::Mat* image, TileGroundTruth* truth, cv::Mat* bee_mask) const {
   const auto& ro = o_.render;
   const int W = ro.image_width_px, H = ro.image_height_px;
@@ -432,14 +531,13 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
   }
 
   // Cells touching the tile.
-  const double margin = o_.comb.drone_cell_radius_mm * 1.2 + 1;
-  const std::vector<int> cells = comb.CellsIn(view, margin);
+  const std::vector<int> cells = CellsOfTile(comb, true_pos);
   for (int i : cells) DrawCell(c, comb.cells[i], biology.At(day, i), seed, o_.biology);
 
   // Bees touching the tile.
   c.soft = cv::Mat::zeros(H, W, CV_8U);
   int bees_drawn = 0;
-  for (const Bee& b : BeesOfScan(comb, scan_id)) {
+  for (const Bee& b : BeesAtFrame(comb, scan_id, tile_index, frame)) {
     const double reach = 0.6 * b.length_mm + 2;
     if (b.centre_mm.x() + reach < view.x0 || b.centre_mm.x() - reach > view.x1 || b.centre_mm.y() + reach < view.y0 ||
         b.centre_mm.y() - reach > view.y1)
@@ -464,39 +562,7 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
 
   // Ground truth from the undistorted geometry.
   if (truth) {
-    truth->true_camera_position_mm = true_pos;
-    truth->cells.clear();
-    const int stride = static_cast<int>(c.M.step);
-    auto masked = [&](const Eigen::Vector2d& q) {
-      const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
-      return x >= 0 && y >= 0 && x < W && y < H && c.M.data[y * stride + x] != 0;
-    };
-    for (int i : cells) {
-      const Cell& cell = comb.cells[i];
-      CellTruth t;
-      t.cell_id = cell.id;
-      t.centre_mm = cell.centre_mm;
-      t.radius_mm = cell.radius_mm;
-      const Eigen::Vector2d ideal = c.v.Px(cell.centre_mm);
-      t.centre_px = ro.lens_distortion ? Distort(ideal) : ideal;
-      if (t.centre_px.x() < 0 || t.centre_px.y() < 0 || t.centre_px.x() >= W || t.centre_px.y() >= H) continue;
-      t.radius_px = cell.radius_mm / s;
-      const CellState& st = biology.At(day, i);
-      t.content = st.content;
-      t.day_in_stage = st.day_in_stage;
-      t.drone_cell = cell.drone;
-      const double rp = t.radius_px;
-      bool partial = ideal.x() - rp < 0 || ideal.y() - rp < 0 || ideal.x() + rp > W || ideal.y() + rp > H;
-      for (int k = 0; k < 16 && !partial; ++k) {
-        const double a = 2 * kPi * k / 16;
-        partial = masked(ideal + 0.9 * rp * Eigen::Vector2d(std::cos(a), std::sin(a))) ||
-                  (k % 2 == 0 && masked(ideal + 0.5 * rp * Eigen::Vector2d(std::cos(a), std::sin(a))));
-      }
-      if (masked(ideal)) t.visibility = CellVisibility::kHiddenByBee;
-      else if (partial) t.visibility = CellVisibility::kPartiallyOccluded;
-      else t.visibility = CellVisibility::kFullyVisible;
-      truth->cells.push_back(t);
-    }
+    FillTruth(comb, biology, day, true_pos, cells, [&](const Eigen::Vector2d& ideal) { return MaskAt(c.M, ideal); }, truth);
   }
 
   // Compose: brightness + texture * amplitude, then translucent wings.

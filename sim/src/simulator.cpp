@@ -1,5 +1,6 @@
 // HiveSimulator: ties combs, biology, gantry plans and the renderer together.
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
@@ -40,25 +41,51 @@ TileGrid HiveSimulator::Grid(int side) const {
 std::vector<ScanPlan> HiveSimulator::PlanScans() const { return detail::MakePlans(options_); }
 
 Tile HiveSimulator::RenderTile(const ScanPlan& plan, int tile_index, TileExtras* extras) const {
+  return RenderFrame(plan, tile_index, 0, extras);
+}
+
+const PlannedTile& HiveSimulator::Planned(const ScanPlan& plan, int tile_index) const {
   if (tile_index < 0 || tile_index >= static_cast<int>(plan.tiles.size()))
-    throw std::out_of_range("HiveSimulator::RenderTile: tile_index " + std::to_string(tile_index) + " outside the scan");
-  const PlannedTile& pt = plan.tiles[tile_index];
+    throw std::out_of_range("HiveSimulator: tile_index " + std::to_string(tile_index) + " outside the scan");
+  return plan.tiles[tile_index];
+}
+
+int HiveSimulator::DayOf(const PlannedTile& pt) const {
+  return std::clamp(static_cast<int>(std::floor(pt.time_days)), 0, impl_->days - 1);
+}
+
+Tile HiveSimulator::RenderFrame(const ScanPlan& plan, int tile_index, int frame, TileExtras* extras) const {
+  const PlannedTile& pt = Planned(plan, tile_index);
+  if (frame < 0 || frame >= options_.burst.frames_per_stop)
+    throw std::out_of_range("HiveSimulator::RenderFrame: frame " + std::to_string(frame) + " outside frames_per_stop = " +
+                            std::to_string(options_.burst.frames_per_stop));
   const Comb& cb = comb(plan.side);
   Tile tile;
   tile.scan_id = plan.scan_id;
   tile.side = plan.side;
-  tile.time_days = pt.time_days;
+  tile.time_days = pt.time_days + frame * options_.burst.seconds_per_frame / 86400.0;
   tile.tile_index = pt.tile_index;
   tile.grid_row = pt.grid_row;
   tile.grid_col = pt.grid_col;
   tile.camera_position_mm = pt.odometry_position_mm;
   tile.scale_mm_per_px = options_.render.scale_mm_per_px;
-  const int day = std::clamp(static_cast<int>(std::floor(pt.time_days)), 0, impl_->days - 1);
   auto truth = std::make_shared<TileGroundTruth>();
-  impl_->renderer->Render(cb, impl_->biology[plan.side], day, plan.scan_id, tile_index, pt.true_position_mm, &tile.image,
-                          truth.get(), extras ? &extras->bee_mask : nullptr);
+  impl_->renderer->Render(cb, impl_->biology[plan.side], DayOf(pt), plan.scan_id, tile_index, frame, pt.true_position_mm,
+                          &tile.image, truth.get(), extras ? &extras->bee_mask : nullptr);
   tile.ground_truth = std::move(truth);
   return tile;
+}
+
+TileGroundTruth HiveSimulator::TruthUnderBeeMask(const ScanPlan& plan, int tile_index, const cv::Mat& bee_mask) const {
+  const PlannedTile& pt = Planned(plan, tile_index);
+  const auto& ro = options_.render;
+  if (bee_mask.type() != CV_8UC1 || bee_mask.cols != ro.image_width_px || bee_mask.rows != ro.image_height_px)
+    throw std::invalid_argument("HiveSimulator::TruthUnderBeeMask: the mask must be 8-bit and " +
+                                std::to_string(ro.image_width_px) + " x " + std::to_string(ro.image_height_px) + " px");
+  TileGroundTruth truth;
+  impl_->renderer->TruthUnderMask(comb(plan.side), impl_->biology[plan.side], DayOf(pt), pt.true_position_mm, bee_mask,
+                                  &truth);
+  return truth;
 }
 
 CellState HiveSimulator::StateAt(int side, std::int64_t cell_id, double time_days) const {

@@ -219,6 +219,28 @@ struct OdometryOptions {
   double EffectiveTileNoise_mm() const;
 };
 
+// Bursts: the gantry takes several frames at each stop (the Scanning Bee recordings: a series
+// about 1.07 s apart). Between two frames each bee walks on, turns a little, or leaves (and
+// another lands somewhere on the comb); resting bees stay put. The comb, the lighting and the
+// sensor noise are those of the stop's first frame, so only bees differ between frames.
+struct BurstOptions {
+  int frames_per_stop = 1;
+  double seconds_per_frame = 1.07;
+  double bee_still_share = 0.5;          // bees that do not move during a stop
+  double bee_walk_speed_mm_per_s = 5;    // mean speed of the others (each draws 0.5x to 1.5x)
+  double bee_turn_sd_deg = 30;           // sd of a walking bee's turn between frames
+  double bee_leave_probability = 0.05;   // per frame: a bee leaves, another lands elsewhere
+
+  template <class V> void VisitParams(V&& v) {
+    v("frames_per_stop", frames_per_stop, Param().Min(1).Max(32).Doc("frames the camera takes at each stop (a burst)"));
+    v("seconds_per_frame", seconds_per_frame, Param().Unit("s").Above(0).Max(60).Doc("time between two frames of a burst"));
+    v("bee_still_share", bee_still_share, Param().Min(0).Max(1).Doc("share of bees that stay put during a stop"));
+    v("bee_walk_speed_mm_per_s", bee_walk_speed_mm_per_s, Param().Unit("mm/s").Min(0).Max(50).Doc("mean walking speed of the bees that move"));
+    v("bee_turn_sd_deg", bee_turn_sd_deg, Param().Unit("deg").Min(0).Max(180).Doc("sd of a walking bee's turn between two frames"));
+    v("bee_leave_probability", bee_leave_probability, Param().Min(0).Max(1).Doc("per frame: a bee leaves and another lands elsewhere"));
+  }
+};
+
 struct SimulatorOptions {
   std::int64_t seed = 1;
   CombOptions comb;
@@ -226,6 +248,7 @@ struct SimulatorOptions {
   RenderOptions render;
   GantryOptions gantry;
   OdometryOptions odometry;
+  BurstOptions burst;
 
   template <class V> void VisitParams(V&& v) {
     v("seed", seed, Param().Min(0).Doc("seeds every random stream of the simulation"));
@@ -234,6 +257,7 @@ struct SimulatorOptions {
     render.VisitParams(v);
     gantry.VisitParams(v);
     odometry.VisitParams(v);
+    burst.VisitParams(v);
   }
   bool IsValid(std::string* error) const;  // the sub-structs' cross-field checks
 };

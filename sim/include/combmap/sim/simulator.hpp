@@ -75,6 +75,13 @@ class HiveSimulator {
   // Image and ground truth of one tile. Thread-safe; depends only on the options and
   // (plan.scan_id, tile_index).
   Tile RenderTile(const ScanPlan& plan, int tile_index, TileExtras* extras = nullptr) const;
+  // Frame `frame` (0 <= frame < burst.frames_per_stop) of the burst the camera takes at a stop:
+  // the bees have walked on for frame x seconds_per_frame; the comb, the lighting and the sensor
+  // noise are frame 0's, so away from bees every frame has the same pixels. Frame 0 is RenderTile.
+  Tile RenderFrame(const ScanPlan& plan, int tile_index, int frame, TileExtras* extras = nullptr) const;
+  // The ground truth of a tile were bees to cover `bee_mask` (a TileExtras::bee_mask, or where an
+  // image fused from a burst still shows bees): cells there are hidden or partly occluded.
+  TileGroundTruth TruthUnderBeeMask(const ScanPlan& plan, int tile_index, const cv::Mat& bee_mask) const;
 
   // State on floor(time_days); valid for 0 <= time_days < season_days + 1.
   CellState StateAt(int side, std::int64_t cell_id, double time_days) const;
@@ -83,6 +90,8 @@ class HiveSimulator {
 
  private:
   struct Impl;
+  const PlannedTile& Planned(const ScanPlan& plan, int tile_index) const;
+  int DayOf(const PlannedTile& tile) const;
   SimulatorOptions options_;
   std::unique_ptr<const Impl> impl_;
 };
