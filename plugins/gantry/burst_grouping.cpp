@@ -18,6 +18,10 @@ bool BurstOptions::IsValid(std::string* error) const {
                          fuse.burst_fuse);
     return false;
   }
+  if (!grouped() && burst_min_frames > 1) {
+    *error = fmt::format("burst_min_frames = {} needs burst_group_by: position", burst_min_frames);
+    return false;
+  }
   return true;
 }
 

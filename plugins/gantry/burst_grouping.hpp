@@ -35,6 +35,7 @@ struct BurstFuseOptions {
 struct BurstOptions {
   std::string burst_group_by = "none";
   double burst_max_position_delta_mm = 1;
+  int burst_min_frames = 1;
   BurstFuseOptions fuse;
   template <class V> void VisitParams(V&& v) {
     v("burst_group_by", burst_group_by,
@@ -42,10 +43,12 @@ struct BurstOptions {
           .Doc("none: every image is a tile; position: consecutive images of a scan at one gantry position are one stop's burst, one tile"));
     v("burst_max_position_delta_mm", burst_max_position_delta_mm,
       Param().Unit("mm").Above(0).Max(100).Doc("largest distance of a burst frame's position from its stop's first frame"));
+    v("burst_min_frames", burst_min_frames,
+      Param().Min(1).Max(1000).Doc("a stop with fewer frames is skipped (frames taken while the gantry moves)"));
     fuse.VisitParams(v);
   }
   bool grouped() const { return burst_group_by == "position"; }
-  // A fusion other than first needs grouping.
+  // A fusion other than first, or burst_min_frames > 1, needs grouping.
   bool IsValid(std::string* error) const;
   // Whether a frame at `frame_mm` belongs to the stop whose first frame is at `first_mm`.
   bool SameStop(const Eigen::Vector2d& first_mm, const Eigen::Vector2d& frame_mm) const;

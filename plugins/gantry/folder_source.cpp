@@ -32,8 +32,9 @@ FolderSource::FolderSource(const Options& options, const StageContext& context)
   lines_ = ReadManifest(manifest_);
   if (options_.burst.grouped()) {
     for (std::size_t k = 0; k < lines_.size();) {
-      expected_ += lines_[k].row.has_value();
-      k = lines_[k].row ? StopEnd(k) : k + 1;
+      const std::size_t end = lines_[k].row ? StopEnd(k) : k + 1;
+      expected_ += lines_[k].row && !ShortStop(k, end);
+      k = end;
     }
   } else {
     for (const auto& l : lines_) expected_ += l.row.has_value();
@@ -61,6 +62,10 @@ void FolderSource::EndScan(SourceOutputs& out) {
   in_scan_ = false;
   scan_ = {};
   tiles_of_scan_.clear();
+}
+
+bool FolderSource::ShortStop(std::size_t first, std::size_t end) const {
+  return static_cast<int>(end - first) < options_.burst.burst_min_frames;
 }
 
 std::size_t FolderSource::StopEnd(std::size_t first) const {
@@ -145,6 +150,14 @@ bool FolderSource::Next(SourceOutputs& out) {
     }
     const std::size_t first = next_, end = StopEnd(first);
     next_ = end;
+    if (ShortStop(first, end)) {
+      context_.Warn(fmt::format("{}:{}: a stop of {} frame{}, fewer than burst_min_frames = {} (taken while moving?); "
+                                "skipped", manifest_.string(), ml.line, end - first, end - first == 1 ? "" : "s",
+                                options_.burst.burst_min_frames));
+      context_.metrics->Add("skipped_short_burst", static_cast<double>(end - first));
+      context_.metrics->Add("burst_frames_skipped", static_cast<double>(end - first));
+      continue;
+    }
     if (!AcceptTile(ml, end - first)) continue;
     // The stop's frames: one, or its burst.
     const bool burst = options_.burst.grouped();

@@ -50,6 +50,8 @@ class FolderSource final : public Source {
   void EndScan(SourceOutputs& out);
   // One past the last line of the stop that starts at line index `first` (a row).
   std::size_t StopEnd(std::size_t first) const;
+  // Whether the stop [first, end) has fewer than burst_min_frames lines.
+  bool ShortStop(std::size_t first, std::size_t end) const;
   // Whether the stop's first row may start a tile (scan order, side, tile index, scale); reports it if not.
   bool AcceptTile(const ManifestLine& ml, std::size_t frames);
   // The image of a row; empty (reported) when missing, corrupt or of a bad size.

@@ -295,6 +295,24 @@ TEST_CASE("gantry.folder reads a burst recorded at each stop back as one tile pe
   // Frames 0.1 mm apart fall out of a stop when the largest delta is smaller.
   CHECK(Drain("gantry.folder", FolderParams(manifest, "burst_group_by: position, burst_max_position_delta_mm: 0.05"))
             .tiles.size() == 6);
+  // A frame taken while the gantry moved is a stop of one frame: burst_min_frames drops it.
+  {
+    REQUIRE(cv::imwrite((dir.path() / "burst" / "transit.png").string(), BurstFrame(0, 2)));
+    combmap::gantry::ManifestRow transit;
+    transit.tile_index = 6;
+    transit.x_mm = 60;
+    transit.scale_mm_per_px = 0.067;
+    transit.path = "transit.png";
+    std::ofstream(manifest, std::ios::app) << combmap::gantry::ManifestRowLine(transit);
+  }
+  CHECK(Drain("gantry.folder", FolderParams(manifest, "burst_group_by: position")).tiles.size() == 3);
+  std::map<std::string, double> short_metrics;
+  CaptureStderr err;
+  const Stream stops = Drain("gantry.folder", FolderParams(manifest, "burst_group_by: position, burst_min_frames: 2"), &short_metrics);
+  CHECK(stops.tiles.size() == 2);
+  CHECK(short_metrics["skipped_short_burst"] == 1);
+  CHECK(short_metrics.count("tiles_skipped") == 0);
+  CHECK(err.text().find(manifest.string() + ":8: a stop of 1 frame, fewer than burst_min_frames = 2") != std::string::npos);
   // Rows that share their stop's tile index read back the same.
   const fs::path shared = WriteBurstFolder(dir.path() / "shared", 2, 3, false);
   CHECK(Drain("gantry.folder", FolderParams(shared, "burst_group_by: position")).tiles.size() == 2);
@@ -345,6 +363,8 @@ TEST_CASE("gantry.folder: a fusion without grouping is refused, naming both para
   CHECK_THROWS_WITH(Drain("gantry.folder", FolderParams(manifest, "burst_fuse: median")),
                     doctest::Contains("burst_fuse = median needs burst_group_by: position"));
   CHECK_THROWS_WITH(Drain("gantry.folder", FolderParams(manifest, "burst_group_by: time")), doctest::Contains("burst_group_by"));
+  CHECK_THROWS_WITH(Drain("gantry.folder", FolderParams(manifest, "burst_min_frames: 3")),
+                    doctest::Contains("burst_min_frames = 3 needs burst_group_by: position"));
   CHECK_THROWS_WITH(Drain("gantry.folder", FolderParams(manifest, "burst_group_by: position, burst_max_position_delta_mm: 0")),
                     doctest::Contains("burst_max_position_delta_mm"));
 }
@@ -359,7 +379,9 @@ TEST_CASE("gantry.folder conforms") {
   spec.bad_params = {{"{manifest: ''}", "manifest"},
                      {"{manifest: m.csv, camera_matrix: [1, 2]}", "camera_matrix"},
                      {"{manifest: m.csv, camera_matrix: [1, 0, 1, 0, 1, 1, 0, 0, 2]}", "camera_matrix"},
-                     {"{manifest: m.csv, distortion_coeffs: [0, 0, 0, 0, 20]}", "distortion_coeffs"}};
+                     {"{manifest: m.csv, distortion_coeffs: [0, 0, 0, 0, 20]}", "distortion_coeffs"},
+                     {"{manifest: m.csv, burst_group_by: position, burst_fuse: mean}", "burst_fuse"},
+                     {"{manifest: m.csv, burst_fuse: sharpest}", "burst_group_by"}};
   COMBMAP_CHECK_CONFORMANCE(spec);
 }
 

@@ -35,7 +35,8 @@ TEST_CASE("gantry.sim conforms (deterministic for a seed, bad parameters named)"
   spec.stage = "gantry.sim";
   spec.params_yaml = "{max_scans: 1, season_days: 1, image_width_px: 320, image_height_px: 240, tile_overlap: 0.2}";
   spec.max_source_items = 6;
-  spec.bad_params = {{"{bee_coverage: 0.9}", "bee_coverage"}, {"{side: 2}", "side"}, {"{scale_mm_per_px: 0}", "scale_mm_per_px"}};
+  spec.bad_params = {{"{bee_coverage: 0.9}", "bee_coverage"}, {"{side: 2}", "side"}, {"{scale_mm_per_px: 0}", "scale_mm_per_px"},
+                     {"{frames_per_stop: 40}", "frames_per_stop"}, {"{frames_per_stop: 9}", "seconds_per_tile"}};
   COMBMAP_CHECK_CONFORMANCE(spec);
 }
 

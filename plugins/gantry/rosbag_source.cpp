@@ -131,6 +131,7 @@ void RosbagSource::Plan() {
   for (const auto& [metric, n] : skipped) {
     const char* why = metric == "skipped_no_position"         ? "have no position within position_tolerance_s"
                       : metric == "skipped_before_scan_start" ? "come before the first scan start"
+                      : metric == "skipped_short_burst"       ? "are stops of fewer than burst_min_frames frames (taken while moving?)"
                                                               : "belong to a scan that had already ended";
     context_.Warn(fmt::format("{}: {} of {} images on '{}' {}; they are skipped", file_.string(), n, plan_.size(), options_.image_topic, why));
   }
@@ -146,6 +147,13 @@ std::size_t RosbagSource::PlaceStops(int s) {
     }
     stops.back().push_back(&p);
   }
+  // Stops of fewer than burst_min_frames frames (taken while moving) are not tiles.
+  std::erase_if(stops, [&](const std::vector<Planned*>& stop) {
+    const bool short_stop = static_cast<int>(stop.size()) < options_.burst.burst_min_frames;
+    if (short_stop)
+      for (Planned* p : stop) p->skipped = "skipped_short_burst";
+    return short_stop;
+  });
   std::vector<Eigen::Vector2d> positions_mm;
   for (const auto& stop : stops) positions_mm.push_back(stop.front()->position_mm);
   const auto places = GridOfScan(positions_mm, options_.grid_tolerance_mm);
@@ -223,7 +231,7 @@ bool RosbagSource::Next(SourceOutputs& out) {
       throw std::runtime_error(file_.string() + ": the bag has fewer images than its first pass found");
     }
     if (!p.skipped.empty()) {
-      CountSkip(p.skipped);
+      CountSkip(p.skipped, p.skipped != "skipped_short_burst");  // frames taken in transit are no tiles
       continue;
     }
     // An image that cannot be used is reported and skipped, or stops a strict run.

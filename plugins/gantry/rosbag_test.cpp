@@ -138,18 +138,26 @@ TEST_CASE("gantry.rosbag reads a burst at each stop as one tile per stop, fused 
         w.WriteImage("/cam", t, BurstFrame(s, f), "camera");
         w.WritePose("/pos", t, 0.010 + 0.025 * s, 0.020, 0, "hive");
       }
+      if (s == 0) {  // a frame taken on the way to the next stop
+        w.WriteImage("/cam", 1005, BurstFrame(0, 2), "camera");
+        w.WritePose("/pos", 1005, 0.0225, 0.020, 0, "hive");
+      }
     }
     w.Close();
   }
-  CHECK(Drain("gantry.rosbag", BagParams(file, "scale_mm_per_px: 0.067")).tiles.size() == 6);
+  CHECK(Drain("gantry.rosbag", BagParams(file, "scale_mm_per_px: 0.067")).tiles.size() == 7);
+  CHECK(Drain("gantry.rosbag", BagParams(file, "scale_mm_per_px: 0.067, burst_group_by: position")).tiles.size() == 3);
   std::map<std::string, double> metrics;
   const Stream read =
-      Drain("gantry.rosbag", BagParams(file, "scale_mm_per_px: 0.067, burst_group_by: position, burst_fuse: median"), &metrics);
+      Drain("gantry.rosbag", BagParams(file, "scale_mm_per_px: 0.067, burst_group_by: position, burst_fuse: median, "
+                                             "burst_min_frames: 2"), &metrics);
   CHECK(read.order == std::vector<std::string>{"t", "t", "b"});
   REQUIRE(read.tiles.size() == 2);
   CHECK(read.boundaries[0].tiles_emitted == 2);
   CHECK(read.boundaries[0].time_days == doctest::Approx(1000 / kDay).epsilon(1e-12));
   CHECK(metrics["burst_frames"] == 6);
+  CHECK(metrics["skipped_short_burst"] == 1);
+  CHECK(metrics.count("tiles_skipped") == 0);
   for (int s = 0; s < 2; ++s) {
     const Tile& t = read.tiles[static_cast<std::size_t>(s)];
     CHECK(t.tile_index == s);  // stops, not frames, are counted
@@ -318,7 +326,9 @@ TEST_CASE("gantry.rosbag and gantry.record_rosbag conform") {
                        {"{bag: x.bag, position_units: km}", "position_units"},
                        {"{bag: x.bag, scan_gap_s: 0}", "scan_gap_s"},
                        {"{bag: x.bag, side: 2}", "side"},
-                       {"{bag: x.bag, camera_matrix: [1, 2, 3]}", "camera_matrix"}};
+                       {"{bag: x.bag, camera_matrix: [1, 2, 3]}", "camera_matrix"},
+                       {"{bag: x.bag, burst_group_by: position, burst_min_frames: 0}", "burst_min_frames"},
+                       {"{bag: x.bag, burst_fuse: median}", "burst_group_by"}};
   COMBMAP_CHECK_CONFORMANCE(source);
 
   combmap::testing::ConformanceSpec sink;

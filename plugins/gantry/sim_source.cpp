@@ -59,22 +59,15 @@ Tile SimulatedGantry::RenderStop(const sim::ScanPlan& plan, int tile) const {
   const int n = options_.simulator.burst.frames_per_stop;
   const imaging::BurstFusion fusion = options_.burst.fusion();
   if (n == 1 || fusion == imaging::BurstFusion::kFirst) return simulator_.RenderTile(plan, tile);
-  std::vector<Tile> frames;
-  std::vector<cv::Mat> images, bee_masks;
-  for (int k = 0; k < n; ++k) {
-    sim::TileExtras extras;
-    frames.push_back(simulator_.RenderFrame(plan, tile, k, &extras));
-    images.push_back(frames.back().image);
-    bee_masks.push_back(extras.bee_mask);
-  }
-  const imaging::FusedBurst fused = imaging::FuseBurst(images, fusion);
-  Tile out = frames.front();  // the stop's place and time
+  const sim::RenderedBurst burst = simulator_.RenderBurst(plan, tile);
+  const imaging::FusedBurst fused = imaging::FuseBurst(burst.images, fusion);
+  Tile out = burst.frames.front();  // the stop's place and time
   out.image = fused.image;
   if (fused.frame >= 0) {
-    out.ground_truth = frames[static_cast<std::size_t>(fused.frame)].ground_truth;
+    out.ground_truth = burst.frames[static_cast<std::size_t>(fused.frame)].ground_truth;
   } else {
     out.ground_truth = std::make_shared<TileGroundTruth>(
-        simulator_.TruthUnderBeeMask(plan, tile, imaging::FusedOcclusion(bee_masks, fused)));
+        simulator_.TruthUnderBeeMask(plan, tile, imaging::FusedOcclusion(burst.bee_masks, fused)));
   }
   return out;
 }

@@ -86,14 +86,10 @@ int main(int argc, char** argv) {
   for (const auto& plan : sim.PlanScans()) {
     if (plan.side != 0) continue;
     for (int t = 0; t < static_cast<int>(plan.tiles.size()) && done < tiles; ++t, ++done) {
-      std::vector<Tile> shots;
-      std::vector<cv::Mat> images, masks;
-      for (int k = 0; k < frames; ++k) {
-        sim::TileExtras extras;
-        shots.push_back(sim.RenderFrame(plan, t, k, &extras));
-        images.push_back(shots.back().image);
-        masks.push_back(extras.bee_mask);
-      }
+      const sim::RenderedBurst burst = sim.RenderBurst(plan, t);
+      const std::vector<Tile>& shots = burst.frames;
+      const std::vector<cv::Mat>& images = burst.images;
+      const std::vector<cv::Mat>& masks = burst.bee_masks;
       const cv::Mat bee_free = bee_free_sim.RenderTile(plan, t).image;
       const auto t0 = std::chrono::steady_clock::now();
       const imaging::FusedBurst sharp = imaging::FuseBurst(images, imaging::BurstFusion::kSharpest);

@@ -76,6 +76,17 @@ Tile HiveSimulator::RenderFrame(const ScanPlan& plan, int tile_index, int frame,
   return tile;
 }
 
+RenderedBurst HiveSimulator::RenderBurst(const ScanPlan& plan, int tile_index) const {
+  RenderedBurst burst;
+  for (int k = 0; k < options_.burst.frames_per_stop; ++k) {
+    TileExtras extras;
+    burst.frames.push_back(RenderFrame(plan, tile_index, k, &extras));
+    burst.images.push_back(burst.frames.back().image);
+    burst.bee_masks.push_back(extras.bee_mask);
+  }
+  return burst;
+}
+
 TileGroundTruth HiveSimulator::TruthUnderBeeMask(const ScanPlan& plan, int tile_index, const cv::Mat& bee_mask) const {
   const PlannedTile& pt = Planned(plan, tile_index);
   const auto& ro = options_.render;

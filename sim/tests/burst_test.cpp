@@ -33,13 +33,10 @@ TEST_CASE("a simulated burst: comb pixels are identical across frames away from 
   const HiveSimulator sim(o);
   const ScanPlan plan = sim.PlanScans().front();
   const int tile = static_cast<int>(plan.tiles.size()) / 2;
-  std::vector<Tile> frames;
-  std::vector<cv::Mat> masks;
-  for (int k = 0; k < 3; ++k) {
-    TileExtras extras;
-    frames.push_back(sim.RenderFrame(plan, tile, k, &extras));
-    masks.push_back(extras.bee_mask);
-  }
+  const RenderedBurst burst = sim.RenderBurst(plan, tile);
+  REQUIRE(burst.frames.size() == 3);
+  const std::vector<Tile>& frames = burst.frames;
+  const std::vector<cv::Mat>& masks = burst.bee_masks;
   // Legs, antennae and spread wings reach up to ~6 mm beyond the body mask; bee softening,
   // defocus and 8 x 8 JPEG blocks another 16 px.
   cv::Mat near_bees = masks[0] | masks[1] | masks[2];

@@ -56,6 +56,13 @@ struct TileExtras {
   cv::Mat bee_mask;  // CV_8UC1, 255 where a bee body covers the pixel (before distortion)
 };
 
+// Every frame of the burst at a stop, in order: the tiles, and their images and bee masks apart.
+struct RenderedBurst {
+  std::vector<Tile> frames;
+  std::vector<cv::Mat> images;     // frames[k].image
+  std::vector<cv::Mat> bee_masks;  // as TileExtras::bee_mask
+};
+
 class HiveSimulator {
  public:
   // Throws std::invalid_argument naming the field on bad options.
@@ -79,6 +86,8 @@ class HiveSimulator {
   // the bees have walked on for frame x seconds_per_frame; the comb, the lighting and the sensor
   // noise are frame 0's, so away from bees every frame has the same pixels. Frame 0 is RenderTile.
   Tile RenderFrame(const ScanPlan& plan, int tile_index, int frame, TileExtras* extras = nullptr) const;
+  // Frames 0 .. frames_per_stop - 1 of the stop.
+  RenderedBurst RenderBurst(const ScanPlan& plan, int tile_index) const;
   // The ground truth of a tile were bees to cover `bee_mask` (a TileExtras::bee_mask, or where an
   // image fused from a burst still shows bees): cells there are hidden or partly occluded.
   TileGroundTruth TruthUnderBeeMask(const ScanPlan& plan, int tile_index, const cv::Mat& bee_mask) const;
