@@ -24,7 +24,14 @@ nodes:
   - id: score
     stage: eval.detection
     inputs: {tile: gantry/tile, detections: detect/detections}
+# A variant's params replace the node's: each repeats the gantry's.
 variants:
   gantry:
-    sharpest: {params: {burst_fuse: sharpest}}
-    median: {params: {burst_fuse: median}}
+    sharpest:
+      params: {side: 0, max_scans: 1, season_days: 1, bee_coverage: 0.35, seed: 102,
+               scan_region_side0_mm: [60, 30, 360, 190], missing_tile_probability: 0,
+               frames_per_stop: 5, seconds_per_tile: 6, burst_fuse: sharpest}
+    median:
+      params: {side: 0, max_scans: 1, season_days: 1, bee_coverage: 0.35, seed: 102,
+               scan_region_side0_mm: [60, 30, 360, 190], missing_tile_probability: 0,
+               frames_per_stop: 5, seconds_per_tile: 6, burst_fuse: median}

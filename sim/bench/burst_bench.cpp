@@ -37,12 +37,14 @@ struct Counts {
   }
 };
 
-// Cells of the tile whose interior (0.8 of the radius) in `image` matches the bee-free render.
-int CleanCells(const cv::Mat& image, const cv::Mat& bee_free, const TileGroundTruth& truth) {
+// Cells of the tile whose interior (0.8 of the radius) in `image` matches the bee-free render;
+// with `hidden_only`, only those the truth calls hidden by a bee.
+int CleanCells(const cv::Mat& image, const cv::Mat& bee_free, const TileGroundTruth& truth, bool hidden_only = false) {
   cv::Mat diff;
   cv::absdiff(image, bee_free, diff);
   int clean = 0;
   for (const auto& c : truth.cells) {
+    if (hidden_only && c.visibility != CellVisibility::kHiddenByBee) continue;
     cv::Mat disk = cv::Mat::zeros(image.size(), CV_8UC1);
     const cv::Point centre(static_cast<int>(std::lround(c.centre_px.x())), static_cast<int>(std::lround(c.centre_px.y())));
     const int r = std::max(1, static_cast<int>(0.8 * c.radius_px));
@@ -83,6 +85,7 @@ int main(int argc, char** argv) {
   Counts first, sharpest, median, none_shows;
   int done = 0;
   double sharpest_s = 0, median_s = 0;  // fusion time, summed over tiles
+  double median_hidden_clean = 0;          // cells the median's truth calls hidden whose pixels are clean
   for (const auto& plan : sim.PlanScans()) {
     if (plan.side != 0) continue;
     for (int t = 0; t < static_cast<int>(plan.tiles.size()) && done < tiles; ++t, ++done) {
@@ -108,6 +111,7 @@ int main(int argc, char** argv) {
       sharpest.clean += CleanCells(sharp.image, bee_free, *shots[0].ground_truth);
       median.Add(med_truth);
       median.clean += CleanCells(med.image, bee_free, *shots[0].ground_truth);
+      median_hidden_clean += CleanCells(med.image, bee_free, med_truth, true);
       none_shows.Add(sim.TruthUnderBeeMask(plan, t, in_every_frame));
     }
     if (done >= tiles) break;
@@ -127,6 +131,7 @@ int main(int argc, char** argv) {
   row("sharpest frame", sharpest, true);
   row("median of the burst", median, true);
   row("bound: hidden in every frame", none_shows, false);
+  fmt::print("of the median's hidden cells, clean by the pixel check: {:.1f} per tile\n", median_hidden_clean / done);
   fmt::print("fusion time per tile (this thread): sharpest {:.1f} ms, median {:.1f} ms\n", 1e3 * sharpest_s / done,
              1e3 * median_s / done);
   return 0;

@@ -36,6 +36,7 @@ const std::map<std::string, std::string> kShortened = {
     {"week.yaml", kSmallPatch + " --set map.initial_scans=1"},
     {"detection.yaml", kSmallPatch},
     {"registration.yaml", kSmallPatch},
+    {"burst.yaml", kSmallPatch},
 };
 
 std::vector<std::string> VariantsOf(const fs::path& pipeline) {
@@ -138,6 +139,13 @@ TEST_CASE("pipelines/week.yaml runs with the shipped models, every variant") { R
 
 TEST_CASE("pipelines/detection.yaml runs with the shipped detectors, every variant") {
   RunEveryVariant("detection.yaml", [](const fs::path& out) { CHECK(fs::file_size(out / "detection_metrics.txt") > 0); });
+}
+
+TEST_CASE("pipelines/burst.yaml runs with the shipped detector, every fusion") {
+  RunEveryVariant("burst.yaml", [](const fs::path& out) {
+    CHECK(fs::file_size(out / "detection_metrics.txt") > 0);
+    CHECK(fs::file_size(out / "cell_counts.csv") > 0);
+  });
 }
 
 TEST_CASE("pipelines/registration.yaml runs, every variant") {
