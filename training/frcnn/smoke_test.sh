@@ -14,6 +14,9 @@ rm -rf "$work"
 "$combmap" dataset export --kind detection --out "$work/ds" --seed 3 \
   --set season_days=2 --set days=1 --set image_width_px=320 --set image_height_px=240 --set tile_overlap=0.2 \
   --set 'scan_region_side0_mm=[150,80,230,130]' --set max_tiles_per_scan=6 --set split=[0.5,0.25,0.25]
+# Training selects on val and never reads test (issue 19): without the test split it must still run.
+test -s "$work/ds/detection/annotations/test.json"
+rm -rf "$work/ds/detection/annotations/test.json" "$work/ds/detection/images/test"
 /usr/bin/python3 "$here/train.py" --data "$work/ds/detection" --out "$work/run" --iterations 1 --batch 1 \
   --max-images 2 --min-size 240 --max-size 320
 test -s "$work/run/selected.pth"  # the val split was scored and the best kept

@@ -14,6 +14,9 @@ rm -rf "$work"
 "$combmap" dataset export --kind detection --out "$work/data" --seed 3 \
   --set season_days=1 --set days=1 --set image_width_px=320 --set image_height_px=240 --set tile_overlap=0.2 \
   --set 'scan_region_side0_mm=[150,80,230,130]' --set max_tiles_per_scan=6
+# Training selects on val and never reads test (issue 19): without the test split it must still run.
+test -s "$work/data/detection/annotations/test.json"
+rm -rf "$work/data/detection/annotations/test.json" "$work/data/detection/images/test"
 /usr/bin/python3 "$here/train.py" --data "$work/data/detection" --out "$work/out" --image-scale 0.5 \
   --crop-px 96 --batch 4 --iterations 1 --export-size 128x160 --threads 1
 test -s "$work/out/cell_yolo.onnx"
