@@ -136,6 +136,28 @@ cv::Mat FolderSource::ReadFrame(const ManifestLine& ml, bool whole_tile) {
   return image;
 }
 
+void FolderSource::SkipShortStop(const ManifestLine& ml, std::size_t frames) {
+  context_.Warn(fmt::format("{}:{}: a stop of {} frame{}, fewer than burst_min_frames = {} (taken while moving?); skipped",
+                            manifest_.string(), ml.line, frames, frames == 1 ? "" : "s", options_.burst.burst_min_frames));
+  context_.metrics->Add("skipped_short_burst", static_cast<double>(frames));
+  context_.metrics->Add("burst_frames_skipped", static_cast<double>(frames));
+}
+
+StopBurst FolderSource::ReadStopFrames(std::size_t first, std::size_t end) {
+  const bool burst = options_.burst.grouped();
+  StopBurst frames;
+  for (std::size_t k = first; k < end; ++k) {
+    const ManifestLine& f = lines_[k];
+    if (!f.row) {
+      Skip(f.line, "skipped_malformed_row", "malformed row: " + f.error, false);
+      continue;
+    }
+    cv::Mat image = ReadFrame(f, !burst);
+    if (!image.empty()) frames.Add(std::move(image), fmt::format("{}:{}: image '{}'", manifest_.string(), f.line, f.row->path));
+  }
+  return frames;
+}
+
 bool FolderSource::Next(SourceOutputs& out) {
   while (next_ < lines_.size()) {
     const ManifestLine& ml = lines_[next_];
@@ -151,26 +173,12 @@ bool FolderSource::Next(SourceOutputs& out) {
     const std::size_t first = next_, end = StopEnd(first);
     next_ = end;
     if (ShortStop(first, end)) {
-      context_.Warn(fmt::format("{}:{}: a stop of {} frame{}, fewer than burst_min_frames = {} (taken while moving?); "
-                                "skipped", manifest_.string(), ml.line, end - first, end - first == 1 ? "" : "s",
-                                options_.burst.burst_min_frames));
-      context_.metrics->Add("skipped_short_burst", static_cast<double>(end - first));
-      context_.metrics->Add("burst_frames_skipped", static_cast<double>(end - first));
+      SkipShortStop(ml, end - first);
       continue;
     }
     if (!AcceptTile(ml, end - first)) continue;
-    // The stop's frames: one, or its burst.
+    StopBurst frames = ReadStopFrames(first, end);
     const bool burst = options_.burst.grouped();
-    StopBurst frames;
-    for (std::size_t k = first; k < end; ++k) {
-      const ManifestLine& f = lines_[k];
-      if (!f.row) {
-        Skip(f.line, "skipped_malformed_row", "malformed row: " + f.error, false);
-        continue;
-      }
-      cv::Mat image = ReadFrame(f, !burst);
-      if (!image.empty()) frames.Add(std::move(image), fmt::format("{}:{}: image '{}'", manifest_.string(), f.line, f.row->path));
-    }
     if (frames.empty()) {
       if (burst) Skip(ml.line, "skipped_empty_burst", fmt::format("none of the stop's {} frames can be used", end - first));
       continue;

@@ -56,6 +56,10 @@ class FolderSource final : public Source {
   bool AcceptTile(const ManifestLine& ml, std::size_t frames);
   // The image of a row; empty (reported) when missing, corrupt or of a bad size.
   cv::Mat ReadFrame(const ManifestLine& ml, bool whole_tile);
+  // The usable frames of the stop [first, end); the others reported.
+  StopBurst ReadStopFrames(std::size_t first, std::size_t end);
+  // Reports and counts a stop of fewer than burst_min_frames frames.
+  void SkipShortStop(const ManifestLine& ml, std::size_t frames);
 
   Options options_;
   StageContext context_;
