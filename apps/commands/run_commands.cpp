@@ -163,6 +163,7 @@ std::vector<std::string> BuildStages(const LoadedPipeline& loaded, const std::st
     ctx.output_dir = scratch;
     ctx.pipeline_dir = loaded.spec.directory();
     ctx.metrics = &recorder;
+    ctx.season_epoch_unix_s = loaded.spec.season_epoch_unix_s;
     try {
       loaded.registry->Create(n.stage, n.params, ctx);
     } catch (const std::exception& e) {

@@ -524,6 +524,7 @@ void BuildStages(const PipelineSpec& spec, const PluginRegistry& registry, const
     ctx.output_dir = options.output_dir;
     ctx.pipeline_dir = spec.directory();
     ctx.metrics = recorder.get();
+    ctx.season_epoch_unix_s = spec.season_epoch_unix_s;
     auto& log = stages->logs[id] =
         std::make_unique<StageLog>(id + " (" + n.stage + ")", [console](const std::string& line) { console->Line(line); });
     ctx.log = log.get();

@@ -27,6 +27,7 @@ struct RecordedAbi {
 // Version 1 was never recorded (it stayed 1 while StageBase, Source and Cell grew).
 constexpr RecordedAbi kAbiHistory[] = {
     {2, 0x26d5d527e7c509aULL},
+    {3, 0xa77ab350e08ba142ULL},
 };
 
 // The headers whose types a plugin shares with the runtime.

@@ -29,7 +29,8 @@ namespace combmap {
 // virtual functions, StageContext, the vocabulary types. tests/framework/plugin_abi_test.cpp
 // hashes the declarations of those headers and fails when they change while this stays.
 // 2: StageBase/Source virtual functions, Cell fields, StageContext::log, the fingerprint.
-inline constexpr std::uint32_t kPluginAbiVersion = 2;
+// 3: StageContext::season_epoch_unix_s.
+inline constexpr std::uint32_t kPluginAbiVersion = 3;
 inline constexpr const char* kPluginDescriptorSymbol = "combmap_plugin_descriptor";
 
 // Parameters of a node, in the order they apply: the pipeline file's, then `--set` overrides.

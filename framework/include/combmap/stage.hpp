@@ -95,6 +95,9 @@ struct StageContext {
   std::filesystem::path output_dir;    // the run's output directory (exists)
   std::filesystem::path pipeline_dir;  // relative paths in params resolve against it
   MetricsRecorder* metrics = nullptr;  // never null in a run
+  // The pipeline's `season_epoch` in Unix seconds: time_days 0. A stage that meets the Unix clock
+  // (ROS stamps, the wall clock) or prints a time converts with it (season_time.hpp).
+  double season_epoch_unix_s = 0;
   // Where Warn and Note go: the runtime gives each node its own, written between progress lines
   // and counted in run_summary.json. Null (a context made by hand): stderr.
   StageLog* log = nullptr;

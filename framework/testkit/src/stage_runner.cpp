@@ -34,7 +34,7 @@ std::vector<fs::path> TestSearchPath(std::vector<fs::path> extra_plugin_dirs) {
 }
 
 StageRunner::StageRunner(const std::string& stage, const std::string& params_yaml,
-                         std::vector<fs::path> extra_plugin_dirs, fs::path output_dir) {
+                         std::vector<fs::path> extra_plugin_dirs, fs::path output_dir, double season_epoch_unix_s) {
   registry_ = std::make_unique<PluginRegistry>(TestSearchPath(std::move(extra_plugin_dirs)));
   if (output_dir.empty()) {
     static std::atomic<int> counter{0};
@@ -48,6 +48,7 @@ StageRunner::StageRunner(const std::string& stage, const std::string& params_yam
   ctx.output_dir = output_dir_;
   ctx.pipeline_dir = fs::current_path();
   ctx.metrics = &metrics_;
+  ctx.season_epoch_unix_s = season_epoch_unix_s;
   YAML::Node params = params_yaml.empty() ? YAML::Node() : YAML::Load(params_yaml);
   stage_ = std::make_unique<SingleStage>(*registry_, stage, std::vector<ParamSource>{{params, "<test params>"}}, ctx,
                                          "the stage under test");

@@ -25,9 +25,10 @@ using combmap::Emitted;  // what a stage emitted for one call, by output port
 class StageRunner {
  public:
   // Throws ValidationError for bad params and PluginError for load problems, as a run would.
+  // `season_epoch_unix_s`: the StageContext's, as a pipeline's `season_epoch` would set it.
   explicit StageRunner(const std::string& stage, const std::string& params_yaml = "",
                        std::vector<std::filesystem::path> extra_plugin_dirs = {},
-                       std::filesystem::path output_dir = {});
+                       std::filesystem::path output_dir = {}, double season_epoch_unix_s = 0);
   ~StageRunner();
 
   const StageContract& contract() const { return stage_->contract(); }
