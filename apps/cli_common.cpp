@@ -5,6 +5,7 @@
 #include <csignal>
 #include <iostream>
 
+#include "combmap/season_time.hpp"
 #include "combmap/yaml_checks.hpp"
 #include "combmap/runtime.hpp"
 
@@ -68,6 +69,20 @@ std::vector<ParamSource> CommandLineParams(const std::string& params_file, const
     sources.push_back({m, "--set " + o});
   }
   return sources;
+}
+
+CLI::Option* AddSeasonEpochOption(CLI::App* cmd, std::string* epoch, const std::string& description) {
+  const CLI::Validator season_epoch(
+      [](std::string& text) {
+        try {
+          ParseSeasonEpoch(text);
+          return std::string();
+        } catch (const std::invalid_argument& e) {
+          return std::string(e.what());
+        }
+      },
+      "ISO-8601 UTC");
+  return cmd->add_option("--epoch", *epoch, description)->check(season_epoch);
 }
 
 std::unique_ptr<SingleStage> MakeSingleStage(const PluginRegistry& registry, const std::string& stage_name,

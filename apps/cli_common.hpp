@@ -46,6 +46,10 @@ inline CLI::Option* AddSetOption(CLI::App* cmd, std::vector<std::string>* overri
   return cmd->add_option("--set", *overrides, help)->allow_extra_args(false);
 }
 
+// `--epoch TIME`: a season's epoch, ISO-8601 UTC; a bad one is refused naming the option
+// (ParseSeasonEpoch's message: not ISO-8601, or out of range).
+CLI::Option* AddSeasonEpochOption(CLI::App* cmd, std::string* epoch, const std::string& description);
+
 // A repeatable `--plugin-path DIR`: one directory per occurrence (a stage name after it stays
 // positional), and a directory that does not exist is an error naming it.
 inline CLI::Option* AddPluginPathOption(CLI::App* cmd, std::vector<std::string>* dirs) {

@@ -2,6 +2,7 @@
 # records the scans as a folder (record_folder) and as a bag (the record node) while detecting.
 # docs/live-gantry.md has the wiring; try it against the emulated table first.
 version: 1
+season_epoch: 2026-05-01T00:00:00Z   # the season's start (set yours): time_days counts from it, the bag's stamps are real
 max_in_flight: 4
 nodes:
   - id: gantry

@@ -5,7 +5,7 @@
 # or by hand, with a master at $ROS_MASTER_URI:
 #   combmap run pipelines/ros_live.yaml --set gantry.image_topic=/camera/image_raw
 version: 1
-season_epoch: 1970-01-01T00:00:00Z   # time_days = header stamp / 86400 s: the exports' ISO-8601 times are the stamps'
+season_epoch: 2026-05-01T00:00:00Z   # the season's start (set yours): time_days = (header stamp - it) / 86400 s
 description: live ROS 1 camera and pose topics -> semantic map, counts, RViz markers
 max_in_flight: 8
 nodes:

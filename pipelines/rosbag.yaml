@@ -3,6 +3,7 @@
 # CameraInfo. Point it at your bag:
 #   combmap run pipelines/rosbag.yaml --set gantry.bag=/data/scan.bag
 version: 1
+season_epoch: 2026-05-01T00:00:00Z   # the season's start (set yours): time_days = (stamp - it) / 86400 s
 max_in_flight: 8
 nodes:
   - id: gantry

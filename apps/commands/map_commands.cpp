@@ -62,13 +62,13 @@ std::string MapSummary(const fs::path& file, const CombMap& m) {
 // The season's epoch a map's times count from: --epoch, else the `season_epoch` of the run's
 // effective_pipeline.yaml beside the map's history directory, else the Unix epoch.
 double SeasonEpochOf(const fs::path& map_path, const std::string& epoch_arg) {
-  if (!epoch_arg.empty()) return ParseIsoUtc(epoch_arg);
+  if (!epoch_arg.empty()) return ParseSeasonEpoch(epoch_arg);
   const fs::path dir = fs::is_directory(map_path) ? map_path : map_path.parent_path();
   const fs::path effective = fs::absolute(dir).parent_path() / "effective_pipeline.yaml";
   if (!fs::exists(effective)) return 0;
   try {
     const YAML::Node root = YAML::LoadFile(effective.string());
-    return root["season_epoch"] ? ParseIsoUtc(root["season_epoch"].as<std::string>()) : 0;
+    return root["season_epoch"] ? ParseSeasonEpoch(root["season_epoch"].as<std::string>()) : 0;
   } catch (const std::exception& e) {
     throw std::runtime_error(fmt::format("{}: season_epoch: {}", effective.string(), e.what()));
   }
@@ -172,8 +172,9 @@ void AddMapCommands(CLI::App& app, Command* run) {
   exp->add_option("--format", *format, "csv, json or sqlite (cells, observations per scan, beliefs, edges, scans)")
       ->check(CLI::IsMember({"csv", "json", "sqlite"}));
   exp->add_option("--out", *out_file, "output file (default: standard output; sqlite needs one)");
-  exp->add_option("--epoch", *epoch,
-                  "the season's epoch, ISO-8601 (default: season_epoch of the run's effective_pipeline.yaml, else 1970-01-01)");
+  AddSeasonEpochOption(exp, epoch.get(),
+                      "the season's epoch, ISO-8601 UTC (default: season_epoch of the run's effective_pipeline.yaml, else "
+                      "1970-01-01)");
   exp->callback([run, export_args, format, out_file, epoch] {
     if (*format == "sqlite" && out_file->empty()) throw CLI::ValidationError("--out", "--format sqlite needs --out FILE");
     *run = [export_args, format, out_file, epoch] {

@@ -5,10 +5,14 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
+#include <fstream>
 #include <iostream>
 
 #include "cli_common.hpp"
+#include "combmap/csv.hpp"
 #include "combmap/runtime.hpp"
+#include "combmap/season_time.hpp"
 
 namespace combmap::cli {
 
@@ -27,17 +31,53 @@ struct ToBagArgs {
   bool compressed = false;
   bool strict = false;
   bool quiet = false;
+  // The recording's season epoch (its pipeline's season_epoch): bag stamps are epoch + time_days.
+  // Empty: the one the manifest's time_utc column implies, else the Unix epoch.
+  std::string epoch;
   std::vector<std::string> plugin_path;
 };
 
+// The season epoch a manifest was recorded under: its first row's time_utc - time_days, to the
+// whole second (time_utc is rounded to the millisecond; an epoch is a whole second). Empty when
+// the manifest has no time_utc column (written before it had one, or by another tool).
+std::string EpochOfManifest(const fs::path& manifest) {
+  std::ifstream in(manifest);
+  std::string line;
+  std::vector<std::string> header, row;
+  while (std::getline(in, line) && csv::Trim(line).empty()) {
+  }
+  csv::DropByteOrderMark(&line);
+  if (!csv::SplitRecord(line, &header)) return "";
+  while (std::getline(in, line) && csv::Trim(line).empty()) {
+  }
+  if (!in || !csv::SplitRecord(line, &row)) return "";
+  const auto field = [&](const char* name) -> std::string {
+    for (std::size_t i = 0; i < header.size() && i < row.size(); ++i) {
+      if (csv::Trim(header[i]) == name) return csv::Trim(row[i]);
+    }
+    return "";
+  };
+  double time_days = 0;
+  const std::string time_utc = field("time_utc");
+  if (time_utc.empty() || !csv::ParseNumber(field("time_days"), &time_days)) return "";
+  try {
+    return FormatIsoUtc(std::round(ParseIsoUtc(time_utc) - time_days * 86400.0));
+  } catch (const std::invalid_argument&) {
+    return "";  // gantry.folder ignores time_utc too; the Unix epoch then
+  }
+}
+
 int ToBag(const ToBagArgs& args) {
   const fs::path manifest = fs::absolute(args.manifest);
+  std::string epoch = args.epoch.empty() ? EpochOfManifest(manifest) : args.epoch;
+  if (epoch.empty()) epoch = "1970-01-01T00:00:00Z";
   const fs::path bag = fs::absolute(args.bag);
   const std::string image_topic = !args.image_topic.empty() ? args.image_topic
                                   : args.compressed         ? "/hive_2/xy_0/camera/image_mono/compressed"
                                                             : "/hive_2/xy_0/camera/image_mono";
   YAML::Node pipeline;
   pipeline["version"] = kPipelineVersion;
+  pipeline["season_epoch"] = epoch;
   YAML::Node source;
   source["id"] = "recording";
   source["stage"] = "gantry.folder";
@@ -83,10 +123,11 @@ int ToBag(const ToBagArgs& args) {
   }
   std::cout << fmt::format("wrote {}: {} tiles ({} skipped)\n", bag.string(), summary.messages_done, skipped);
   std::cout << fmt::format(
-      "read it back with (a bag has no pixel scale: add scale_mm_per_px, the manifest's column):\n"
+      "read it back with (a bag has no pixel scale: add scale_mm_per_px, the manifest's column; with the\n"
+      "pipeline's season_epoch: {}, gantry.rosbag gives back the manifest's time_days):\n"
       "  - id: gantry\n    stage: gantry.rosbag\n"
       "    params: {{bag: {}, image_topic: {}, position_topic: {}, position_units: {}, scan_start_topic: '{}'}}\n",
-      bag.string(), image_topic, args.position_topic, args.position_units, args.scan_start_topic);
+      spec.season_epoch, bag.string(), image_topic, args.position_topic, args.position_units, args.scan_start_topic);
   return kExitOk;
 }
 
@@ -118,6 +159,9 @@ void AddRecordingCommands(CLI::App& app, Command* run) {
       ->capture_default_str();
   to_bag->add_flag("--strict", args->strict, "stop at the first unusable manifest row instead of skipping it");
   to_bag->add_flag("--quiet,-q", args->quiet, "no progress lines");
+  AddSeasonEpochOption(to_bag, &args->epoch,
+                       "the recording's season epoch, ISO-8601 UTC: bag stamps are epoch + time_days (default: what the "
+                       "manifest's time_utc column implies, else 1970-01-01)");
   AddPluginPathOption(to_bag, &args->plugin_path);
   to_bag->callback([run, args] { *run = [args] { return ToBag(*args); }; });
 }

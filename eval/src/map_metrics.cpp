@@ -1,6 +1,7 @@
 #include "combmap/eval/map_metrics.hpp"
 
 #include "combmap/csv.hpp"
+#include "combmap/season_time.hpp"
 #include "combmap/registration/cell_index.hpp"
 
 #include <fmt/format.h>
@@ -115,10 +116,10 @@ std::string MapMetricsCsvHeader() {
       "offset_x_mm,offset_y_mm,median_error_mm,p95_error_mm,recent_cells,recent_accuracy,predicted_cells,predicted_accuracy,"
       "ever_open_cells,ever_open_mapped,open_coverage,capped_cells,capped_accuracy";
   for (auto n : kObservationClassNames) h += fmt::format(",{0}_expected,{0}_true,{0}_count_error", n);
-  return h;
+  return h + ",time_utc";
 }
 
-std::string MapMetricsCsvLine(const MapMetrics& m) {
+std::string MapMetricsCsvLine(const MapMetrics& m, double epoch_unix_s) {
   std::string s = fmt::format("{:.4f},{},{},{},{},{:.4f},{},{:.4f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.4f},{},{:.4f}", m.time_days,
                               m.map_cells, m.tentative_cells, m.ever_visible_cells, m.ever_visible_mapped, m.coverage(), m.spurious_cells,
                               m.spurious_share(), m.map_offset_mm.x(), m.map_offset_mm.y(), m.median_error_mm,
@@ -130,7 +131,7 @@ std::string MapMetricsCsvLine(const MapMetrics& m) {
     const auto e = m.count_error(k);
     s += fmt::format(",{:.1f},{},{}", m.expected_count[k], m.true_count[k], e ? fmt::format("{:.4f}", *e) : "");
   }
-  return s;
+  return s + "," + SeasonTimeUtc(m.time_days, epoch_unix_s);
 }
 
 std::string FormatMapMetrics(const MapMetrics& m) {

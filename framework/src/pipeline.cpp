@@ -160,7 +160,7 @@ struct Parser {
   void ReadSeasonEpoch(const YAML::Node& e, PipelineSpec* spec) {
     try {
       if (!e.IsScalar()) throw std::invalid_argument("must be an ISO-8601 time, e.g. 2026-05-01T00:00:00Z");
-      spec->season_epoch_unix_s = ParseIsoUtc(e.Scalar());
+      spec->season_epoch_unix_s = ParseSeasonEpoch(e.Scalar());
       spec->season_epoch = FormatIsoUtc(spec->season_epoch_unix_s);
     } catch (const std::invalid_argument& x) {
       d->Error(At(e), std::string("season_epoch: ") + x.what());

@@ -36,8 +36,21 @@ double ParseIsoUtc(const std::string& text) {
   return day_s + hours * 3600.0 + minutes * 60.0 + seconds + fraction - offset_s;
 }
 
+double ParseSeasonEpoch(const std::string& text) {
+  const double epoch_unix_s = ParseIsoUtc(text);
+  // 2100-01-01T00:00:00Z: a season starts in a year a gantry can run, and its stamps fit ROS time.
+  constexpr double kEarliest = 0, kLatest = 4102444800;
+  if (!(epoch_unix_s >= kEarliest && epoch_unix_s < kLatest)) {
+    throw std::invalid_argument(fmt::format("'{}' is out of range: a season's epoch is from 1970-01-01T00:00:00Z "
+                                            "(the Unix and ROS epoch) to before 2100-01-01T00:00:00Z", text));
+  }
+  return epoch_unix_s;
+}
+
 std::string FormatIsoUtc(double unix_seconds) {
   using namespace std::chrono;
+  // Years 0001-9999, what ISO-8601 writes with four digits (a corrupt time_days, NaN too: none).
+  if (!(unix_seconds >= -62135596800.0 && unix_seconds < 253402300800.0)) return "";
   const auto ms = static_cast<std::int64_t>(std::llround(unix_seconds * 1000.0));
   const sys_time<milliseconds> t{milliseconds{ms}};
   const auto day_start = floor<days>(t);

@@ -8,6 +8,7 @@
 
 #include "combmap/cell_truth.hpp"
 #include "combmap/map_io.hpp"
+#include "combmap/season_time.hpp"
 
 namespace combmap::eval_stages {
 
@@ -78,7 +79,7 @@ void MapEval::SaveScan(const CombMap& map, const CombMap* forecast) const {
 void MapEval::WriteScores() const {
   std::ofstream csv(context_.output_dir / "map_metrics.csv");
   csv << eval::MapMetricsCsvHeader() << "\n";
-  for (const auto& r : rows_) csv << eval::MapMetricsCsvLine(r) << "\n";
+  for (const auto& r : rows_) csv << eval::MapMetricsCsvLine(r, context_.season_epoch_unix_s) << "\n";
   if (!forecasts_.empty()) WriteForecastMetrics();
 }
 
@@ -193,10 +194,12 @@ double MapEval::ForecastAccuracy() const {
 
 void MapEval::WriteForecastMetrics() const {
   std::ofstream csv(context_.output_dir / "forecast_metrics.csv");
-  csv << "made_days,target_days,scored_days,cells,correct,accuracy\n";
+  csv << "made_days,target_days,scored_days,cells,correct,accuracy,made_utc,target_utc,scored_utc\n";
+  const double epoch = context_.season_epoch_unix_s;
   for (const auto& f : forecasts_)
-    csv << fmt::format("{:.4f},{:.4f},{:.4f},{},{},{:.4f}\n", f.made_days, f.target_days, f.scored_days, f.metrics.predicted_cells,
-                       f.metrics.predicted_correct, f.metrics.predicted_accuracy());
+    csv << fmt::format("{:.4f},{:.4f},{:.4f},{},{},{:.4f},{},{},{}\n", f.made_days, f.target_days, f.scored_days,
+                       f.metrics.predicted_cells, f.metrics.predicted_correct, f.metrics.predicted_accuracy(),
+                       SeasonTimeUtc(f.made_days, epoch), SeasonTimeUtc(f.target_days, epoch), SeasonTimeUtc(f.scored_days, epoch));
 }
 
 std::vector<eval::TrueCellState> MapEval::TruthNow(std::int64_t scan_id) const {

@@ -59,7 +59,7 @@ void FolderRecorder::Process(const Inputs& in, Outputs&) {
                                          tile.image.rows, tile.image.type()));
   }
   fs::rename(temp_path, final_path);
-  manifest_ << ManifestRowLine(ManifestRow::Of(tile, dir + "/" + name)) << std::flush;
+  manifest_ << ManifestRowLine(ManifestRow::Of(tile, dir + "/" + name), context_.season_epoch_unix_s) << std::flush;
   if (!manifest_) throw std::runtime_error("cannot append to " + (folder_ / kManifestFileName).string());
   context_.metrics->Add("tiles_written", 1);
 }

@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "combmap/season_time.hpp"
 #include "recording_testing.hpp"
 
 namespace fs = std::filesystem;
@@ -59,14 +60,42 @@ TEST_CASE("gantry.record_folder then gantry.folder gives the same tiles and pixe
   const fs::path manifest = dir.path() / "rec" / "manifest.csv";
   const auto lines = ReadLines(manifest);
   REQUIRE(lines.size() == 25);
-  CHECK(lines[0] == "scan,side,time_days,tile,grid_row,grid_col,x_mm,y_mm,scale_mm_per_px,path");
-  CHECK(lines[1].find(",scan_000000/tile_0000.png") != std::string::npos);
+  CHECK(lines[0] == "scan,side,time_days,tile,grid_row,grid_col,x_mm,y_mm,scale_mm_per_px,path,time_utc");
+  // No season_epoch (StageRunner's default): time_utc counts from the Unix epoch.
+  CHECK(lines[1].find(",scan_000000/tile_0000.png," + combmap::SeasonTimeUtc(recorded.tiles[0].time_days, 0)) !=
+        std::string::npos);
 
   std::map<std::string, double> metrics;
   const Stream read = Drain("gantry.folder", FolderParams(manifest), &metrics);
   CheckSameStream(recorded, read);
   CHECK(metrics["tiles_emitted"] == 24);
   CHECK(metrics.count("tiles_skipped") == 0);
+}
+
+TEST_CASE("gantry.record_folder's manifest says each tile's time as the season's epoch + time_days, ISO-8601 UTC") {
+  TempDir dir;
+  // NoiseTile i: time_days 1 + 3 s * i; the last one 0.4 ms later, rounded to the millisecond.
+  Tile late = NoiseTile(1, 3);
+  late.time_days += 0.0004 / 86400;
+  {
+    StageRunner rec("gantry.record_folder", "{folder: rec}", {}, dir.path(), combmap::ParseIsoUtc("2026-05-01T00:00:00Z"));
+    for (int i = 0; i < 3; ++i) rec.Process({0, i}, std::map<std::string, combmap::Packet>{{"tile", combmap::Packet::Make(NoiseTile(1, i))}});
+    rec.Process({0, 3}, std::map<std::string, combmap::Packet>{{"tile", combmap::Packet::Make(late)}});
+    rec.EndOfStream();
+    rec.Close();
+  }
+  const auto lines = ReadLines(dir.path() / "rec" / "manifest.csv");
+  REQUIRE(lines.size() == 5);
+  const auto time_utc = [](const std::string& line) { return line.substr(line.rfind(',') + 1); };
+  CHECK(time_utc(lines[1]) == "2026-05-02T00:00:00.000Z");
+  CHECK(time_utc(lines[2]) == "2026-05-02T00:00:03.000Z");
+  CHECK(time_utc(lines[3]) == "2026-05-02T00:00:06.000Z");
+  CHECK(time_utc(lines[4]) == "2026-05-02T00:00:09.000Z");
+  // gantry.folder reads time_days, the exact time, and ignores time_utc.
+  const Stream read = Drain("gantry.folder", FolderParams(dir.path() / "rec" / "manifest.csv"));
+  REQUIRE(read.tiles.size() == 4);
+  CHECK(read.tiles[1].time_days == NoiseTile(1, 1).time_days);
+  CHECK(read.tiles[3].time_days == late.time_days);
 }
 
 TEST_CASE("gantry.record_folder writes JPEG when asked; gantry.folder reads it as grayscale") {

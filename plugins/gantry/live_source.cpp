@@ -18,8 +18,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-double DaysSinceUnixEpoch(std::chrono::system_clock::time_point t) {
-  return std::chrono::duration<double>(t.time_since_epoch()).count() / 86400.0;
+double UnixSeconds(std::chrono::system_clock::time_point t) {
+  return std::chrono::duration<double>(t.time_since_epoch()).count();
 }
 
 bool IsDeviceIndex(const std::string& s) {
@@ -94,7 +94,7 @@ StageInfo LiveGantry::Info() {
 }
 
 LiveGantry::LiveGantry(const Options& options, const StageContext& context)
-    : options_(options), context_(context) {
+    : options_(options), context_(context), season_days_(context.season_epoch_unix_s) {
   link_ = std::make_unique<xy_table::Link>(options_.device,
                                            xy_table::LinkOptions{.timeout_s = options_.timeout_s, .retries = options_.retries});
   if (IsDeviceIndex(options_.capture)) {
@@ -277,7 +277,7 @@ void LiveGantry::Record(const Tile& tile) {
   if (!cv::imwrite(png.string(), tile.image)) {
     throw std::runtime_error(fmt::format("gantry.live: cannot write frame '{}'", png.string()));
   }
-  manifest_ << ManifestRowLine(ManifestRow::Of(tile, dir + "/" + name));
+  manifest_ << ManifestRowLine(ManifestRow::Of(tile, dir + "/" + name), context_.season_epoch_unix_s);
   // Per tile: a run that dies mid-scan leaves a manifest row for every frame on disk.
   manifest_.flush();
   if (!manifest_) throw std::runtime_error(fmt::format("gantry.live: cannot append to '{}'", (record_dir_ / kManifestFileName).string()));
@@ -310,7 +310,7 @@ bool LiveGantry::Next(SourceOutputs& out) {
   const auto now = std::chrono::system_clock::now();
   tile.scan_id = scan_id();
   tile.side = options_.side;
-  tile.time_days = DaysSinceUnixEpoch(now);
+  tile.time_days = season_days_.Of(UnixSeconds(now), context_);
   tile.tile_index = stop.tile_index;
   tile.grid_row = stop.grid_row;
   tile.grid_col = stop.grid_col;

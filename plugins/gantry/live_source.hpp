@@ -18,6 +18,7 @@
 
 #include "combmap/sim/simulator.hpp"
 #include "combmap/stage.hpp"
+#include "season_days.hpp"
 #include "xy_table_link.hpp"
 
 namespace combmap::gantry {
@@ -123,6 +124,7 @@ class LiveGantry final : public Source {
 
   Options options_;
   StageContext context_;
+  SeasonDays season_days_;    // the wall clock as time_days
   std::string capture_name_;  // as opened, for messages
   std::unique_ptr<xy_table::Link> link_;
   cv::VideoCapture capture_;

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <stdexcept>
@@ -17,6 +18,7 @@
 #include <vector>
 
 #include "combmap/diagnostics.hpp"
+#include "combmap/season_time.hpp"
 #include "combmap/sim/simulator.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "live_source.hpp"
@@ -109,9 +111,12 @@ std::vector<std::string> With(std::vector<std::string> a, const std::vector<std:
   return a;
 }
 
-double NowDays() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count() / 86400.0;
+// The wall clock in days since the season's epoch.
+double NowDays(double season_epoch_unix_s) {
+  return (std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count() - season_epoch_unix_s) /
+         86400.0;
 }
+const double kSeasonEpoch = combmap::ParseIsoUtc("2026-05-01T00:00:00Z");
 
 // Drains the source and returns the error it ends with.
 std::string ErrorOf(const std::string& params) {
@@ -125,7 +130,8 @@ std::string ErrorOf(const std::string& params) {
 }
 
 // The tiles and ends of scan of a 2 x 2 scan, checked against the plan.
-void CheckScan(const std::vector<combmap::testing::Emitted>& items, std::size_t first, std::int64_t scan_id, int first_frame) {
+void CheckScan(const std::vector<combmap::testing::Emitted>& items, std::size_t first, std::int64_t scan_id, int first_frame,
+               double season_epoch_unix_s = 0) {
   const double xs[2] = {15, 20}, ys[2] = {15, 19};
   const int rows[4] = {0, 0, 1, 1}, cols[4] = {0, 1, 1, 0};  // snake order
   for (int t = 0; t < 4; ++t) {
@@ -142,7 +148,7 @@ void CheckScan(const std::vector<combmap::testing::Emitted>& items, std::size_t 
     CHECK(tile->image.cols == 100);
     CHECK(tile->image.rows == 80);
     CHECK(tile->image.at<std::uint8_t>(40, 50) == 10 + first_frame + t);
-    CHECK(std::abs(tile->time_days - NowDays()) < 60.0 / 86400);
+    CHECK(std::abs(tile->time_days - NowDays(season_epoch_unix_s)) < 60.0 / 86400);
   }
   const auto& end = items[first + 4];
   REQUIRE(end.boundary.has_value());
@@ -268,17 +274,23 @@ TEST_CASE("gantry.live scans the snake path, emits tiles at the reported positio
   TempDir frames, record;
   const auto capture = WriteFrames(frames, 8);
   const auto record_dir = record.path() / "rec";
-  StageRunner gantry("gantry.live", Params(table.device(), capture, fmt::format("scans: 2, first_scan_id: 5, side: 1, record_folder: '{}'", record_dir.string())));
+  // Under a season_epoch: time_days counts from it, not from 1970.
+  StageRunner gantry("gantry.live", Params(table.device(), capture, fmt::format("scans: 2, first_scan_id: 5, side: 1, record_folder: '{}'", record_dir.string())),
+                     {}, {}, kSeasonEpoch);
   const auto items = gantry.Drain();
   REQUIRE(items.size() == 10);
-  CheckScan(items, 0, 5, 0);
-  CheckScan(items, 5, 6, 4);
+  CheckScan(items, 0, 5, 0, kSeasonEpoch);
+  CheckScan(items, 5, 6, 4, kSeasonEpoch);
   CHECK(items[0].Get<Tile>("tile")->side == 1);
   gantry.Close();
 
   // The manifest gantry.folder reads: a row per tile, images beside it.
   const auto rows = combmap::gantry::ReadManifest(record_dir / "manifest.csv");
   REQUIRE(rows.size() == 8);
+  std::vector<std::string> manifest_lines;
+  std::ifstream manifest(record_dir / "manifest.csv");
+  for (std::string line; std::getline(manifest, line);) manifest_lines.push_back(line);
+  REQUIRE(manifest_lines.size() == 9);
   for (int i = 0; i < 8; ++i) {
     REQUIRE(rows[i].row.has_value());
     const auto& r = *rows[i].row;
@@ -292,6 +304,8 @@ TEST_CASE("gantry.live scans the snake path, emits tiles at the reported positio
     CHECK(r.y_mm == tile->camera_position_mm.y());
     CHECK(r.time_days == tile->time_days);
     CHECK(r.scale_mm_per_px == 0.1);
+    CHECK(manifest_lines[i + 1].substr(manifest_lines[i + 1].rfind(',') + 1) ==
+          combmap::SeasonTimeUtc(tile->time_days, kSeasonEpoch));
     const cv::Mat back = cv::imread((record_dir / r.path).string(), cv::IMREAD_UNCHANGED);
     REQUIRE(!back.empty());
     CHECK(cv::norm(back, tile->image, cv::NORM_INF) == 0);

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "combmap/csv.hpp"
+#include "combmap/season_time.hpp"
 
 namespace combmap::gantry {
 
@@ -123,12 +124,14 @@ std::vector<ManifestLine> ReadManifest(std::istream& in, const std::filesystem::
   return lines;
 }
 
-std::string ManifestHeaderLine() { return fmt::format("{}\n", fmt::join(kColumns, ",")); }
+// time_utc is last and not among kColumns: time_days is the exact time and the only one read.
+std::string ManifestHeaderLine() { return fmt::format("{},time_utc\n", fmt::join(kColumns, ",")); }
 
-std::string ManifestRowLine(const ManifestRow& r) {
+std::string ManifestRowLine(const ManifestRow& r, double epoch_unix_s) {
   // "{}" writes a double in its shortest round-trip form.
-  return fmt::format("{},{},{},{},{},{},{},{},{},{}\n", r.scan_id, r.side, r.time_days, r.tile_index, r.grid_row,
-                     r.grid_col, r.x_mm, r.y_mm, r.scale_mm_per_px, csv::Quote(r.path));
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", r.scan_id, r.side, r.time_days, r.tile_index, r.grid_row,
+                     r.grid_col, r.x_mm, r.y_mm, r.scale_mm_per_px, csv::Quote(r.path),
+                     SeasonTimeUtc(r.time_days, epoch_unix_s));
 }
 
 }  // namespace combmap::gantry

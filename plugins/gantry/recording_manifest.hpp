@@ -2,11 +2,12 @@
 // The folder recording format shared by gantry.folder and gantry.record_folder
 // (docs/recordings.md): tile images beside a manifest CSV with one row per tile,
 //
-//   scan,side,time_days,tile,grid_row,grid_col,x_mm,y_mm,scale_mm_per_px,path
-//   0,0,0.3750347222222222,0,0,0,12.5,8.25,0.067,scan_000000/tile_0000.png
+//   scan,side,time_days,tile,grid_row,grid_col,x_mm,y_mm,scale_mm_per_px,path,time_utc
+//   0,0,0.3750347222222222,0,0,0,12.5,8.25,0.067,scan_000000/tile_0000.png,2026-05-01T09:00:03.000Z
 //
 // `path` is relative to the manifest's directory. Numbers are written in the shortest form that
-// reads back to the same double, so a recording round-trips exactly.
+// reads back to the same double, so a recording round-trips exactly. `time_utc` (the season epoch
+// + time_days) is for people and other tools; the reader does not need it.
 
 #include <cstdint>
 #include <filesystem>
@@ -54,6 +55,7 @@ std::vector<ManifestLine> ReadManifest(std::istream& in, const std::filesystem::
 
 // The header line and a data line, each with its newline.
 std::string ManifestHeaderLine();
-std::string ManifestRowLine(const ManifestRow& row);
+// `epoch_unix_s`: the season epoch time_days counts from (StageContext::season_epoch_unix_s).
+std::string ManifestRowLine(const ManifestRow& row, double epoch_unix_s);
 
 }  // namespace combmap::gantry

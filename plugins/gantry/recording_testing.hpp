@@ -47,9 +47,10 @@ inline Stream Collect(const std::vector<combmap::testing::Emitted>& items) {
   return s;
 }
 
+// `season_epoch_unix_s`: the pipeline's season_epoch the stage runs under (default the Unix epoch).
 inline Stream Drain(const std::string& stage, const std::string& params,
-                    std::map<std::string, double>* metrics = nullptr) {
-  combmap::testing::StageRunner runner(stage, params);
+                    std::map<std::string, double>* metrics = nullptr, double season_epoch_unix_s = 0) {
+  combmap::testing::StageRunner runner(stage, params, {}, {}, season_epoch_unix_s);
   Stream s = Collect(runner.Drain());
   if (metrics) {
     for (const auto& [name, m] : runner.metrics().Snapshot()) (*metrics)[name] = m.value;
@@ -79,26 +80,34 @@ inline Stream RecordSimulatedScans(const std::filesystem::path& out_dir, const s
   return Collect(items);
 }
 
-// The same two stages `combmap recording to-bag` runs: gantry.folder into gantry.record_rosbag.
-inline void ConvertFolderToBag(const std::filesystem::path& manifest, const std::filesystem::path& bag, const std::string& recorder_params) {
-  const std::string yaml = "version: 1\nnodes:\n"
+// Runs a pipeline given as YAML text into output_dir (no run files); requires that it succeeds.
+inline combmap::RunSummary RunPipelineText(const std::string& yaml, const std::filesystem::path& output_dir) {
+  combmap::Diagnostics d;
+  const auto spec = combmap::ParsePipelineText(yaml, "<test pipeline>", &d);
+  combmap::PluginRegistry registry;
+  combmap::ValidatePipeline(spec, registry, &d);
+  REQUIRE_MESSAGE(d.empty(), d.ToString());
+  combmap::RunOptions options;
+  options.output_dir = output_dir;
+  options.quiet = true;
+  options.write_files = false;
+  auto summary = combmap::RunPipeline(spec, registry, options);
+  REQUIRE_MESSAGE(summary.status == "ok", (summary.error ? summary.error->ToString() : summary.status));
+  return summary;
+}
+
+// The same two stages `combmap recording to-bag` runs: gantry.folder into gantry.record_rosbag,
+// in a pipeline whose season_epoch is `season_epoch` (the bag's stamps are epoch + time_days).
+inline void ConvertFolderToBag(const std::filesystem::path& manifest, const std::filesystem::path& bag, const std::string& recorder_params,
+                               const std::string& season_epoch = "1970-01-01T00:00:00Z") {
+  const std::string yaml = "version: 1\nseason_epoch: " + season_epoch + "\nnodes:\n"
                            "  - id: recording\n    stage: gantry.folder\n    params: {manifest: '" +
                            manifest.string() +
                            "', strict: true}\n"
                            "  - id: bag\n    stage: gantry.record_rosbag\n    inputs: {tile: recording/tile}\n"
                            "    params: {bag: '" +
                            bag.string() + "', " + recorder_params + "}\n";
-  combmap::Diagnostics d;
-  const auto spec = combmap::ParsePipelineText(yaml, "<to-bag>", &d);
-  combmap::PluginRegistry registry;
-  combmap::ValidatePipeline(spec, registry, &d);
-  REQUIRE_MESSAGE(d.empty(), d.ToString());
-  combmap::RunOptions options;
-  options.output_dir = bag.parent_path();
-  options.quiet = true;
-  options.write_files = false;
-  const auto summary = combmap::RunPipeline(spec, registry, options);
-  REQUIRE_MESSAGE(summary.status == "ok", (summary.error ? summary.error->ToString() : summary.status));
+  RunPipelineText(yaml, bag.parent_path());
 }
 
 inline bool SamePixels(const cv::Mat& a, const cv::Mat& b) {

@@ -29,9 +29,6 @@ void AppendInStampOrder(std::vector<T>* sorted, std::vector<T> more) {
                      [](const T& a, const T& b) { return a.stamp_s < b.stamp_s; });
 }
 
-// A header stamp (Unix seconds) in days, as gantry.rosbag counts a bag's stamps.
-double DaysOf(double stamp_s) { return stamp_s / 86400.0; }
-
 }  // namespace
 
 bool RosLiveSource::Options::IsValid(std::string* error) const {
@@ -53,7 +50,7 @@ StageInfo RosLiveSource::Info() {
 }
 
 RosLiveSource::RosLiveSource(const Options& options, const StageContext& context)
-    : options_(options), context_(context) {
+    : options_(options), context_(context), season_days_(context.season_epoch_unix_s) {
   if (options_.camera.undistort) undistorter_.emplace(options_.camera.camera_matrix, options_.camera.distortion_coeffs);
   const topics::TopicNames names{.image = options_.image_topic,
                                  .compressed = Compressed(options_),
@@ -177,7 +174,7 @@ std::optional<RosLiveSource::CompletedScan> RosLiveSource::TakeCompletedScan(boo
 }
 
 void RosLiveSource::QueueScan(CompletedScan scan) {
-  ScanBoundary boundary{scan.scan_id, options_.side, DaysOf(scan.images.front().stamp_s), 0, 0};
+  ScanBoundary boundary{scan.scan_id, options_.side, season_days_.Of(scan.images.front().stamp_s, context_), 0, 0};
   std::vector<Tile> tiles;
   std::vector<Eigen::Vector2d> positions_mm;
   for (auto& image : scan.images) {
@@ -200,7 +197,7 @@ void RosLiveSource::QueueScan(CompletedScan scan) {
     Tile tile;
     tile.scan_id = scan.scan_id;
     tile.side = options_.side;
-    tile.time_days = DaysOf(image.stamp_s);
+    tile.time_days = season_days_.Of(image.stamp_s, context_);
     tile.camera_position_mm = {pose->x, pose->y};
     tile.scale_mm_per_px = options_.scale_mm_per_px;
     tile.image = undistorter_ ? undistorter_->Apply(image.mono) : std::move(image.mono);

@@ -8,7 +8,8 @@
 // scan_gap_s. A scan is emitted once it is complete: the first image of the next scan has come
 // (each topic arrives in stamp order) and the poses have reached its last image; the last scan
 // when the topics stay silent for idle_timeout_s or the run is stopped. Grid row and column are
-// the ranks of the tiles' y and x in their scan; time in days = header stamp seconds / 86400, as gantry.rosbag counts a bag's stamps.
+// the ranks of the tiles' y and x in their scan; time_days = (header stamp − the pipeline's
+// season_epoch) / 86400 s, as gantry.rosbag counts a bag's stamps.
 //
 //   - id: gantry
 //     stage: gantry.ros_live
@@ -24,6 +25,7 @@
 #include "recording_camera.hpp"
 #include "ros_scan_options.hpp"
 #include "ros/topic_io.hpp"
+#include "season_days.hpp"
 
 namespace combmap::gantry {
 
@@ -78,6 +80,7 @@ class RosLiveSource final : public Source {
 
   Options options_;
   StageContext context_;
+  SeasonDays season_days_;  // header stamps as time_days
   std::unique_ptr<topics::TopicSubscriber> subscriber_;
   std::optional<Undistorter> undistorter_;
   std::deque<topics::ReceivedImage> images_;   // received, not yet in an emitted scan

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <utility>
 
+#include "combmap/season_time.hpp"
 #include "combmap/testing/processes.hpp"
 #include "combmap/testing/skip.hpp"
 #include "recording_testing.hpp"
@@ -31,6 +32,9 @@ constexpr const char* kThreeScans =
     "image_height_px: 240, tile_overlap: 0.2, scan_region_side0_mm: [0, 0, 60, 40], missing_tile_probability: 0, "
     "bee_coverage: 0.1}";
 constexpr double kStampToleranceDays = 1e-13;
+// A 2026 stamp as a double of Unix seconds resolves 0.24 us: back in days within 0.43 us.
+constexpr double kRealStampToleranceDays = 5e-12;
+constexpr const char* kSeasonEpoch = "2026-05-01T00:00:00Z";
 
 RosMaster& TheMaster() {
   static RosMaster master(combmap::ros1::MasterReachable);
@@ -72,23 +76,30 @@ TEST_SUITE_BEGIN("ros");
 TEST_CASE("gantry.ros_live: a bag played into a roscore gives the tiles gantry.rosbag reads from it") {
   SKIP_WITHOUT_ROS_MASTER();
   TempDir dir;
-  RecordSimulatedScans(dir.path(), "rec", "png", kThreeScans);
+  const Stream recorded = RecordSimulatedScans(dir.path(), "rec", "png", kThreeScans);
   const fs::path manifest = dir.path() / "rec" / "manifest.csv";
   const std::string master = "master_uri: '" + TheMaster().uri + "', scale_mm_per_px: 0.067, scans: 2, idle_timeout_s: 120";
 
-  SUBCASE("sensor_msgs/CompressedImage PNG, positions in m, scans split at the scan-start topic") {
+  SUBCASE("sensor_msgs/CompressedImage PNG, positions in m, scans split at the scan-start topic; real stamps from the season's epoch") {
     const fs::path bag = dir.path() / "png.bag";
-    ConvertFolderToBag(manifest, bag, "compression: lz4");
+    ConvertFolderToBag(manifest, bag, "compression: lz4", kSeasonEpoch);
+    const double epoch_unix_s = combmap::ParseIsoUtc(kSeasonEpoch);
     const std::string topics = "image_topic: /hive_2/xy_0/camera/image_mono/compressed, position_topic: /hive_2/xy_0/xy_position, "
                                "scan_start_topic: /combmap/scan_start";
-    const Stream all = Drain("gantry.rosbag", "{bag: '" + bag.string() + "', scale_mm_per_px: 0.067, " + topics + "}");
+    const Stream all = Drain("gantry.rosbag", "{bag: '" + bag.string() + "', scale_mm_per_px: 0.067, " + topics + "}", nullptr,
+                             epoch_unix_s);
     REQUIRE(all.boundaries.size() == 3);
     REQUIRE(all.tiles.size() == 36);
     auto play = Play(bag, {"/hive_2/xy_0/camera/image_mono/compressed", "/hive_2/xy_0/xy_position", "/combmap/scan_start"},
                      dir.path() / "play.log");
     std::map<std::string, double> metrics;
-    const Stream live = Drain("gantry.ros_live", "{" + master + ", " + topics + "}", &metrics);
+    const Stream live = Drain("gantry.ros_live", "{" + master + ", " + topics + "}", &metrics, epoch_unix_s);
     CheckSameStream(FirstScans(all, 2), live, kStampToleranceDays);
+    // Days from the pipeline's season_epoch, as recorded, not days since 1970.
+    REQUIRE(live.tiles.size() == 24);
+    for (std::size_t i = 0; i < live.tiles.size(); ++i) {
+      CHECK(std::abs(live.tiles[i].time_days - recorded.tiles[i].time_days) < kRealStampToleranceDays);
+    }
     CHECK(live.boundaries[0].scan_id == 0);
     CHECK(live.boundaries[1].scan_id == 2);  // the scan-start message's seq
     CHECK(metrics["tiles_emitted"] == 24);

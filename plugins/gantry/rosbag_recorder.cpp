@@ -1,5 +1,7 @@
 #include "rosbag_recorder.hpp"
 
+#include "combmap/season_time.hpp"
+
 #include <fmt/format.h>
 
 #include <limits>
@@ -49,7 +51,8 @@ RosbagRecorder::~RosbagRecorder() = default;
 void RosbagRecorder::Process(const Inputs& in, Outputs&) {
   const Tile& tile = *in.Get(kTile);
   OpenBag();
-  const double stamp_s = tile.time_days * 86400.0;
+  // Real stamps: the season's epoch + time_days (gantry.rosbag with the same epoch reads time_days back).
+  const double stamp_s = SeasonDaysToUnixSeconds(tile.time_days, context_.season_epoch_unix_s);
   if (!options_.scan_start_topic.empty() && last_scan_ != tile.scan_id) {
     if (tile.scan_id < 0 || tile.scan_id > std::numeric_limits<std::uint32_t>::max()) {
       throw std::runtime_error(fmt::format("scan id {} does not fit a std_msgs/Header seq", tile.scan_id));

@@ -1,8 +1,8 @@
 #pragma once
 // gantry.record_rosbag — a sink: records tiles into a ROS 1 bag that gantry.rosbag reads back
 // (docs/recordings.md): per tile a position (geometry_msgs/PoseStamped) and an image
-// (sensor_msgs/CompressedImage as PNG, or sensor_msgs/Image mono8) with the same stamp,
-// time_days * 86400 s, and a std_msgs/Header whose seq is the scan id at each scan's first
+// (sensor_msgs/CompressedImage as PNG, or sensor_msgs/Image mono8) with the same stamp, real
+// time: the pipeline's season_epoch + time_days * 86400 s, and a std_msgs/Header whose seq is the scan id at each scan's first
 // tile. Both image forms are lossless. `combmap recording to-bag` runs gantry.folder into it.
 //
 //   - id: bag

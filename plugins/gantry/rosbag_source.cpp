@@ -35,7 +35,7 @@ StageInfo RosbagSource::Info() {
 }
 
 RosbagSource::RosbagSource(const Options& options, const StageContext& context)
-    : options_(options), context_(context), file_(context.Resolve(options.bag)) {
+    : options_(options), context_(context), season_days_(context.season_epoch_unix_s), file_(context.Resolve(options.bag)) {
   reader_ = std::make_unique<bag::BagReader>(file_.string());
   Plan();
   reader_->OpenImages(options_.image_topic);
@@ -191,10 +191,11 @@ bool RosbagSource::EmitStop(const Planned& p, SourceOutputs& out) {
     return false;
   }
   if (options_.burst.grouped()) context_.metrics->Add("burst_frames", static_cast<double>(burst_.size()));
+  const double time_days = season_days_.Of(p.stop_stamp_s, context_);
   Tile tile;
   tile.scan_id = boundary_.scan_id;
   tile.side = options_.side;
-  tile.time_days = p.stop_stamp_s / 86400.0;
+  tile.time_days = time_days;
   tile.tile_index = p.tile_index;
   tile.grid_row = p.grid_row;
   tile.grid_col = p.grid_col;
@@ -204,7 +205,7 @@ bool RosbagSource::EmitStop(const Planned& p, SourceOutputs& out) {
   tile.image = undistorter_ ? undistorter_->Apply(image) : std::move(image);
   out.SetKey(tile.key());
   out.Emit(kTile, std::move(tile));
-  if (boundary_.tiles_emitted++ == 0) boundary_.time_days = p.stop_stamp_s / 86400.0;  // the first tile's time
+  if (boundary_.tiles_emitted++ == 0) boundary_.time_days = time_days;  // the first tile's time
   context_.metrics->Add("tiles_emitted", 1);
   return true;
 }
@@ -222,7 +223,7 @@ bool RosbagSource::Next(SourceOutputs& out) {
     ++next_;
     if (current_ < 0 && in_a_scan) {
       current_ = p.scan;
-      boundary_ = {scans_[static_cast<std::size_t>(p.scan)].scan_id, options_.side, p.stamp_s / 86400.0, 0, 0};
+      boundary_ = {scans_[static_cast<std::size_t>(p.scan)].scan_id, options_.side, season_days_.Of(p.stamp_s, context_), 0, 0};
     }
     cv::Mat image;
     double stamp_s = 0;

@@ -6,7 +6,7 @@
 // images pause for more than scan_gap_s, or at each message on scan_start_topic. A bag has no
 // grid: a tile's grid row and column are the ranks of its y and x among the scan's positions
 // (positions closer than grid_tolerance_mm share a row or column); its tile index is its place
-// in the scan. Time in days = stamp seconds / 86400. With burst_group_by: position the frames
+// in the scan. time_days = (stamp − the pipeline's season_epoch) / 86400 s. With burst_group_by: position the frames
 // the camera took at one stop (consecutive images of a scan at one position) make one tile,
 // by burst_fuse (burst_grouping.hpp); grid and tile index then count stops. The ROS code is in
 // ros/ (C++17).
@@ -22,6 +22,7 @@
 #include "combmap/stage.hpp"
 #include "recording_camera.hpp"
 #include "ros_scan_options.hpp"
+#include "season_days.hpp"
 #include "ros/bag_io.hpp"
 
 namespace combmap::gantry {
@@ -80,6 +81,7 @@ class RosbagSource final : public Source {
 
   Options options_;
   StageContext context_;
+  SeasonDays season_days_;  // bag stamps as time_days
   std::filesystem::path file_;
   std::unique_ptr<bag::BagReader> reader_;
   std::optional<Undistorter> undistorter_;

@@ -8,6 +8,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "combmap/season_time.hpp"
 #include "combmap/testing/skip.hpp"
 #include "recording_testing.hpp"
 #include "ros/bag_io.hpp"
@@ -35,6 +36,25 @@ std::string BagParams(const fs::path& bag, const std::string& extra) {
 constexpr double kDay = 86400;
 // Stamps are integer nanoseconds in a bag: a time in days comes back within this.
 constexpr double kStampToleranceDays = 1e-13;
+// A real stamp (2026) as a double of Unix seconds resolves 0.24 us: the time in days comes back
+// within 0.43 us.
+constexpr double kRealStampToleranceDays = 5e-12;
+constexpr const char* kSeasonEpoch = "2026-05-01T00:00:00Z";
+
+// The simulator's scans into a bag through gantry.record_rosbag, in a pipeline whose season_epoch
+// is `season_epoch`; raw images, positions in mm (both lossless).
+void RecordSimulatorBag(const fs::path& bag, const std::string& season_epoch) {
+  RunPipelineText("version: 1\nseason_epoch: " + season_epoch +
+                      "\nnodes:\n  - id: gantry\n    stage: gantry.sim\n    params: " + kSimParams +
+                      "\n  - id: bag\n    stage: gantry.record_rosbag\n    inputs: {tile: gantry/tile}\n"
+                      "    params: {bag: '" + bag.string() + "', compressed: false, position_units: mm}\n",
+                  bag.parent_path());
+}
+
+std::string SimulatorBagReader(const fs::path& bag) {
+  return "{bag: '" + bag.string() + "', image_topic: /hive_2/xy_0/camera/image_mono/compressed, position_units: mm, "
+         "scan_start_topic: /combmap/scan_start, scale_mm_per_px: 0.067}";
+}
 
 }  // namespace
 
@@ -73,6 +93,72 @@ TEST_CASE("the same scans read through a folder and through the bag converted fr
       CheckSameTile(expected, read.tiles[i], kStampToleranceDays);
     }
   }
+}
+
+TEST_CASE("a bag written from the simulator carries real stamps: the pipeline's season_epoch + time_days") {
+  SKIP_WITHOUT_ROS();
+  TempDir dir;
+  const Stream sim = Drain("gantry.sim", kSimParams);
+  REQUIRE(sim.tiles.size() == 24);
+  const fs::path bag = dir.path() / "sim.bag";
+  RecordSimulatorBag(bag, kSeasonEpoch);
+  const double epoch_unix_s = combmap::ParseIsoUtc(kSeasonEpoch);
+  combmap::gantry::bag::BagReader reader(bag.string());
+  const auto image_stamps = reader.ReadImageStamps("/hive_2/xy_0/camera/image_mono/compressed");
+  const auto poses = reader.ReadPositions("/hive_2/xy_0/xy_position");
+  REQUIRE(image_stamps.size() == sim.tiles.size());
+  REQUIRE(poses.size() == sim.tiles.size());
+  for (std::size_t i = 0; i < sim.tiles.size(); ++i) {
+    INFO("tile ", i);
+    CHECK(std::abs(image_stamps[i] - (epoch_unix_s + sim.tiles[i].time_days * kDay)) < kRealStampToleranceDays * kDay);
+    CHECK(poses[i].stamp_s == image_stamps[i]);
+    CHECK(combmap::FormatIsoUtc(image_stamps[i]) == combmap::SeasonTimeUtc(sim.tiles[i].time_days, epoch_unix_s));
+  }
+  // The season's first day (kSimParams: season_days 1), not 1970.
+  CHECK(combmap::FormatIsoUtc(image_stamps.front()).rfind("2026-05-01T", 0) == 0);
+  CHECK(combmap::FormatIsoUtc(image_stamps.back()).rfind("2026-05-0", 0) == 0);
+}
+
+TEST_CASE("gantry.rosbag counts days from the pipeline's season_epoch, not from 1970, and warns of a time outside the season") {
+  SKIP_WITHOUT_ROS();
+  TempDir dir;
+  const Stream sim = Drain("gantry.sim", kSimParams);
+  const fs::path bag = dir.path() / "sim.bag";
+  RecordSimulatorBag(bag, kSeasonEpoch);
+  const double epoch_unix_s = combmap::ParseIsoUtc(kSeasonEpoch);
+
+  const Stream seasonal = Drain("gantry.rosbag", SimulatorBagReader(bag), nullptr, epoch_unix_s);
+  REQUIRE(seasonal.tiles.size() == sim.tiles.size());
+  for (std::size_t i = 0; i < sim.tiles.size(); ++i) {
+    CHECK(std::abs(seasonal.tiles[i].time_days - sim.tiles[i].time_days) < kRealStampToleranceDays);
+  }
+  REQUIRE(seasonal.boundaries.size() == 2);
+  CHECK(seasonal.boundaries[0].time_days == seasonal.tiles.front().time_days);  // a scan's time: its first tile's
+
+  // Without the epoch (the Unix epoch): days since 1970, ~20574 more.
+  const Stream unix_days = Drain("gantry.rosbag", SimulatorBagReader(bag));
+  REQUIRE(unix_days.tiles.size() == sim.tiles.size());
+  CHECK(std::abs(unix_days.tiles[0].time_days - (sim.tiles[0].time_days + epoch_unix_s / kDay)) < kRealStampToleranceDays);
+
+  // Through a run: that pipeline is warned once that its times lie outside the season; the one
+  // that names the epoch is not, and its folder recording says the same UTC times as the simulator's.
+  const auto to_folder = [&](const std::string& season_epoch_line, const std::string& folder) {
+    return RunPipelineText("version: 1\n" + season_epoch_line + "nodes:\n  - id: gantry\n    stage: gantry.rosbag\n    params: " +
+                               SimulatorBagReader(bag) + "\n  - id: rec\n    stage: gantry.record_folder\n"
+                               "    inputs: {tile: gantry/tile}\n    params: {folder: " + folder + "}\n",
+                           dir.path());
+  };
+  const auto unnamed = to_folder("", "unix");
+  REQUIRE(unnamed.FindNode("gantry"));
+  CHECK(unnamed.FindNode("gantry")->warnings == 1);
+  const auto named = to_folder(std::string("season_epoch: ") + kSeasonEpoch + "\n", "season");
+  CHECK(named.FindNode("gantry")->warnings == 0);
+  std::ifstream manifest(dir.path() / "season" / "manifest.csv");
+  std::string header, first;
+  std::getline(manifest, header);
+  std::getline(manifest, first);
+  CHECK(header.substr(header.rfind(',') + 1) == "time_utc");
+  CHECK(first.substr(first.rfind(',') + 1) == combmap::SeasonTimeUtc(sim.tiles[0].time_days, epoch_unix_s));
 }
 
 TEST_CASE("gantry.rosbag splits scans at a pause longer than scan_gap_s") {

@@ -2,6 +2,7 @@
 #include "counts_plot.hpp"
 
 #include "combmap/csv.hpp"
+#include "combmap/season_time.hpp"
 
 #include <fmt/format.h>
 
@@ -17,20 +18,24 @@ std::string ColonyCountsHeader() {
   for (auto name : kObservationClassNames) h += fmt::format(",{0}_mean,{0}_std", name);
   h += ",forecast_days,forecast_time_days";
   for (auto name : kObservationClassNames) h += fmt::format(",forecast_{0}_mean,forecast_{0}_std", name);
-  return h;
+  return h + ",time_utc,forecast_time_utc";  // last: the columns before keep their places
 }
 
-std::string ColonyCountsLine(const ColonyCountSink::Row& r) {
-  std::string s = fmt::format("{},{:.4f},{},{}", r.scan_id, r.now.time_days, r.now.mapped_cells, r.now.unmapped_cells);
+// Times in their shortest round-trip form ("{}"): a resumed run reads them back exactly and
+// writes the same time_utc again.
+std::string ColonyCountsLine(const ColonyCountSink::Row& r, double epoch_unix_s) {
+  std::string s = fmt::format("{},{},{},{}", r.scan_id, r.now.time_days, r.now.mapped_cells, r.now.unmapped_cells);
   for (int k = 0; k < kNumObservationClasses; ++k) s += fmt::format(",{:.2f},{:.2f}", r.now.mean[k], r.now.stddev[k]);
   if (r.forecast) {
-    s += fmt::format(",{:g},{:.4f}", r.forecast_days, r.forecast->time_days);
+    s += fmt::format(",{:g},{}", r.forecast_days, r.forecast->time_days);
     for (int k = 0; k < kNumObservationClasses; ++k)
       s += fmt::format(",{:.2f},{:.2f}", r.forecast->mean[k], r.forecast->stddev[k]);
   } else {
     s += ",,";
     for (int k = 0; k < kNumObservationClasses; ++k) s += ",,";
   }
+  s += "," + SeasonTimeUtc(r.now.time_days, epoch_unix_s) + ",";
+  if (r.forecast) s += SeasonTimeUtc(r.forecast->time_days, epoch_unix_s);
   return s;
 }
 
@@ -152,7 +157,7 @@ void ColonyCountSink::Rewrite() const {
   {
     std::ofstream out(tmp);
     out << ColonyCountsHeader() << "\n";
-    for (const Row& r : rows_) out << ColonyCountsLine(r) << "\n";
+    for (const Row& r : rows_) out << ColonyCountsLine(r, context_.season_epoch_unix_s) << "\n";
     if (!out) throw std::runtime_error(fmt::format("cannot write '{}'", tmp.string()));
   }
   fs::rename(tmp, path_);

@@ -2,7 +2,7 @@
 // map.counts — colony counts after every scan (docs/method.md §4.8, the thesis's Fig. 27-28): per
 // observation class the mean and standard deviation over sampled whole combs, for the map and
 // for its forecast, one CSV row per scan (colony_counts.csv, the spreadsheet comb-counting
-// tools give); at the end a plot of the counts over time and the histogram of observations per
+// tools give; times also as ISO-8601 UTC from the pipeline's season_epoch); at the end a plot of the counts over time and the histogram of observations per
 // cell (observations_per_cell.csv/.png).
 //
 //   - id: counts
@@ -70,9 +70,10 @@ class ColonyCountSink final : public Stage {
   std::vector<std::int64_t> histogram_;
 };
 
-// The CSV layout: header and one line per row.
+// The CSV layout: header and one line per row. time_utc and forecast_time_utc: the season's
+// epoch (StageContext::season_epoch_unix_s) + time_days, ISO-8601 UTC.
 std::string ColonyCountsHeader();
-std::string ColonyCountsLine(const ColonyCountSink::Row& row);
+std::string ColonyCountsLine(const ColonyCountSink::Row& row, double epoch_unix_s);
 std::vector<ColonyCountSink::Row> ReadColonyCounts(const std::filesystem::path& path);
 
 }  // namespace combmap::map

@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "combmap/map_io.hpp"
+#include "combmap/season_time.hpp"
 #include "reference_tiles_io.hpp"
 #include "review_corrections.hpp"
 
@@ -42,7 +43,7 @@ fs::path CorrectionsAppliedPath(const fs::path& dir, std::int64_t scan_id) {
 
 }  // namespace
 
-std::string DiagnosticsJson(const MapDiagnostics& d, const CombMap& map, const ScanOffset* offset) {
+std::string DiagnosticsJson(const MapDiagnostics& d, const CombMap& map, double epoch_unix_s, const ScanOffset* offset) {
   nlohmann::json j;
 #define X(f) j[#f] = d.f;
   COMBMAP_DIAGNOSTIC_FIELDS(X)
@@ -57,6 +58,7 @@ std::string DiagnosticsJson(const MapDiagnostics& d, const CombMap& map, const S
   j["scans_merged"] = map.scans;
   j["last_scan_id"] = map.last_scan_id;
   j["time_days"] = map.time_days;
+  j["time_utc"] = SeasonTimeUtc(map.time_days, epoch_unix_s);
   return j.dump(2) + "\n";
 }
 
@@ -176,7 +178,7 @@ void MapUpdate::EndOfScan(const ScanBoundary& scan, Outputs& out) {
   const ScanOffset* offset = was_initialised ? &builder_->last_scan_offset() : nullptr;
   const fs::path dir = context_.output_dir / options_.history_dir;
   WriteMapFile(SnapshotPath(dir, scan.scan_id), map);
-  WriteFileAtomically(DiagnosticsPath(dir, scan.scan_id), DiagnosticsJson(builder_->diagnostics(), map, offset));
+  WriteFileAtomically(DiagnosticsPath(dir, scan.scan_id), DiagnosticsJson(builder_->diagnostics(), map, context_.season_epoch_unix_s, offset));
   WriteReferenceTiles(ReferencesPath(dir, scan.scan_id), scan.scan_id, builder_->references());
   reference_scans_.push_back(scan.scan_id);
   while (reference_scans_.size() > kKeptReferenceScans) {
@@ -226,7 +228,7 @@ void MapUpdate::EndOfStream(Outputs& out) {
 void MapUpdate::WriteDiagnostics() const {
   const fs::path dir = context_.output_dir;
   std::ofstream json(dir / "map_diagnostics.json");
-  json << DiagnosticsJson(builder_->diagnostics(), builder_->map());
+  json << DiagnosticsJson(builder_->diagnostics(), builder_->map(), context_.season_epoch_unix_s);
   std::ofstream md(dir / "map_diagnostics.md");
   md << "# Map diagnostics (the thesis's Tab. 11)\n\n" << DiagnosticsMarkdown(builder_->diagnostics(), builder_->map());
 }

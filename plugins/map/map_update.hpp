@@ -62,7 +62,9 @@ class MapUpdate final : public Stage {
 
 // The map's Tab. 11 diagnostics as JSON and as a Markdown table.
 // `offset`: the scan's voted odometry offset, written with the per-scan diagnostics.
-std::string DiagnosticsJson(const MapDiagnostics& d, const CombMap& map, const ScanOffset* offset = nullptr);
+// time_utc: the season's epoch + the map's time_days, ISO-8601 UTC.
+std::string DiagnosticsJson(const MapDiagnostics& d, const CombMap& map, double epoch_unix_s,
+                            const ScanOffset* offset = nullptr);
 std::string DiagnosticsMarkdown(const MapDiagnostics& d, const CombMap& map);
 MapDiagnostics DiagnosticsFromJson(const std::string& json);
 

@@ -3,10 +3,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <fmt/format.h>
 
 #include "combmap/map_io.hpp"
+#include "combmap/season_time.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "combmap/testing/stage_runner.hpp"
 #include "map_test_world.hpp"
@@ -125,7 +127,7 @@ TEST_CASE("map.counts conforms") {
 TEST_CASE("map.update emits the map after each scan once M_0 exists, and writes its history") {
   combmap::map::testing::World w;
   w.odometry_error_mm = 2.0;
-  StageRunner runner("map.update", "{initial_scans: 2, forecast_days: 3}");
+  StageRunner runner("map.update", "{initial_scans: 2, forecast_days: 3}", {}, {}, combmap::ParseIsoUtc("2026-05-01T00:00:00Z"));
   const Run r = Feed(runner, w, 0, 4);
   CHECK(r.scan_ends[0].Count("map") == 0);  // still buffering
   REQUIRE(r.scan_ends[1].Count("map") == 1);
@@ -147,8 +149,14 @@ TEST_CASE("map.update emits the map after each scan once M_0 exists, and writes 
   CHECK(latest.cells.size() == m->cells.size());
   CHECK(latest.last_scan_id == 3);
   CHECK(combmap::FindMapSnapshot(dir, 1.0) == dir / "scan_000002.cmap");
+  // Scan s is at s * 0.5 days (Feed): the diagnostics say scan 3's time, 1.5 days after the epoch.
+  const auto scan3 = nlohmann::json::parse(std::ifstream(dir / "scan_000003.diagnostics.json"));
+  CHECK(scan3["time_days"] == 1.5);
+  CHECK(scan3["time_utc"] == "2026-05-02T12:00:00.000Z");
   runner.EndOfStream();
   CHECK(std::filesystem::exists(runner.output_dir() / "map_diagnostics.md"));
+  const auto end = nlohmann::json::parse(std::ifstream(runner.output_dir() / "map_diagnostics.json"));
+  CHECK(end["time_utc"] == "2026-05-02T12:00:00.000Z");
 }
 
 TEST_CASE("map.update resumes from its last snapshot, or an earlier one, and ends with the uninterrupted map") {

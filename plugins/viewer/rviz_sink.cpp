@@ -67,6 +67,7 @@ RvizMarkerArray RvizMarkers::Markers(const CombMap& map) const {
   o.label_height_mm = options_.label_height_mm;
   o.labels = options_.labels;
   o.edges = options_.edges;
+  o.season_epoch_unix_s = context_.season_epoch_unix_s;
   return MarkersForMap(map, o);
 }
 

@@ -11,6 +11,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "combmap/season_time.hpp"
 #include "combmap/viewer/class_colours.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "combmap/testing/processes.hpp"
@@ -115,7 +116,9 @@ TEST_CASE("viewer.rviz writes every map's markers and the latched hive transform
   TempDir dir;
   CombMap map = testing::FixedMap();
   {
-    StageRunner sink("viewer.rviz", "{publish_live: false, bag: rviz/markers.bag}", {}, dir.path());
+    // Under a season_epoch: the markers carry real stamps, the epoch + the map's time.
+    StageRunner sink("viewer.rviz", "{publish_live: false, bag: rviz/markers.bag}", {}, dir.path(),
+                     combmap::ParseIsoUtc("2026-05-01T00:00:00Z"));
     for (int scan = 0; scan < 2; ++scan) {
       map.time_days = 3 + scan;
       map.scans = scan + 1;
@@ -127,7 +130,7 @@ TEST_CASE("viewer.rviz writes every map's markers and the latched hive transform
   const auto bag = ros1::ReadMarkerBag((dir.path() / "rviz/markers.bag").string(), "/combmap/markers");
   REQUIRE(bag.arrays.size() == 2);
   CHECK(bag.arrays_latched);
-  CHECK(bag.arrays[1].stamp_s == doctest::Approx(4 * 86400.0));
+  CHECK(combmap::FormatIsoUtc(bag.arrays[1].stamp_s) == "2026-05-05T00:00:00.000Z");
   CHECK(bag.arrays[1].frame_id == "hive");
   CHECK(bag.arrays[1].markers.size() == 1 + 2 * map.cells.size() + 1);
   CHECK(bag.arrays[1].markers[3].text == MarkersForMap(map, RvizMarkerOptions{}).markers[3].text);

@@ -123,18 +123,39 @@ TEST_CASE("a stage that cannot be set up (here a missing manifest) exits 4, not 
 
 TEST_CASE("combmap recording to-bag converts a folder recording and refuses a missing manifest") {
   combmap::testing::TempDir dir;
-  const auto rec = RunCli("run " + Fixture("pipelines/record_sim.yaml").string() + " --quiet --out " + dir.path().string());
+  // The fixture under a season_epoch: the manifest's time_utc counts from it.
+  std::ifstream fixture(Fixture("pipelines/record_sim.yaml"));
+  std::stringstream text;
+  text << fixture.rdbuf();
+  std::string pipeline = text.str();
+  pipeline.replace(pipeline.find("version: 1\n"), 11, "version: 1\nseason_epoch: 2026-05-01T00:00:00Z\n");
+  std::ofstream(dir.path() / "record_sim.yaml") << pipeline;
+  const auto rec = RunCli("run " + (dir.path() / "record_sim.yaml").string() + " --quiet --out " + (dir.path() / "run").string());
   INFO(rec.output);
   REQUIRE(rec.exit_code == 0);
-  const auto manifest = dir.path() / "recording" / "manifest.csv";
+  const auto manifest = dir.path() / "run" / "recording" / "manifest.csv";
   REQUIRE(std::filesystem::exists(manifest));
   const auto bag = dir.path() / "scans.bag";
   const auto conv = RunCli("recording to-bag " + manifest.string() + " " + bag.string() + " --quiet");
   INFO(conv.output);
   CHECK(conv.exit_code == 0);
+  // No --epoch: the epoch the manifest's time_utc implies, named for the pipeline that reads the bag.
+  CHECK(conv.output.find("season_epoch: 2026-05-01T00:00:00.000Z") != std::string::npos);
   CHECK(std::filesystem::file_size(bag) > 1000);
   const auto missing = RunCli("recording to-bag " + (dir.path() / "nope.csv").string() + " " + bag.string());
   CHECK(missing.exit_code == 2);
+  // --epoch: the stamps' epoch, named in the pipeline snippet it prints; a bad one is refused by name.
+  const auto seasonal = RunCli("recording to-bag " + manifest.string() + " " + bag.string() + " --quiet --epoch 2026-06-01");
+  CHECK(seasonal.exit_code == 0);
+  CHECK(seasonal.output.find("season_epoch: 2026-06-01T00:00:00.000Z") != std::string::npos);
+  const auto not_iso = RunCli("recording to-bag " + manifest.string() + " " + bag.string() + " --epoch 'May 2026'");
+  CHECK(not_iso.exit_code == 2);
+  CHECK(not_iso.output.find("--epoch") != std::string::npos);
+  CHECK(not_iso.output.find("'May 2026' is not an ISO-8601 time") != std::string::npos);
+  const auto too_early = RunCli("recording to-bag " + manifest.string() + " " + bag.string() + " --epoch 1960-01-01");
+  CHECK(too_early.exit_code == 2);
+  CHECK(too_early.output.find("--epoch") != std::string::npos);
+  CHECK(too_early.output.find("'1960-01-01' is out of range") != std::string::npos);
 }
 
 TEST_CASE("combmap dataset export writes COCO detection sets and names a mistyped parameter") {

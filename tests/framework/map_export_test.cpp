@@ -2,6 +2,7 @@
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -141,6 +142,10 @@ TEST_CASE("map export --format csv carries class probabilities, position covaria
   const auto no_out = RunCli("map export " + (run / "map").string() + " --format sqlite");
   CHECK(no_out.exit_code == 2);
   CHECK(no_out.output.find("--out") != std::string::npos);
+  const auto bad_epoch = RunCli("map export " + (run / "map").string() + " --epoch 2100-01-01");
+  CHECK(bad_epoch.exit_code == 2);
+  CHECK(bad_epoch.output.find("--epoch") != std::string::npos);
+  CHECK(bad_epoch.output.find("'2100-01-01' is out of range") != std::string::npos);
 }
 
 TEST_SUITE_END();
@@ -152,4 +157,19 @@ TEST_CASE("ISO-8601 UTC: parsed with offsets and fractions, printed to the milli
   CHECK(combmap::SeasonTimeUtc(1.5, combmap::ParseIsoUtc("2026-02-28")) == "2026-03-01T12:00:00.000Z");
   CHECK_THROWS_WITH(combmap::ParseIsoUtc("May 1st"), doctest::Contains("'May 1st' is not an ISO-8601 time"));
   CHECK_THROWS_WITH(combmap::ParseIsoUtc("2026-02-30"), doctest::Contains("no such date"));
+  // A time with no four-digit year (a corrupt time_days) has no ISO-8601 form: an empty field.
+  CHECK(combmap::FormatIsoUtc(combmap::ParseIsoUtc("9999-12-31T23:59:59Z")) == "9999-12-31T23:59:59.000Z");
+  CHECK(combmap::FormatIsoUtc(combmap::ParseIsoUtc("0001-01-01")) == "0001-01-01T00:00:00.000Z");
+  CHECK(combmap::SeasonTimeUtc(1e300, 0).empty());
+  CHECK(combmap::SeasonTimeUtc(-1e9, 0).empty());
+  CHECK(combmap::FormatIsoUtc(std::nan("")).empty());
+}
+
+TEST_CASE("a season's epoch is ISO-8601 from 1970 to before 2100; anything else is refused naming the text and the bound") {
+  CHECK(combmap::ParseSeasonEpoch("2026-05-01T00:00:00Z") == 1777593600);
+  CHECK(combmap::ParseSeasonEpoch("1970-01-01") == 0);
+  CHECK_THROWS_WITH(combmap::ParseSeasonEpoch("1969-12-31T23:59:59Z"),
+                    doctest::Contains("'1969-12-31T23:59:59Z' is out of range: a season's epoch is from 1970-01-01T00:00:00Z"));
+  CHECK_THROWS_WITH(combmap::ParseSeasonEpoch("2100-01-01"), doctest::Contains("to before 2100-01-01T00:00:00Z"));
+  CHECK_THROWS_WITH(combmap::ParseSeasonEpoch("spring"), doctest::Contains("'spring' is not an ISO-8601 time"));
 }

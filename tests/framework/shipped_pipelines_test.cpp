@@ -14,8 +14,12 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "combmap/csv.hpp"
 #include "combmap/map_io.hpp"
 #include "combmap/pipeline.hpp"
+#include "combmap/season_time.hpp"
 #include "test_util.hpp"
 
 namespace fs = std::filesystem;
@@ -64,6 +68,21 @@ void RunEveryVariant(const std::string& file, const std::function<void(const fs:
   }
 }
 
+// A column of a CSV's last row, by name ("" when absent).
+std::string LastCsvField(const fs::path& file, const std::string& column) {
+  std::ifstream in(file);
+  std::string line, last;
+  std::vector<std::string> header, row;
+  std::getline(in, line);
+  combmap::csv::SplitRecord(line, &header);
+  while (std::getline(in, line))
+    if (!line.empty()) last = line;
+  combmap::csv::SplitRecord(last, &row);
+  for (std::size_t i = 0; i < header.size() && i < row.size(); ++i)
+    if (header[i] == column) return row[i];
+  return "";
+}
+
 // A map pipeline's run: a map of cells after the second scan, scored against the truth.
 void CheckMapRun(const fs::path& out) {
   const fs::path last = out / "map" / "latest.cmap";  // the second scan's (side 0 numbers its scans 0, 2, ...)
@@ -75,6 +94,12 @@ void CheckMapRun(const fs::path& out) {
   CHECK(classified > 50);  // and the classifier's classes reached the filter
   CHECK(fs::exists(out / "map_metrics.txt"));
   CHECK(fs::exists(out / "colony_counts.csv"));
+  // Both pipelines name season_epoch 2026-05-01: the run's times also say it in ISO-8601 UTC.
+  const std::string utc = combmap::SeasonTimeUtc(map.time_days, combmap::ParseIsoUtc("2026-05-01T00:00:00Z"));
+  CHECK(utc.rfind("2026-05-0", 0) == 0);
+  CHECK(nlohmann::json::parse(std::ifstream(out / "map_diagnostics.json"))["time_utc"] == utc);
+  CHECK(LastCsvField(out / "map_metrics.csv", "time_utc") == utc);
+  CHECK(LastCsvField(out / "colony_counts.csv", "time_utc") == utc);
 }
 
 // The last row of a run's map_metrics.csv, by column name.

@@ -163,3 +163,32 @@ TEST_CASE("a pipeline without nodes, or without a source, is invalid at validati
   combmap::ValidatePipeline(spec, TestRegistry(), &d);
   CHECK(d.ToString().find("the pipeline has no source stage") != std::string::npos);
 }
+
+TEST_CASE("season_epoch: a time that is not ISO-8601, or out of range, is an error naming the key, the text and the bound") {
+  const auto errors = [](const std::string& epoch) {
+    combmap::Diagnostics d;
+    const auto spec = combmap::ParsePipelineText("version: 1\nseason_epoch: " + epoch +
+                                                     "\nnodes:\n  - id: source\n    stage: testing.counter_source\n",
+                                                 "epoch.yaml", &d);
+    return std::make_pair(d.ToString(), spec.season_epoch_unix_s);
+  };
+  const auto [fine, epoch_unix_s] = errors("2026-05-01T00:00:00Z");
+  CHECK(fine.empty());
+  CHECK(epoch_unix_s == 1777593600);
+  CHECK(errors("2026-05-01T02:00:00+02:00").second == 1777593600);  // an offset is honoured
+  for (const char* text : {"May 2026", "2026-13-01", "2026-02-30", "2026-05-01T25:00:00Z", "[2026, 5, 1]"}) {
+    INFO(text);
+    const auto message = errors(text).first;
+    CHECK(message.find("epoch.yaml:2:") != std::string::npos);
+    CHECK(message.find("season_epoch: ") != std::string::npos);
+  }
+  CHECK(errors("May 2026").first.find("'May 2026' is not an ISO-8601 time") != std::string::npos);
+  for (const char* text : {"1969-12-31T23:59:59Z", "2100-01-01", "0001-01-01"}) {
+    INFO(text);
+    const auto message = errors(text).first;
+    CHECK(message.find("epoch.yaml:2:") != std::string::npos);
+    CHECK(message.find(std::string("season_epoch: '") + text + "' is out of range") != std::string::npos);
+    CHECK(message.find("from 1970-01-01T00:00:00Z") != std::string::npos);
+  }
+  CHECK(errors("2099-12-31T23:59:59Z").first.empty());
+}

@@ -9,6 +9,7 @@
 
 #include "combmap/viewer/class_colours.hpp"
 #include "combmap/map.hpp"
+#include "combmap/season_time.hpp"
 
 namespace combmap::viewer {
 
@@ -24,7 +25,7 @@ std::array<float, 4> Rgba(ObservationClass c) {
 RvizMarkerArray MarkersForMap(const CombMap& map, const RvizMarkerOptions& options) {
   RvizMarkerArray out;
   out.frame_id = options.frame_id;
-  out.stamp_s = map.time_days * 86400.0;
+  out.stamp_s = SeasonDaysToUnixSeconds(map.time_days, options.season_epoch_unix_s);
   out.markers.reserve(1 + map.cells.size() * (options.labels ? 2 : 1) + 1);
   RvizMarker clear;
   clear.shape = RvizMarker::Shape::kDeleteAll;

@@ -14,7 +14,12 @@ namespace combmap {
 // ("+02:00") -> seconds since 1970-01-01T00:00:00Z. Throws std::invalid_argument naming the text.
 COMBMAP_API double ParseIsoUtc(const std::string& text);
 
-// Seconds since the Unix epoch -> "2026-05-01T06:00:00.000Z" (milliseconds, rounded).
+// A season's epoch (`season_epoch:`, `--epoch`): ParseIsoUtc's text, from 1970-01-01 (ROS time
+// cannot be earlier) to before 2100-01-01. Throws std::invalid_argument naming the text and the bound.
+COMBMAP_API double ParseSeasonEpoch(const std::string& text);
+
+// Seconds since the Unix epoch -> "2026-05-01T06:00:00.000Z" (milliseconds, rounded); "" for a
+// time outside the years 0001-9999 or not a number (an absurd time_days), which has no such form.
 COMBMAP_API std::string FormatIsoUtc(double unix_seconds);
 
 // A season time (days since the epoch) as ISO-8601 UTC, and back to the Unix clock ROS uses.

@@ -11,7 +11,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
   try {
     for (const auto& line : combmap::gantry::ReadManifest(in, "fuzz.csv")) {
-      if (line.row) (void)combmap::gantry::ManifestRowLine(*line.row);
+      if (line.row) (void)combmap::gantry::ManifestRowLine(*line.row, 0);  // time_utc of any time_days
     }
   } catch (const std::runtime_error&) {
   }

@@ -72,9 +72,10 @@ struct MapMetrics {
 // one to one (closest first, within match_distance_mm) and computes the figures.
 MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& truth, const MapMetricsOptions& options = {});
 
-// One CSV row per evaluation (header + lines) and a printable table.
+// One CSV row per evaluation (header + lines) and a printable table. The last column, time_utc,
+// is the season's epoch (`epoch_unix_s`, StageContext::season_epoch_unix_s) + time_days.
 std::string MapMetricsCsvHeader();
-std::string MapMetricsCsvLine(const MapMetrics& m);
+std::string MapMetricsCsvLine(const MapMetrics& m, double epoch_unix_s);
 std::string FormatMapMetrics(const MapMetrics& m);
 
 // The truth as a CSV file (id, x_mm, y_mm, class, ever_visible, ever_visible_open, in_view_now) so

@@ -40,7 +40,7 @@ struct RvizMarker {
 
 struct RvizMarkerArray {
   std::string frame_id;
-  double stamp_s = 0;  // map time: time_days * 86400 s, as the gantry bags stamp tiles
+  double stamp_s = 0;  // map time, real: the season's epoch + time_days, as the gantry bags stamp tiles
   std::vector<RvizMarker> markers;
 };
 
@@ -57,6 +57,7 @@ struct RvizMarkerOptions {
   double label_height_mm = 1.2;  // height of the LS text
   bool labels = true;
   bool edges = true;
+  double season_epoch_unix_s = 0;  // the stamp's: StageContext::season_epoch_unix_s
 };
 
 inline constexpr const char* kCellsNamespace = "cells";
