@@ -38,6 +38,12 @@ std::vector<std::string> ReadLines(const fs::path& file) {
   return lines;
 }
 
+// The lines without their last field, the optional time_utc column: `path` is then the last one.
+std::vector<std::string> WithoutTimeUtc(std::vector<std::string> lines) {
+  for (auto& l : lines) l = l.substr(0, l.rfind(','));
+  return lines;
+}
+
 void WriteLines(const fs::path& file, const std::vector<std::string>& lines) {
   std::ofstream out(file);
   for (const auto& l : lines) out << l << "\n";
@@ -211,7 +217,7 @@ TEST_CASE("gantry.folder skips a row whose scale or image size is absurd, with t
   TempDir dir;
   const Stream recorded = RecordSimulatedScans(dir.path());
   const fs::path folder = dir.path() / "rec";
-  auto lines = ReadLines(folder / "manifest.csv");
+  auto lines = WithoutTimeUtc(ReadLines(folder / "manifest.csv"));
   auto with_scale = [](std::string line, const std::string& scale) {
     // scale_mm_per_px is the 9th field, the path the 10th.
     const auto path_at = line.rfind(',');
@@ -250,7 +256,7 @@ TEST_CASE("gantry.folder: rows of a tile or scan seen before are reported, colum
   TempDir dir;
   RecordSimulatedScans(dir.path());
   const fs::path folder = dir.path() / "rec";
-  const auto lines = ReadLines(folder / "manifest.csv");
+  const auto lines = WithoutTimeUtc(ReadLines(folder / "manifest.csv"));
   SUBCASE("duplicate tile and a scan that comes back") {
     // Lines: header, scan 0 tile 0, scan 0 tile 0 again, scan 2 tile 0, scan 0 tile 1.
     const fs::path m = folder / "dup.csv";
