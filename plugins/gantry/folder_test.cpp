@@ -338,7 +338,7 @@ TEST_CASE("gantry.folder reads a burst recorded at each stop back as one tile pe
     transit.x_mm = 60;
     transit.scale_mm_per_px = 0.067;
     transit.path = "transit.png";
-    std::ofstream(manifest, std::ios::app) << combmap::gantry::ManifestRowLine(transit);
+    std::ofstream(manifest, std::ios::app) << combmap::gantry::ManifestRowLine(transit, 0);
   }
   CHECK(Drain("gantry.folder", FolderParams(manifest, "burst_group_by: position")).tiles.size() == 3);
   std::map<std::string, double> short_metrics;

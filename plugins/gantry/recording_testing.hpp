@@ -183,7 +183,7 @@ inline std::filesystem::path WriteBurstFolder(const std::filesystem::path& folde
       row.y_mm = 20;
       row.scale_mm_per_px = 0.067;
       row.path = name;
-      manifest << ManifestRowLine(row);
+      manifest << ManifestRowLine(row, 0);  // the Unix epoch: time_utc is not read back
     }
   }
   return folder / kManifestFileName;
