@@ -11,10 +11,13 @@
 // overrides map.initial_scans (default: the week pipeline's 5).
 //
 // Seconds per scan are measured between the map's snapshots (scan_NNNNNN.cmap appear when a
-// scan is merged); memory is sampled every 50 ms from /proc/self/statm. The goal: under 60 s a
-// scan on 2 cores, and memory that stays flat however many scans are replayed.
+// scan is merged); memory is sampled every 50 ms from /proc/self/statm, and the peak resident
+// set is the kernel's (getrusage ru_maxrss). The goal: under 60 s a scan on 2 cores, and memory
+// that stays flat however many scans are replayed. Then the run's profile: each stage's share of
+// the CPU time and the runtime's (combmap/run_profile.hpp, docs/performance.md).
 
 #include <fmt/format.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -31,6 +34,7 @@
 #include "combmap/diagnostics.hpp"
 #include "combmap/pipeline.hpp"
 #include "combmap/registry.hpp"
+#include "combmap/run_profile.hpp"
 #include "combmap/runtime.hpp"
 
 namespace {
@@ -43,6 +47,13 @@ double ResidentMiB() {
   long pages = 0, resident = 0;
   statm >> pages >> resident;
   return static_cast<double>(resident) * static_cast<double>(::sysconf(_SC_PAGESIZE)) / (1 << 20);
+}
+
+// The process's peak resident set so far, as the kernel counts it (Linux: in KiB).
+double PeakResidentMiB() {
+  rusage ru{};
+  ::getrusage(RUSAGE_SELF, &ru);
+  return static_cast<double>(ru.ru_maxrss) / 1024.0;
 }
 
 // pipelines/week.yaml without its output sinks, stopped after `scans` scans; `initial` < 0
@@ -141,5 +152,7 @@ int main(int argc, char** argv) {
   fmt::print("resident memory after the first update scan {:.0f} MiB, after the last {:.0f} MiB (growth {:+.0f} MiB over {} scans); peak {:.0f} MiB\n",
              ends[1].resident_mib, ends.back().resident_mib, ends.back().resident_mib - ends[1].resident_mib,
              ends.size() - 2, peak_mib);
+  fmt::print("peak resident memory (getrusage ru_maxrss): {:.0f} MiB\n", PeakResidentMiB());
+  fmt::print("{}", combmap::FormatRunProfile(summary));
   return 0;
 }

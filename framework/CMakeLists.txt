@@ -13,6 +13,7 @@ add_library(combmap_framework SHARED
   src/registry.cpp
   src/resume.cpp
   src/runtime.cpp
+  src/run_profile.cpp
   src/scan_journal.cpp
   src/season_time.cpp
   src/single_stage.cpp

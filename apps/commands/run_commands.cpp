@@ -1,4 +1,4 @@
-// `combmap run`, `combmap validate`, `combmap compare`.
+// `combmap run`, `combmap profile`, `combmap validate`, `combmap compare`.
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -12,6 +12,7 @@
 #include <set>
 
 #include "cli_common.hpp"
+#include "combmap/run_profile.hpp"
 #include "combmap/runtime.hpp"
 
 namespace combmap::cli {
@@ -79,6 +80,23 @@ struct RunArgs {
   bool resume = false;
   bool force = false;
 };
+
+// `combmap profile`: a run whose summary is printed as each stage's share of the CPU time and the
+// runtime's (docs/performance.md); the table also goes to <out>/profile.txt.
+int Profile(const RunArgs& args) {
+  RunOptions options;
+  options.output_dir = args.out.empty() ? DefaultOutputDir(args.pipeline.file) / "profile" : fs::path(args.out);
+  options.quiet = args.quiet;
+  auto loaded = LoadPipeline(args.pipeline);
+  StopRunOnInterrupt();
+  const auto summary = RunPipeline(loaded.spec, *loaded.registry, options);
+  PrintOutcome(summary);
+  if (summary.status != "ok") return ExitCodeOf(summary);
+  const std::string table = FormatRunProfile(summary);
+  std::cout << table;
+  std::ofstream(options.output_dir / "profile.txt") << table;
+  return kExitOk;
+}
 
 struct CompareArgs {
   PipelineArgs pipeline;
@@ -234,6 +252,13 @@ void AddRunCommands(CLI::App& app, Command* run) {
       }
     };
   });
+
+  auto profile_args = std::make_shared<RunArgs>();
+  auto* profile_cmd = app.add_subcommand("profile", "run a pipeline and print each stage's share of the time and the runtime's");
+  profile_args->pipeline.AddTo(profile_cmd);
+  profile_cmd->add_option("--out", profile_args->out, "output directory (default out/<pipeline name>/profile)");
+  profile_cmd->add_flag("--quiet,-q", profile_args->quiet, "no progress lines");
+  profile_cmd->callback([run, profile_args] { *run = [profile_args] { return Profile(*profile_args); }; });
 
   auto validate_args = std::make_shared<ValidateArgs>();
   auto* validate_cmd = app.add_subcommand("validate", "check a pipeline without running it (every error at once)");

@@ -12,6 +12,8 @@
 #include <mutex>
 #include <limits>
 #include <thread>
+#include <sys/resource.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "combmap/registry.hpp"
@@ -43,6 +45,56 @@ namespace {
 
 enum class Kind { kMessage, kEndOfScan, kEndOfStream };
 
+// The run's profile (run_summary.json, `combmap profile`): CPU clocks of the calling thread and
+// of the whole process.
+double ThreadCpuSeconds() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+double ProcessCpuSeconds() {
+  rusage ru{};
+  ::getrusage(RUSAGE_SELF, &ru);
+  auto seconds = [](const timeval& t) { return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec); };
+  return seconds(ru.ru_utime) + seconds(ru.ru_stime);
+}
+
+// CPU this thread has spent so far in timed sections that ended (stage calls and runtime
+// sections). A section subtracts the sections that ran inside it, so that every CPU second is
+// counted once: a try_put may run another node's body on the same thread, and a thread waiting
+// in a stage's parallel loop may take another stage's task.
+thread_local double t_accounted_cpu_seconds = 0;
+
+// CPU time on this thread from construction to Take(), the sections inside it excluded.
+class CpuSection {
+ public:
+  CpuSection() : cpu0_(ThreadCpuSeconds()), accounted0_(t_accounted_cpu_seconds) {}
+  double Take() {
+    const double total = ThreadCpuSeconds() - cpu0_;
+    const double own = total - (t_accounted_cpu_seconds - accounted0_);
+    t_accounted_cpu_seconds = accounted0_ + total;
+    return own;
+  }
+
+ private:
+  double cpu0_, accounted0_;
+};
+using RuntimeCpuTimer = CpuSection;  // the runtime's own code around stage calls
+
+// Wall and CPU time of one call of a stage (or of the source's Next).
+struct CallTime {
+  double wall_seconds = 0;
+  double cpu_seconds = 0;
+};
+template <class F>
+CallTime TimeStageCall(F&& call) {
+  const auto wall0 = Clock::now();
+  CpuSection cpu;
+  call();
+  const double cpu_seconds = cpu.Take();
+  return {std::chrono::duration<double>(Clock::now() - wall0).count(), cpu_seconds};
+}
+
 // Counts source messages inside the graph; the last holder of a message's token gives its
 // place in the limiter back.
 struct InFlight {
@@ -70,6 +122,7 @@ struct Work {
   std::shared_ptr<const ScanBoundary> boundary;
   std::vector<std::vector<Packet>> by_port;
   std::shared_ptr<Token> token;
+  Clock::time_point ready_at;  // when its last input arrived at the node (queue wait starts)
 };
 
 struct RunState {
@@ -141,7 +194,7 @@ class StageNode {
       p.work.by_port.resize(contract_.info.inputs.size());
     }
     p.work.by_port[port] = std::move(packets);
-    ++p.received;
+    if (++p.received + unconnected_ >= contract_.info.inputs.size()) p.work.ready_at = Clock::now();
     Pump();
   }
 
@@ -166,6 +219,15 @@ class StageNode {
     std::lock_guard lock(stats_mutex_);
     ++stats_.calls;
     for (const auto& v : w.by_port) stats_.packets_out += static_cast<std::int64_t>(v.size());
+  }
+  // The source's time in Next, and the runtime's own around it (reader, fan-out).
+  void AddSourceCall(const CallTime& t) {
+    std::lock_guard lock(stats_mutex_);
+    AddCallTime(t);
+  }
+  void AddRuntimeCpu(double seconds) {
+    std::lock_guard lock(stats_mutex_);
+    stats_.runtime_cpu_seconds += seconds;
   }
 
   NodeSummary Summary(const std::string& stage_name) const {
@@ -241,33 +303,68 @@ class StageNode {
     return false;
   }
 
-  void Execute(Work w) {
-    Outputs out(&contract_);
-    if (!run_->failed) {
-      const auto start = Clock::now();
-      bool called = false, skipped = false, failed_tile = false;
+  // What one Execute did, for the node's statistics.
+  struct Outcome {
+    bool ran = false;  // the run had not failed: the stage was given the key
+    bool called = false, skipped = false, failed_tile = false;
+    double queue_wait_seconds = 0;
+    CallTime time;
+  };
+
+  Outcome CallCatching(Work& w, Outputs& out) {
+    Outcome o;
+    o.ran = true;
+    o.queue_wait_seconds = std::chrono::duration<double>(Clock::now() - w.ready_at).count();
+    o.time = TimeStageCall([&] {
       try {
-        Call(w, out, &called, &skipped);
+        Call(w, out, &o.called, &o.skipped);
       } catch (const std::exception& e) {
-        failed_tile = OnFailure(w, e.what(), &out);
+        o.failed_tile = OnFailure(w, e.what(), &out);
       } catch (...) {
-        failed_tile = OnFailure(w, "unknown exception", &out);
+        o.failed_tile = OnFailure(w, "unknown exception", &out);
       }
-      const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-      std::lock_guard lock(stats_mutex_);
-      stats_.calls += called;
-      stats_.skipped += skipped;
-      stats_.failed += failed_tile;
-      stats_.packets_out += static_cast<std::int64_t>(out.count());
-      stats_.busy_seconds += seconds;
-      stats_.max_call_seconds = std::max(stats_.max_call_seconds, seconds);
+    });
+    return o;
+  }
+
+  // Everything but the stage call is the runtime's own time: the node's gate, routing the
+  // outputs to the next gates (copies of packet lists), the token and the limiter.
+  void Execute(Work w) {
+    RuntimeCpuTimer runtime_cpu;
+    Outcome o;
+    std::size_t packets_out = 0;
+    {
+      Outputs out(&contract_);
+      if (!run_->failed) o = CallCatching(w, out);
+      if (!run_->failed) Forward(w, out.by_port());
+      packets_out = out.count();
+      const Kind kind = w.kind;
+      w = Work{};  // the token and this node's hold on the packets go before the next key is let in
+      std::lock_guard lock(mutex_);
+      --active_;
+      if (kind != Kind::kMessage) barrier_ = false;
+      Pump();
     }
-    if (!run_->failed) Forward(w, out.by_port());
-    w.token.reset();
-    std::lock_guard lock(mutex_);
-    --active_;
-    if (w.kind != Kind::kMessage) barrier_ = false;
-    Pump();
+    Record(o, packets_out, runtime_cpu.Take());
+  }
+
+  void Record(const Outcome& o, std::size_t packets_out, double runtime_cpu_seconds) {
+    std::lock_guard lock(stats_mutex_);
+    stats_.runtime_cpu_seconds += runtime_cpu_seconds;
+    if (!o.ran) return;
+    stats_.calls += o.called;
+    stats_.skipped += o.skipped;
+    stats_.failed += o.failed_tile;
+    stats_.packets_out += static_cast<std::int64_t>(packets_out);
+    stats_.queue_wait_seconds += o.queue_wait_seconds;
+    stats_.max_queue_wait_seconds = std::max(stats_.max_queue_wait_seconds, o.queue_wait_seconds);
+    AddCallTime(o.time);
+  }
+  // Under stats_mutex_.
+  void AddCallTime(const CallTime& t) {
+    stats_.busy_seconds += t.wall_seconds;
+    stats_.cpu_seconds += t.cpu_seconds;
+    stats_.max_call_seconds = std::max(stats_.max_call_seconds, t.wall_seconds);
   }
 
   std::string id_, variant_;
@@ -374,6 +471,9 @@ void WriteRunSummaryJson(const RunSummary& s, const fs::path& file) {
   nlohmann::json j;
   j["status"] = s.status;
   j["wall_seconds"] = s.wall_seconds;
+  j["setup_seconds"] = s.setup_seconds;
+  j["cpu_seconds"] = s.cpu_seconds;
+  j["runtime_cpu_seconds"] = s.runtime_cpu_seconds;
   j["messages_done"] = s.messages_done;
   j["peak_in_flight"] = s.peak_in_flight;
   if (s.resumed_after_scan) j["resumed_after_scan"] = *s.resumed_after_scan;
@@ -394,7 +494,11 @@ void WriteRunSummaryJson(const RunSummary& s, const fs::path& file) {
                         {"packets_out", n.packets_out},
                         {"warnings", n.warnings},
                         {"busy_seconds", n.busy_seconds},
-                        {"max_call_seconds", n.max_call_seconds}};
+                        {"max_call_seconds", n.max_call_seconds},
+                        {"cpu_seconds", n.cpu_seconds},
+                        {"queue_wait_seconds", n.queue_wait_seconds},
+                        {"max_queue_wait_seconds", n.max_queue_wait_seconds},
+                        {"runtime_cpu_seconds", n.runtime_cpu_seconds}};
     if (!n.variant.empty()) node["variant"] = n.variant;
     for (const auto& [name, m] : n.metrics) node["metrics"][name] = {{"value", m.value}, {"unit", m.unit}};
     j["nodes"].push_back(node);
@@ -598,11 +702,20 @@ class SourceReader {
   SourceReader(const StageGraph& stages, std::optional<std::int64_t> resume_after, RunState* run)
       : source_(stages.source),
         source_id_(stages.source_id),
+        node_(stages.node(stages.source_id)),
         contract_(stages.node(stages.source_id).contract()),
         resume_after_(resume_after),
         run_(run) {}
 
   Work Next(tbb::flow_control& fc) {
+    RuntimeCpuTimer runtime_cpu;
+    Work w = NextWork(fc);
+    node_.AddRuntimeCpu(runtime_cpu.Take());
+    return w;
+  }
+
+ private:
+  Work NextWork(tbb::flow_control& fc) {
     Work w;
     if (ended_ || run_->failed) {
       fc.stop();
@@ -613,7 +726,7 @@ class SourceReader {
     bool more = false;
     if (!StopRequested()) {
       try {
-        more = ReadPastResumePoint(out);
+        node_.AddSourceCall(TimeStageCall([&] { more = ReadPastResumePoint(out); }));
         if (more && !out.boundary()) KillIfTestKey(out.key().scan, out.key().tile);
       } catch (const std::exception& e) {
         run_->Fail({source_id_, contract_.info.name, "the message after " + out.key().ToString(), e.what()});
@@ -639,7 +752,6 @@ class SourceReader {
     return w;
   }
 
- private:
   // Resuming: what the saved state already holds is not replayed.
   bool ReadPastResumePoint(SourceOutputs& out) {
     bool more = source_->Next(out);
@@ -653,6 +765,7 @@ class SourceReader {
 
   Source* source_;
   const std::string& source_id_;
+  StageNode& node_;
   const StageContract& contract_;
   std::optional<std::int64_t> resume_after_;
   RunState* run_;
@@ -672,6 +785,7 @@ void RunGraph(tbb::flow::graph& graph, const StageGraph& stages, int max_in_flig
   // The token is made here, past the limiter: input_node keeps a copy of the last item it
   // produced, so a token made inside it would hold its limiter place until the next item.
   tbb::flow::function_node<Work> fanout(graph, tbb::flow::serial, [&](Work w) {
+    RuntimeCpuTimer runtime_cpu;
     w.token = std::make_shared<Token>();
     w.token->flight = flight;
     w.token->is_message = w.kind == Kind::kMessage;
@@ -680,6 +794,8 @@ void RunGraph(tbb::flow::graph& graph, const StageGraph& stages, int max_in_flig
     while (now > peak && !flight->peak.compare_exchange_weak(peak, now)) {}
     src.Count(w);
     src.Forward(w, w.by_port);
+    w = Work{};  // the packets' last holders are the gates now: their release counts here too
+    src.AddRuntimeCpu(runtime_cpu.Take());
   });
   tbb::flow::make_edge(input, limiter);
   tbb::flow::make_edge(limiter, fanout);
@@ -704,13 +820,23 @@ void CloseStages(const StageGraph& stages, RunState* run) {
   }
 }
 
+// When the run started and when its first tile could go: the profile's clocks.
+struct RunClocks {
+  Clock::time_point start = Clock::now();
+  double start_cpu_seconds = ProcessCpuSeconds();
+  double setup_seconds = 0;
+  void SetupDone() { setup_seconds = std::chrono::duration<double>(Clock::now() - start).count(); }
+};
+
 RunSummary SummariseRun(const PipelineSpec& spec, const RunOptions& options, const StageGraph& stages,
-                        const RunState& run, const InFlight& flight, Clock::time_point start,
+                        const RunState& run, const InFlight& flight, const RunClocks& clocks,
                         std::optional<std::int64_t> resume_after) {
   RunSummary summary;
   summary.output_dir = options.output_dir;
   summary.resumed_after_scan = resume_after;
-  summary.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  summary.wall_seconds = std::chrono::duration<double>(Clock::now() - clocks.start).count();
+  summary.setup_seconds = clocks.setup_seconds;
+  summary.cpu_seconds = ProcessCpuSeconds() - clocks.start_cpu_seconds;
   summary.messages_done = flight.done;
   summary.peak_in_flight = flight.peak;
   summary.error = run.error;
@@ -721,6 +847,7 @@ RunSummary SummariseRun(const PipelineSpec& spec, const RunOptions& options, con
     NodeSummary s = stages.node(id).Summary(spec.FindNode(id)->stage);
     s.metrics = stages.metrics.at(id)->Snapshot();
     s.warnings = stages.logs.at(id)->warnings();
+    summary.runtime_cpu_seconds += s.runtime_cpu_seconds;
     summary.nodes.push_back(std::move(s));
   }
   return summary;
@@ -733,7 +860,7 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
   CheckOutputWritable(options);
   if (ResumeFindsFinishedRun(spec, registry, options)) return AlreadyFinished(options);
   if (!options.output_dir.empty()) fs::create_directories(options.output_dir);
-  const auto start = Clock::now();
+  RunClocks clocks;
   tbb::flow::graph graph;
   RunState run;
   run.max_failed_tiles = spec.max_failed_tiles;
@@ -748,10 +875,11 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
   const std::optional<std::int64_t> resume_after = options.resume ? RestoreCheckpoints(stages) : std::nullopt;
   WriteEffectivePipeline(spec, registry, options);
   if (resume_after) stages.source->SkipThroughScan(*resume_after);
+  clocks.SetupDone();
   RunGraph(graph, stages, spec.max_in_flight, options, &console, resume_after, &run, flight);
   KillIfTestPoint("close");
   CloseStages(stages, &run);
-  RunSummary summary = SummariseRun(spec, options, stages, run, *flight, start, resume_after);
+  RunSummary summary = SummariseRun(spec, options, stages, run, *flight, clocks, resume_after);
   if (options.write_files) WriteRunSummaryJson(summary, options.output_dir / "run_summary.json");
   return summary;
 }

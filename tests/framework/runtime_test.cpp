@@ -238,3 +238,52 @@ nodes:
   CHECK(s.error->reason.find("3 tiles failed; the pipeline allows max_failed_tiles = 2") != std::string::npos);
   CHECK(s.tiles_failed == 3);
 }
+
+TEST_CASE("run_summary.json splits each stage's time into CPU time and wall time, and counts CPU nowhere twice") {
+  combmap::testing::TempDir dir;
+  const auto s = Run(R"(version: 1
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 1, tiles: 10}}
+  - {id: busy, stage: testing.busy, inputs: {tile: source/tile}, params: {work_ms: 5}}
+  - {id: record, stage: testing.order_recorder, inputs: {tile: busy/tile}, params: {sleep_ms: 5}}
+)", dir.path());
+  REQUIRE(s.status == "ok");
+  const auto* busy = s.FindNode("busy");
+  const auto* record = s.FindNode("record");
+  // A spinning stage's time is CPU time (some of its wall time may go to other processes); a
+  // sleeping one's is not: ten 5 ms sleeps take at least 50 ms of wall time and almost no CPU.
+  CHECK(busy->cpu_seconds > 0.01);
+  CHECK(busy->cpu_seconds <= busy->busy_seconds + 1e-3);
+  CHECK(record->busy_seconds >= 0.05);
+  CHECK(record->cpu_seconds < 0.5 * record->busy_seconds);
+  // Every CPU second is counted once: the stages and the runtime together hold no more than the process spent.
+  double stages = 0;
+  for (const auto& n : s.nodes) stages += n.cpu_seconds;
+  CHECK(s.runtime_cpu_seconds > 0);
+  CHECK(stages + s.runtime_cpu_seconds <= s.cpu_seconds + 0.01);
+  const auto summary = nlohmann::json::parse(std::ifstream(dir.path() / "run_summary.json"));
+  CHECK(summary["cpu_seconds"].get<double>() == doctest::Approx(s.cpu_seconds));
+  CHECK(summary["runtime_cpu_seconds"].get<double>() == doctest::Approx(s.runtime_cpu_seconds));
+  for (const auto& node : summary["nodes"]) {
+    CHECK(node.contains("cpu_seconds"));
+    CHECK(node.contains("queue_wait_seconds"));
+    CHECK(node.contains("runtime_cpu_seconds"));
+  }
+}
+
+TEST_CASE("keys that wait at a slow serial stage with their inputs complete are counted as its queue wait") {
+  combmap::testing::TempDir dir;
+  // The source is instant and lets 4 keys in at once; the sink takes 10 ms a key, one at a time,
+  // so the keys behind the first wait their turn (the graph has at least two threads).
+  const auto s = Run(R"(version: 1
+max_in_flight: 4
+nodes:
+  - {id: source, stage: testing.counter_source, params: {scans: 1, tiles: 12}}
+  - {id: record, stage: testing.order_recorder, inputs: {tile: source/tile}, params: {sleep_ms: 10}}
+)", dir.path());
+  REQUIRE(s.status == "ok");
+  const auto* record = s.FindNode("record");
+  CHECK(record->max_queue_wait_seconds >= 0.005);
+  CHECK(record->queue_wait_seconds >= record->max_queue_wait_seconds);
+  CHECK(record->queue_wait_seconds <= 12 * record->busy_seconds);
+}

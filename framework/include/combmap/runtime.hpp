@@ -47,8 +47,14 @@ struct NodeSummary {
   std::int64_t failed = 0;   // tiles whose Process threw, skipped (the pipeline's max_failed_tiles)
   std::int64_t packets_out = 0;
   std::int64_t warnings = 0;  // StageContext::Warn lines (printed on the run's console)
-  double busy_seconds = 0;
+  double busy_seconds = 0;      // wall time inside the stage's calls (for the source: Next), summed over its copies
   double max_call_seconds = 0;
+  double cpu_seconds = 0;       // CPU time of the calling thread inside those calls (CLOCK_THREAD_CPUTIME_ID)
+  // From the moment a key's inputs were all there to the start of its call: the keyed gate's
+  // source order, scan boundaries and waiting for a free copy of the stage or a thread.
+  double queue_wait_seconds = 0;
+  double max_queue_wait_seconds = 0;
+  double runtime_cpu_seconds = 0;  // the runtime's own CPU for this node: gate, routing, packet copies, tokens
   std::map<std::string, Metric> metrics;
 };
 
@@ -66,6 +72,12 @@ struct RunSummary {
   std::vector<RunError> failed_tiles;   // the first 100 of them
   std::optional<RunError> error;
   double wall_seconds = 0;
+  double setup_seconds = 0;        // wall time to build the stages (models loaded) before the first tile
+  double cpu_seconds = 0;          // the process's CPU time (user + system, every thread) during the run
+  // The runtime's own CPU on the graph's threads (every node's runtime_cpu_seconds, the source's
+  // fan-out and the limiter), stage calls excluded. What neither it nor a stage call holds
+  // (cpu_seconds minus both) is the TBB scheduler between tasks, threads a stage starts, setup.
+  double runtime_cpu_seconds = 0;
   std::int64_t messages_done = 0;  // source messages that left the graph
   std::int64_t peak_in_flight = 0;
   std::vector<NodeSummary> nodes;
