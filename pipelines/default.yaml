@@ -56,13 +56,13 @@ nodes:
     params: {comb_width_mm: 200, comb_height_mm: 110}
   - id: pictures
     stage: viewer.pictures
-    inputs: {map: map/map, tile: map/tile}
+    inputs: {map: map/map, tile: gantry/tile, positions: map/positions}
     params: {write: end}
   # What `combmap review` shows under the map (docs/review.md): each mapped scan as a tile pyramid,
   # every detection with its cell and the classifier's output.
   - id: review
     stage: viewer.review
-    inputs: {map: map/map, tile: map/tile, detections: lattice/detections, classes: classify/classes}
+    inputs: {map: map/map, tile: gantry/tile, positions: map/positions, detections: lattice/detections, classes: classify/classes}
   - id: rviz
     stage: viewer.rviz
     inputs: {map: map/map}

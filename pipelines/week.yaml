@@ -49,13 +49,13 @@ nodes:
     inputs: {map: map/map, forecast: map/forecast}
   - id: pictures
     stage: viewer.pictures
-    inputs: {map: map/map, tile: map/tile}
+    inputs: {map: map/map, tile: gantry/tile, positions: map/positions}
     params: {write: end}
   # What `combmap review` shows under the map (docs/review.md): each mapped scan as a tile pyramid,
   # every detection with its cell and the classifier's output.
   - id: review
     stage: viewer.review
-    inputs: {map: map/map, tile: map/tile, detections: lattice/detections, classes: classify/classes}
+    inputs: {map: map/map, tile: gantry/tile, positions: map/positions, detections: lattice/detections, classes: classify/classes}
   - id: rviz
     stage: viewer.rviz
     inputs: {map: map/map}

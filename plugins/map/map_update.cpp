@@ -100,7 +100,7 @@ StageInfo MapUpdate::Info() {
   params: {initial_scans: 5, update_criterion: weighted_visual,
            confusion_matrix_path: cell_classifier_confusion.csv})",
           .inputs = {kTile, kDetections, kDescriptors, kClasses},
-          .outputs = {kMap, kForecast, kRegisteredTile, kRegistration},
+          .outputs = {kMap, kForecast, kPositions, kRegistration},
           .scan_ordered = true};
 }
 
@@ -153,8 +153,8 @@ void MapUpdate::Process(const Inputs& in, Outputs& out) {
     cv::resize(tile->image, cells.thumbnail, cv::Size(), f, f, f < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
   }
   builder_->AddTile(cells);
-  if (!scan_tiles_.empty() && scan_tiles_.front()->scan_id != tile->scan_id) scan_tiles_.clear();
-  scan_tiles_.push_back(tile);
+  if (!scan_tiles_.empty() && scan_tiles_.front().key.scan != tile->scan_id) scan_tiles_.clear();
+  scan_tiles_.push_back({tile->key(), tile->grid_row, tile->grid_col, tile->camera_position_mm, tile->camera_position_mm, false});
 }
 
 void MapUpdate::EndOfScan(const ScanBoundary& scan, Outputs& out) {
@@ -162,17 +162,7 @@ void MapUpdate::EndOfScan(const ScanBoundary& scan, Outputs& out) {
   const bool was_initialised = builder_->initialised();
   const auto outcomes = builder_->EndScan(scan.scan_id, scan.time_days);
   if (!builder_->initialised()) return;
-  // The scan's tiles go out at their registered positions (after M_0: those of its last scan).
-  for (const TileOutcome& o : outcomes) {
-    for (const auto& tile : scan_tiles_) {
-      if (o.key != tile->key()) continue;
-      Tile registered = *tile;
-      registered.camera_position_mm = o.position_mm;
-      out.Emit(kRegisteredTile, std::move(registered));
-      if (was_initialised && (o.registered || o.rejected)) out.Emit(kRegistration, o.registration);
-    }
-  }
-  scan_tiles_.clear();
+  EmitPositions(scan, outcomes, was_initialised, out);
   if (!options_.review_corrections.empty()) TakeReviewCorrections(scan.scan_id, scan.time_days);
   const CombMap& map = builder_->map();
   const ScanOffset* offset = was_initialised ? &builder_->last_scan_offset() : nullptr;
@@ -198,6 +188,25 @@ void MapUpdate::EndOfScan(const ScanBoundary& scan, Outputs& out) {
   if (offset && offset->estimated)
     m->Set("scan_offset_distinctness", offset->distinctness, "ratio",
            "last scan: votes for its odometry offset over the best alias (large: unambiguous)");
+}
+
+// The scan's registered camera positions (when M_0 is built: those of its last scan), in the
+// order the map merged its tiles.
+void MapUpdate::EmitPositions(const ScanBoundary& scan, const std::vector<TileOutcome>& outcomes, bool was_initialised,
+                              Outputs& out) {
+  TilePositions positions;
+  positions.scan_id = scan.scan_id;
+  positions.side = side_;
+  for (const TileOutcome& o : outcomes) {
+    auto tile = std::find_if(scan_tiles_.begin(), scan_tiles_.end(), [&](const TilePosition& t) { return t.key == o.key; });
+    if (tile == scan_tiles_.end()) continue;
+    tile->camera_position_mm = o.position_mm;
+    tile->registered = o.registered;
+    positions.tiles.push_back(*tile);
+    if (was_initialised && (o.registered || o.rejected)) out.Emit(kRegistration, o.registration);
+  }
+  scan_tiles_.clear();
+  out.Emit(kPositions, std::move(positions));
 }
 
 void MapUpdate::TakeReviewCorrections(std::int64_t scan_id, double time_days) {

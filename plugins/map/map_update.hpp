@@ -8,7 +8,10 @@
 // the rest become new cells; NMS at IoU 0.3 then removes duplicates. After every scan all
 // beliefs advance to the scan's time, Delaunay edges are refreshed and the map is written
 // atomically to <output>/<history_dir>/scan_<n>.cmap and latest.cmap (`combmap map show`,
-// `combmap run --resume`).
+// `combmap run --resume`). What a scan keeps until its end is what registration needs — each
+// tile's detections, descriptors, classes and a thumbnail for the scan offset — never the full
+// images: the registered camera positions go out as `positions`, which the viewers join to the
+// tiles they took (and downscaled) as they came (inputs: {tile: gantry/tile, positions: map/positions}).
 //
 //   - id: map
 //     stage: map.update
@@ -21,6 +24,7 @@
 #include <memory>
 
 #include "combmap/stage.hpp"
+#include "combmap/tile_positions.hpp"
 #include "map_builder.hpp"
 
 namespace combmap::map {
@@ -34,7 +38,8 @@ class MapUpdate final : public Stage {
   static constexpr Input<CellClasses> kClasses{"classes", "class probabilities per detection (the filter's measurements)", true};
   static constexpr Output<CombMap> kMap{"map", "the map after each scan (keyed by the whole scan)"};
   static constexpr Output<CombMap> kForecast{"forecast", "the map predicted forecast_days ahead (after each scan)"};
-  static constexpr Output<Tile> kRegisteredTile{"tile", "the tile at its registered camera position"};
+  static constexpr Output<TilePositions> kPositions{
+      "positions", "each tile's registered camera position, after each scan (keyed by the whole scan)"};
   static constexpr Output<Correspondences> kRegistration{"registration", "each tile's registration to the map"};
   static StageInfo Info();
 
@@ -48,6 +53,7 @@ class MapUpdate final : public Stage {
 
  private:
   void WriteDiagnostics() const;
+  void EmitPositions(const ScanBoundary& scan, const std::vector<TileOutcome>& outcomes, bool was_initialised, Outputs& out);
   void TakeReviewCorrections(std::int64_t scan_id, double time_days);
 
   std::int64_t corrections_applied_seq_ = 0;  // review corrections applied so far (by seq)
@@ -56,7 +62,7 @@ class MapUpdate final : public Stage {
   StageContext context_;
   std::unique_ptr<MapBuilder> builder_;
   int side_ = -1;
-  std::vector<std::shared_ptr<const Tile>> scan_tiles_;  // tiles of the scan being buffered
+  std::vector<TilePosition> scan_tiles_;  // the buffered scan's tiles: key, grid cell, odometry
   std::deque<std::int64_t> reference_scans_;             // scans whose reference images are on disk, oldest first
 };
 

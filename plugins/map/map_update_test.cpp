@@ -21,6 +21,8 @@ using combmap::Detections;
 using combmap::Packet;
 using combmap::ScanBoundary;
 using combmap::Tile;
+using combmap::TilePosition;
+using combmap::TilePositions;
 using combmap::testing::StageRunner;
 
 namespace {
@@ -63,7 +65,7 @@ std::map<std::string, Packet> InputsOf(const combmap::map::TileCells& t, int sid
 
 struct Run {
   std::vector<combmap::testing::Emitted> scan_ends;
-  int registered_tiles = 0;
+  int positions_per_tile = 0;
 };
 
 Run Feed(StageRunner& runner, combmap::map::testing::World& w, int first, int count) {
@@ -71,7 +73,7 @@ Run Feed(StageRunner& runner, combmap::map::testing::World& w, int first, int co
   for (int s = first; s < first + count; ++s) {
     for (const auto& t : w.Scan(s, s * 0.5)) {
       const auto out = runner.Process(t.key, InputsOf(t, 0, &w));
-      r.registered_tiles += static_cast<int>(out.Count("tile"));
+      r.positions_per_tile += static_cast<int>(out.Count("positions"));
     }
     ScanBoundary b;
     b.scan_id = s;
@@ -131,11 +133,17 @@ TEST_CASE("map.update emits the map after each scan once M_0 exists, and writes 
   const Run r = Feed(runner, w, 0, 4);
   CHECK(r.scan_ends[0].Count("map") == 0);  // still buffering
   REQUIRE(r.scan_ends[1].Count("map") == 1);
-  CHECK(r.scan_ends[1].Count("tile") == 9);  // the last initial scan's tiles, registered
-  CHECK(r.registered_tiles == 0);            // tiles wait for the end of their scan
+  // The last initial scan's tiles' registered positions, then every later scan's.
+  REQUIRE(r.scan_ends[1].Count("positions") == 1);
+  CHECK(r.scan_ends[1].Get<TilePositions>("positions")->tiles.size() == 9);
+  CHECK(r.scan_ends[1].Get<TilePositions>("positions")->scan_id == 1);
+  CHECK(r.positions_per_tile == 0);  // positions wait for the end of their scan
   for (int s = 2; s <= 3; ++s) {
-    CHECK(r.scan_ends[s].Count("tile") == 9);
+    const TilePositions* positions = r.scan_ends[s].Get<TilePositions>("positions");
+    REQUIRE(positions);
+    CHECK(positions->tiles.size() == 9);
     CHECK(r.scan_ends[s].Count("registration") == 9);
+    for (const TilePosition& t : positions->tiles) CHECK(t.key.scan == s);
   }
   const CombMap* m = r.scan_ends[3].Get<CombMap>("map");
   const CombMap* f = r.scan_ends[3].Get<CombMap>("forecast");
@@ -204,6 +212,26 @@ TEST_CASE("map.update resumes from its last snapshot, or an earlier one, and end
       CHECK(a.cells[i].id == b.cells[i].id);
       CHECK(a.cells[i].position_mm == b.cells[i].position_mm);
     }
+  }
+}
+
+TEST_CASE("map.update keeps no tile image once the tile's call returns (a scan holds thumbnails, not images)") {
+  combmap::map::testing::World w;
+  StageRunner runner("map.update", "{initial_scans: 1}");
+  std::vector<cv::Mat> images;
+  for (int s = 0; s < 2; ++s) {
+    for (const auto& t : w.Scan(s, s * 0.5)) {
+      auto inputs = InputsOf(t, 0, &w);
+      images.push_back(inputs.at("tile").Get<Tile>()->image);
+      runner.Process(t.key, inputs);
+    }
+    // Every image of the scan so far is held by `images` alone.
+    for (const cv::Mat& image : images) CHECK(image.u->refcount == 1);
+    ScanBoundary b;
+    b.scan_id = s;
+    b.time_days = s * 0.5;
+    b.tiles_emitted = 9;
+    CHECK(runner.EndOfScan(b).Count("positions") == 1);
   }
 }
 

@@ -32,9 +32,9 @@ StageInfo MapPictures::Info() {
           .summary = "draws the spatial and semantic maps and the stitched debug view as PNG pictures",
           .yaml_example = "id: pictures\n"
                           "stage: viewer.pictures\n"
-                          "inputs: {map: map/map, tile: map/tile}\n"
+                          "inputs: {map: map/map, tile: gantry/tile, positions: map/positions}\n"
                           "params: {views: [spatial, semantic, debug], write: each_scan, px_per_mm: 10}",
-          .inputs = {kMap, kTile},
+          .inputs = {kMap, kTile, kPositions},
           // Tiles are kept per scan and the map follows its scan's tiles: keys must come in order.
           .scan_ordered = true};
 }
@@ -47,12 +47,12 @@ MapPictures::MapPictures(const Options& options, const StageContext& context)
 }
 
 void MapPictures::Process(const Inputs& in, Outputs&) {
-  // Tiles come one per key, or all at once with the scan's map (a map stage that registers a
-  // whole scan before it emits anything).
+  // Tiles come one per key (or several on one key); the map's registered positions come with its map.
   for (const Tile* tile : debug_ ? in.All(kTile) : std::vector<const Tile*>{}) {
     if (tiles_.scan_id() && *tiles_.scan_id() != tile->scan_id) tiles_.Clear();
     tiles_.Add(*tile);
   }
+  if (const TilePositions* positions = in.Get(kPositions); positions && debug_) tiles_.Place(*positions);
   auto map = in.Share(kMap);
   if (!map) return;
   latest_ = map;

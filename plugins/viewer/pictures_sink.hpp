@@ -7,12 +7,13 @@
 //
 //   - id: pictures
 //     stage: viewer.pictures
-//     inputs: {map: map/map, tile: map/tile}
+//     inputs: {map: map/map, tile: gantry/tile, positions: map/positions}
 //     params: {views: [spatial, semantic, debug], write: each_scan, px_per_mm: 10}
 //
-// Both inputs are optional so that tiles (keyed by tile) and maps (keyed by scan) each reach the
+// Every input is optional so that tiles (keyed by tile) and maps (keyed by scan) each reach the
 // stage on their own keys; without `map` nothing is drawn, without `tile` the debug view has no
-// scan images under the map.
+// scan images under the map. Tiles are downscaled as they come and placed at the map's
+// registered positions (`positions`; without it, at their odometry) when the scan's map arrives.
 //
 // With write: end it resumes (docs/runtime.md, "Resume"): the latest map and stitched scan are
 // kept in <output>/resume/<id>/, so a run resumed after its last scan still draws them.
@@ -47,7 +48,8 @@ class MapPictures final : public Stage {
     bool IsValid(std::string* error) const;
   };
   static constexpr Input<CombMap> kMap{"map", "the map after each scan (keyed by scan)", true};
-  static constexpr Input<Tile> kTile{"tile", "the scan's tiles at their registered positions (debug view)", true};
+  static constexpr Input<Tile> kTile{"tile", "the scan's tiles as they come (debug view; gantry/tile)", true};
+  static constexpr Input<TilePositions> kPositions{"positions", "the map's registered positions of the scan's tiles (map/positions)", true};
   static StageInfo Info();
 
   MapPictures(const Options& options, const StageContext& context);

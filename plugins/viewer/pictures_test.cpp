@@ -28,6 +28,8 @@ using combmap::MessageKey;
 using combmap::ObservationClass;
 using combmap::Packet;
 using combmap::Tile;
+using combmap::TilePosition;
+using combmap::TilePositions;
 using combmap::testing::StageRunner;
 using combmap::testing::TempDir;
 using namespace combmap::viewer;
@@ -282,6 +284,39 @@ TEST_CASE("stitching blends overlapping tiles linearly and leaves uncovered spac
   CHECK(small.px_per_mm < m2.px_per_mm);
 }
 
+TEST_CASE("a mosaic's tiles move to the map's registered positions, in its order, and a tile it did not merge is dropped") {
+  auto tile = [](double x_mm, int value, int index) {
+    Tile t;
+    t.scan_id = 3;
+    t.tile_index = index;
+    t.scale_mm_per_px = 0.1;
+    t.camera_position_mm = {x_mm, 10};
+    t.image = cv::Mat(100, 200, CV_8UC1, cv::Scalar(value));  // 20 x 10 mm
+    return t;
+  };
+  // Added at odometry 40 mm apart, the second one 2 mm off; the map puts them side by side at
+  // 10 and 30 mm (no overlap) and did not merge the third.
+  MosaicBuilder placed(10);
+  placed.Add(tile(10, 100, 0));
+  placed.Add(tile(52, 200, 1));
+  placed.Add(tile(90, 50, 2));
+  TilePositions positions;
+  positions.scan_id = 3;
+  positions.tiles.push_back({{3, 1}, 0, 1, {52, 10}, {30, 10}, true});
+  positions.tiles.push_back({{3, 0}, 0, 0, {10, 10}, {10, 10}, true});
+  placed.Place(positions);
+  // The same tiles added where the map put them, in its order: the same mosaic, pixel for pixel.
+  MosaicBuilder direct(10);
+  direct.Add(tile(30, 200, 1));
+  direct.Add(tile(10, 100, 0));
+  const ScanMosaic a = placed.Build(6000), b = direct.Build(6000);
+  CHECK(a.tiles == 2);
+  CHECK(a.origin_mm.isApprox(b.origin_mm));
+  REQUIRE(a.image.size() == b.image.size());
+  CHECK(cv::countNonZero(a.image != b.image) == 0);
+  CHECK(a.image.cols == 400);  // 0..40 mm: the third tile (at 80..100 mm) is gone
+}
+
 TEST_CASE("a mosaic survives writing and reading; a missing geometry file is named") {
   TempDir dir;
   const CombMap map = testing::FixedMap();
@@ -367,6 +402,31 @@ TEST_CASE("viewer.pictures stitches tiles that arrive together with the scan's m
                std::map<std::string, std::vector<Packet>>{{"map", {Packet::Make(map)}}, {"tile", tiles}});
   sink.Close();
   CHECK(ReadMosaic(dir.path() / "pictures" / "mosaic.png").tiles == 6);
+}
+
+TEST_CASE("viewer.pictures places the tiles it took as they came at the positions that come with the scan's map") {
+  TempDir dir;
+  const CombMap map = testing::FixedMap();
+  StageRunner sink("viewer.pictures", "{views: [debug], px_per_mm: 6}", {}, dir.path());
+  const auto tiles = testing::TilesOver(map, 3, 2, {13, 11}, {10, 8}, 8);
+  TilePositions positions;
+  positions.scan_id = 8;
+  for (const Tile& t : tiles) {
+    sink.Process(t.key(), std::map<std::string, Packet>{{"tile", Packet::Make(t)}});
+    if (t.tile_index != 5) positions.tiles.push_back({t.key(), t.grid_row, t.grid_col, t.camera_position_mm,
+                                                      t.camera_position_mm + Eigen::Vector2d(1.5, -0.5), true});
+  }
+  sink.Process({8, MessageKey::kWholeScan}, std::map<std::string, Packet>{{"map", Packet::Make(map)}, {"positions", Packet::Make(positions)}});
+  sink.Close();
+  const ScanMosaic mosaic = ReadMosaic(dir.path() / "pictures" / "mosaic.png");
+  CHECK(mosaic.tiles == 5);  // the tile the map did not merge is left out
+  MosaicBuilder expected(6);
+  for (const TilePosition& p : positions.tiles) {
+    Tile t = tiles[static_cast<std::size_t>(p.key.tile)];
+    t.camera_position_mm = p.camera_position_mm;
+    expected.Add(t);
+  }
+  CHECK(mosaic.origin_mm.isApprox(expected.Build(6000).origin_mm));
 }
 
 TEST_CASE("viewer.pictures with write: end draws the last map once") {

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <unordered_map>
@@ -67,9 +68,10 @@ StageInfo ReviewSink::Info() {
           .summary = "saves each mapped scan as a JPEG tile pyramid and its detections by cell, for `combmap review`",
           .yaml_example = "id: review\n"
                           "stage: viewer.review\n"
-                          "inputs: {map: map/map, tile: map/tile, detections: detect/detections, classes: classify/classes}\n"
+                          "inputs: {map: map/map, tile: gantry/tile, positions: map/positions,\n"
+                          "         detections: detect/detections, classes: classify/classes}\n"
                           "params: {px_per_mm: 12, jpeg_quality: 85}",
-          .inputs = {kMap, kTile, kDetections, kClasses},
+          .inputs = {kMap, kTile, kPositions, kDetections, kClasses},
           // Detections wait for their scan's map, which follows the scan's tiles: keys in order.
           .scan_ordered = true};
 }
@@ -87,7 +89,21 @@ void ReviewSink::Process(const Inputs& in, Outputs&) {
     placed_.push_back({tile->key(), tile->camera_position_mm, tile->scale_mm_per_px,
                        Eigen::Vector2d(tile->image.cols, tile->image.rows)});
   }
+  if (const TilePositions* positions = in.Get(kPositions)) Place(*positions);
   if (auto map = in.Share(kMap)) SaveScan(*map, in.key().scan);
+}
+
+// The scan's tiles at the map's registered positions, in its order; tiles it did not merge go.
+void ReviewSink::Place(const TilePositions& positions) {
+  tiles_.Place(positions);
+  std::vector<PlacedTile> placed;
+  for (const TilePosition& t : positions.tiles) {
+    auto it = std::find_if(placed_.begin(), placed_.end(), [&](const PlacedTile& p) { return p.key == t.key; });
+    if (it == placed_.end()) continue;
+    it->camera_position_mm = t.camera_position_mm;
+    placed.push_back(*it);
+  }
+  placed_ = std::move(placed);
 }
 
 void ReviewSink::SaveScan(const CombMap& map, std::int64_t scan_id) {

@@ -7,14 +7,17 @@
 //
 //   - id: review
 //     stage: viewer.review
-//     inputs: {map: map/map, tile: map/tile, detections: detect/detections, classes: classify/classes}
+//     inputs: {map: map/map, tile: gantry/tile, positions: map/positions,
+//              detections: detect/detections, classes: classify/classes}
 //     params: {px_per_mm: 12, jpeg_quality: 85}
 //
 // A detection belongs to the nearest cell of that scan's map whose centre lies within
 // `match_radius_factor` x the cell's radius of the detection's centre (projected with the tile's
 // registered position); detections no cell claims (merged away by NMS, removed as tentative) are
-// counted, not saved. Scans before the initial map (map.update emits no registered tiles for
-// them) have no pyramid and no observations.
+// counted, not saved. Each tile is downscaled to px_per_mm as it arrives and placed at its
+// registered position when its scan's map comes (`positions`; without it, at its odometry): the
+// full images are never held for a whole scan. Scans before the initial map (map.update emits no
+// map and no positions for them) have no pyramid and no observations.
 
 #include <map>
 #include <memory>
@@ -49,7 +52,8 @@ class ReviewSink final : public Stage {
     bool IsValid(std::string* error) const;
   };
   static constexpr Input<CombMap> kMap{"map", "the map after each scan (keyed by scan)", true};
-  static constexpr Input<Tile> kTile{"tile", "the scan's tiles at their registered positions (map/tile)", true};
+  static constexpr Input<Tile> kTile{"tile", "the scan's tiles as they come (gantry/tile)", true};
+  static constexpr Input<TilePositions> kPositions{"positions", "the map's registered positions of the scan's tiles (map/positions)", true};
   static constexpr Input<Detections> kDetections{"detections", "the detections of each tile (the map's input)", true};
   static constexpr Input<CellClasses> kClasses{"classes", "the classifier's output per detection", true};
   static StageInfo Info();
@@ -68,6 +72,7 @@ class ReviewSink final : public Stage {
     double scale_mm_per_px = 0;
     Eigen::Vector2d size_px;
   };
+  void Place(const TilePositions& positions);
   void SaveScan(const CombMap& map, std::int64_t scan_id);
   std::vector<review::ObservationRecord> MatchDetections(const CombMap& map, std::int64_t scan_id);
 
@@ -75,7 +80,7 @@ class ReviewSink final : public Stage {
   StageContext context_;
   MosaicBuilder tiles_;
   std::map<MessageKey, TileDetections> detections_;  // of scans not mapped yet
-  std::vector<PlacedTile> placed_;                    // this scan's registered tiles
+  std::vector<PlacedTile> placed_;                    // this scan's tiles (registered once placed)
 };
 
 }  // namespace combmap::viewer

@@ -34,4 +34,4 @@ nodes:
     params: {comb_width_mm: 140, comb_height_mm: 90}
   - id: review
     stage: viewer.review
-    inputs: {map: map/map, tile: map/tile, detections: detect/detections, classes: classify/classes}
+    inputs: {map: map/map, tile: gantry/tile, positions: map/positions, detections: detect/detections, classes: classify/classes}

@@ -39,6 +39,7 @@ void MosaicBuilder::Add(const Tile& tile) {
   if (grey.depth() != CV_8U) grey.convertTo(grey, CV_8U);
   const double f = tile.scale_mm_per_px * px_per_mm_;
   Placed p;
+  p.key = tile.key();
   p.size_mm = Eigen::Vector2d(grey.cols, grey.rows) * tile.scale_mm_per_px;
   p.top_left_mm = tile.camera_position_mm - 0.5 * p.size_mm;
   const cv::Size small(std::max(1, static_cast<int>(std::lround(grey.cols * f))),
@@ -48,6 +49,17 @@ void MosaicBuilder::Add(const Tile& tile) {
   else cv::resize(grey, p.image, small, 0, 0, f < 0.5 ? cv::INTER_AREA : cv::INTER_LINEAR);
   tiles_.push_back(std::move(p));
   scan_id_ = tile.scan_id;
+}
+
+void MosaicBuilder::Place(const TilePositions& positions) {
+  std::vector<Placed> placed;
+  for (const TilePosition& t : positions.tiles) {
+    auto it = std::find_if(tiles_.begin(), tiles_.end(), [&](const Placed& p) { return p.key == t.key; });
+    if (it == tiles_.end()) continue;
+    it->top_left_mm = t.camera_position_mm - 0.5 * it->size_mm;  // as Add places a tile at its position
+    placed.push_back(std::move(*it));
+  }
+  tiles_ = std::move(placed);
 }
 
 void MosaicBuilder::Clear() {

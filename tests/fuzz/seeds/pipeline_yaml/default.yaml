@@ -49,7 +49,7 @@ nodes:
     params: {comb_width_mm: 200, comb_height_mm: 110}
   - id: pictures
     stage: viewer.pictures
-    inputs: {map: map/map, tile: map/tile}
+    inputs: {map: map/map, tile: gantry/tile, positions: map/positions}
     params: {write: end}
   - id: rviz
     stage: viewer.rviz

@@ -5,6 +5,7 @@
 //
 //   combmap::viewer::MosaicBuilder builder(/*px_per_mm=*/10);
 //   for (const Tile& t : scan) builder.Add(t);   // keeps a downscaled copy only
+//   builder.Place(positions);                     // the map's registered positions (map/positions)
 //   combmap::viewer::ScanMosaic mosaic = builder.Build(/*max_image_px=*/6000);
 
 #include <Eigen/Core>
@@ -15,6 +16,7 @@
 #include <vector>
 
 #include "combmap/tile.hpp"
+#include "combmap/tile_positions.hpp"
 
 namespace combmap::viewer {
 
@@ -32,6 +34,9 @@ class MosaicBuilder {
   explicit MosaicBuilder(double px_per_mm);
   // A tile without an image is ignored. Tiles of one scan are expected; scan_id() is the last one's.
   void Add(const Tile& tile);
+  // Moves the tiles to the positions a map registered them at, in that list's order; a tile the
+  // list does not name (the map did not merge it) is dropped.
+  void Place(const TilePositions& positions);
   // Blends what was added; an empty mosaic when nothing was. The longest side is at most
   // max_image_px (coarser than px_per_mm if the tiles span more).
   ScanMosaic Build(int max_image_px) const;
@@ -41,6 +46,7 @@ class MosaicBuilder {
 
  private:
   struct Placed {
+    MessageKey key;
     cv::Mat image;            // downscaled to px_per_mm_
     Eigen::Vector2d top_left_mm;
     Eigen::Vector2d size_mm;
