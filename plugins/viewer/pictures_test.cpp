@@ -242,19 +242,23 @@ TEST_CASE("debug view: the stitched scan under the map, seen cells outlined thic
   CHECK(between[0] < 230);
 }
 
+namespace {
+// A 20 x 10 mm tile of scan 3 of one grey value, centred at (x_mm, 10).
+Tile FlatTile(double x_mm, int value, int index) {
+  Tile t;
+  t.scan_id = 3;
+  t.tile_index = index;
+  t.scale_mm_per_px = 0.1;
+  t.camera_position_mm = {x_mm, 10};
+  t.image = cv::Mat(100, 200, CV_8UC1, cv::Scalar(value));
+  return t;
+}
+}  // namespace
+
 TEST_CASE("stitching blends overlapping tiles linearly and leaves uncovered space white") {
-  auto tile = [](double x_mm, int value, int index) {
-    Tile t;
-    t.scan_id = 3;
-    t.tile_index = index;
-    t.scale_mm_per_px = 0.1;
-    t.camera_position_mm = {x_mm, 10};
-    t.image = cv::Mat(100, 200, CV_8UC1, cv::Scalar(value));  // 20 x 10 mm
-    return t;
-  };
   MosaicBuilder builder(10);  // 1 px per tile pixel
-  builder.Add(tile(10, 100, 0));   // x 0..20 mm
-  builder.Add(tile(20, 200, 1));   // x 10..30 mm: overlap 10..20
+  builder.Add(FlatTile(10, 100, 0));   // x 0..20 mm
+  builder.Add(FlatTile(20, 200, 1));   // x 10..30 mm: overlap 10..20
   builder.Add(Tile{});             // no image: ignored
   const ScanMosaic m = builder.Build(6000);
   REQUIRE(m.tiles == 2);
@@ -275,7 +279,7 @@ TEST_CASE("stitching blends overlapping tiles linearly and leaves uncovered spac
   }
   CHECK(m.image.at<std::uint8_t>(m.image.rows - 1, m.image.cols - 1) == 200);
   // A tile offset upwards leaves a corner that no tile reaches: white.
-  builder.Add([&] { auto t = tile(40, 50, 2); t.camera_position_mm.y() = 0; return t; }());
+  builder.Add([&] { auto t = FlatTile(40, 50, 2); t.camera_position_mm.y() = 0; return t; }());
   const ScanMosaic m2 = builder.Build(6000);
   CHECK(m2.image.at<std::uint8_t>(m2.image.rows - 1, m2.image.cols - 1) == 255);
   // The size cap gives a coarser mosaic of the same extent.
@@ -285,21 +289,12 @@ TEST_CASE("stitching blends overlapping tiles linearly and leaves uncovered spac
 }
 
 TEST_CASE("a mosaic's tiles move to the map's registered positions, in its order, and a tile it did not merge is dropped") {
-  auto tile = [](double x_mm, int value, int index) {
-    Tile t;
-    t.scan_id = 3;
-    t.tile_index = index;
-    t.scale_mm_per_px = 0.1;
-    t.camera_position_mm = {x_mm, 10};
-    t.image = cv::Mat(100, 200, CV_8UC1, cv::Scalar(value));  // 20 x 10 mm
-    return t;
-  };
   // Added at odometry 40 mm apart, the second one 2 mm off; the map puts them side by side at
   // 10 and 30 mm (no overlap) and did not merge the third.
   MosaicBuilder placed(10);
-  placed.Add(tile(10, 100, 0));
-  placed.Add(tile(52, 200, 1));
-  placed.Add(tile(90, 50, 2));
+  placed.Add(FlatTile(10, 100, 0));
+  placed.Add(FlatTile(52, 200, 1));
+  placed.Add(FlatTile(90, 50, 2));
   TilePositions positions;
   positions.scan_id = 3;
   positions.tiles.push_back({{3, 1}, 0, 1, {52, 10}, {30, 10}, true});
@@ -307,8 +302,8 @@ TEST_CASE("a mosaic's tiles move to the map's registered positions, in its order
   placed.Place(positions);
   // The same tiles added where the map put them, in its order: the same mosaic, pixel for pixel.
   MosaicBuilder direct(10);
-  direct.Add(tile(30, 200, 1));
-  direct.Add(tile(10, 100, 0));
+  direct.Add(FlatTile(30, 200, 1));
+  direct.Add(FlatTile(10, 100, 0));
   const ScanMosaic a = placed.Build(6000), b = direct.Build(6000);
   CHECK(a.tiles == 2);
   CHECK(a.origin_mm.isApprox(b.origin_mm));
