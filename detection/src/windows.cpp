@@ -59,6 +59,21 @@ Detection ToTilePixels(Detection d, double factor, cv::Size resampled) {
   return d;
 }
 
+// Two detections whose centres lie within half a cell radius are one cell (what NMS leaves of a
+// cell the image border cuts: its clipped box barely overlaps the whole one, yet both centres land
+// on the same cell once the cut centre is placed): the higher score stays. `cells` is in
+// descending score order (NMS's output).
+std::vector<Detection> DropCoincidentCells(std::vector<Detection> cells) {
+  std::vector<Detection> kept;
+  for (Detection& d : cells) {
+    const bool coincident = std::any_of(kept.begin(), kept.end(), [&](const Detection& k) {
+      return (k.centre_px - d.centre_px).norm() <= 0.5 * std::max(k.radius_px, d.radius_px);
+    });
+    if (!coincident) kept.push_back(std::move(d));
+  }
+  return kept;
+}
+
 }  // namespace
 
 std::string CheckWindowOverlap(double window_overlap_mm, double working_scale_mm_per_px, cv::Size window_px) {
@@ -101,7 +116,7 @@ std::vector<Detection> DetectInWindows(const cv::Mat& image, const WindowedDetec
     CollectWindowCells(detect(resampled(w.rect)), w, resampled.size(), found);
   std::vector<Detection> kept;
   for (int i : NonMaximumSuppression(found, how.nms_iou)) kept.push_back(ToTilePixels(found[i], f, resampled.size()));
-  return kept;
+  return DropCoincidentCells(std::move(kept));
 }
 
 }  // namespace combmap::detection

@@ -36,13 +36,13 @@ Tile SimulatedTile(int width_px, int height_px, double bees, int tile_index = 40
 struct Score {
   double recall = 0, precision = 0, class_accuracy = 0;
 };
-// Recall of the open cells (either class) over every detection, and, at the thesis's operating
-// point (score >= 0.5), precision — a detection whose centre lies within half a radius of an
-// open cell is right — and the share of the right ones given the cell's class.
+// Recall of the cells in view, open or capped (either class), over every detection, and, at the
+// thesis's operating point (score >= 0.5), precision — a detection whose centre lies within half
+// a radius of a cell in view is right — and the share of the right ones given the cell's class.
 Score Evaluate(const Tile& tile, const std::vector<combmap::Detection>& dets) {
   int open = 0, found = 0, right = 0, right_class = 0;
   for (const auto& c : tile.ground_truth->cells) {
-    if (!combmap::OpenInView(c)) continue;  // the shipped model finds open cells
+    if (!combmap::InView(c)) continue;  // the shipped model finds every cell, open or capped
     ++open;
     for (const auto& d : dets) {
       if ((d.centre_px - c.centre_px).norm() < 0.5 * c.radius_px) {
@@ -57,7 +57,7 @@ Score Evaluate(const Tile& tile, const std::vector<combmap::Detection>& dets) {
     ++confident;
     for (const auto& c : tile.ground_truth->cells) {
       const bool full = c.visibility == combmap::CellVisibility::kFullyVisible;
-      if (!combmap::OpenInView(c)) continue;
+      if (!combmap::InView(c)) continue;
       if ((d.centre_px - c.centre_px).norm() < 0.5 * c.radius_px) {
         ++right;
         right_class += (d.detection_class == combmap::DetectionClass::kFullyVisible) == full;
@@ -104,7 +104,7 @@ TEST_CASE("detect_yolo names the file for a missing model, a wrong layout, a cla
   CHECK(ErrorOf(kTestData / "../yolo_detector.cpp", o).find("not an ONNX model") != std::string::npos);
 }
 
-TEST_CASE("detect_yolo finds the open cells of a 1920 x 1080 tile with bees and tells partial from full") {
+TEST_CASE("detect_yolo finds the cells of a 1920 x 1080 tile with bees and tells partial from full") {
   const Tile tile = SimulatedTile(1920, 1080, 0.35);
   const auto dets = ShippedModel().Detect(tile.image, tile.scale_mm_per_px);
   const Score s = Evaluate(tile, dets);
