@@ -58,9 +58,12 @@ def post_test_corrections(cli, reviewed):
         a, c = [d for d in detected_cells(server, last, 12, 12) if d[0] in in_middle][:2]
         cells = map_cells(cli, snapshot(reviewed, last))
         new_class = "nectar" if cells[a[0]]["class"] != "nectar" else "pollen"
-        # The missed cell: 20 mm from both, where the map has no cell within 6 mm.
-        add = next((x, y) for x in range(120, 260, 2) for y in range(60, 150, 2)
-                   if not near(cells, x, y, 6) and min(math.hypot(x - a[1], y - a[2]), math.hypot(x - c[1], y - c[2])) > 20)
+        # The missed cell: 20 mm from both, where the map has no cell within 4 mm (a cell it does
+        # not hold: its neighbours are 5.3 mm away; the detector finds nearly every cell, so a
+        # lattice hole is searched for on a 0.5 mm grid).
+        add = next((x / 2, y / 2) for x in range(240, 520) for y in range(120, 300)
+                   if not near(cells, x / 2, y / 2, 4) and
+                   min(math.hypot(x / 2 - a[1], y / 2 - a[2]), math.hypot(x / 2 - c[1], y / 2 - c[2])) > 20)
         post_corrections(server, [
             {"kind": "add_cell", "scan": middle, "x_mm": add[0], "y_mm": add[1], "r_mm": 2.6},
             {"kind": "relabel", "scan": last, "cell_id": a[0], "class": new_class},
