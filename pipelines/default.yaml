@@ -74,6 +74,8 @@ variants:
   lattice:
     open_only: {params: {enabled: false}}
   detect:
+    # The thesis's open-cell detector, with the lattice off: the map of open cells only.
+    open_only: {params: {model: cell_yolo_open.onnx, confidence_threshold: 0.4}}
     cht: {stage: detect_cht.hough, params: {contrast: clahe, denoise: bilateral}}
     frcnn: {stage: detect_frcnn.onnx, params: {model: cell_frcnn_r18.yaml}}
   map:
