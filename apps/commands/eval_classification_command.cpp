@@ -82,15 +82,26 @@ ObservationClass Argmax(const ClassProbabilities& p) {
 // Runs the filter along each sequence; the class after each update is that observation's answer.
 // `measured(i)` is what the filter is told at observation i.
 template <class Measure>
-eval::ClassConfusion FilterSequences(const filter::CellFilter& f, const std::vector<Observation>& rows, Measure measured) {
-  eval::ClassConfusion cm = eval::ClassConfusion::Zero();
+std::vector<ObservationClass> FilteredClasses(const filter::CellFilter& f, const std::vector<Observation>& rows, Measure measured) {
+  std::vector<ObservationClass> answers(rows.size());
   Belief b;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     if (i == 0 || rows[i].sequence != rows[i - 1].sequence) b = f.InitialBelief(rows[i].time_days);
     measured(i, b);
-    eval::AddPrediction(cm, rows[i].truth, f.Summarize(b).predicted_class);
+    answers[i] = f.Summarize(b).predicted_class;
   }
+  return answers;
+}
+
+eval::ClassConfusion ConfusionOf(const std::vector<Observation>& rows, const std::vector<ObservationClass>& answers) {
+  eval::ClassConfusion cm = eval::ClassConfusion::Zero();
+  for (std::size_t i = 0; i < rows.size(); ++i) eval::AddPrediction(cm, rows[i].truth, answers[i]);
   return cm;
+}
+
+template <class Measure>
+eval::ClassConfusion FilterSequences(const filter::CellFilter& f, const std::vector<Observation>& rows, Measure measured) {
+  return ConfusionOf(rows, FilteredClasses(f, rows, measured));
 }
 
 filter::ConfusionMatrix ToFilterMatrix(const eval::ClassConfusion& cm) {
@@ -169,6 +180,7 @@ struct FilterReport {
   std::string model;  // "variable" or "thesis"
   filter::FilterOptions tab5;  // no deployment noise (thesis Sec. 6.2.2)
   eval::ClassConfusion filtered = eval::ClassConfusion::Zero(), ceiling = eval::ClassConfusion::Zero();
+  std::vector<ObservationClass> filtered_answers, ceiling_answers;  // per observation, for filter_errors.csv
   std::vector<SweepPoint> sweep;
   std::vector<NoiseFitPoint> noise_fit;
   std::size_t best_fit = 0;
@@ -179,8 +191,11 @@ struct FilterReport {
 // (stage lengths, storage rates), even perfect observations are overruled.
 void ScoreTab5(FilterReport& report, const std::vector<Observation>& rows) {
   const filter::CellFilter tf(report.tab5);
-  report.filtered = FilterSequences(tf, rows, [&](std::size_t i, Belief& b) { tf.Observe(b, rows[i].time_days, rows[i].probabilities); });
-  report.ceiling = FilterSequences(tf, rows, [&](std::size_t i, Belief& b) { tf.Observe(b, rows[i].time_days, rows[i].truth); });
+  report.filtered_answers =
+      FilteredClasses(tf, rows, [&](std::size_t i, Belief& b) { tf.Observe(b, rows[i].time_days, rows[i].probabilities); });
+  report.ceiling_answers = FilteredClasses(tf, rows, [&](std::size_t i, Belief& b) { tf.Observe(b, rows[i].time_days, rows[i].truth); });
+  report.filtered = ConfusionOf(rows, report.filtered_answers);
+  report.ceiling = ConfusionOf(rows, report.ceiling_answers);
 }
 
 // Fig. 19: each prediction replaced by a uniform class with probability p; the filter's
@@ -329,6 +344,29 @@ void PlotSweep(const fs::path& out, const std::vector<FilterReport>& reports) {
   eval::WritePlotPng(out / "noise_sweep.png", plot);
 }
 
+// Every observation a filter row gets wrong, with the sequence's previous observation: where the
+// filter's model of the colony overrules what it is told (e.g. a first egg after empty days).
+void WriteFilterErrors(const fs::path& out, const std::vector<FilterReport>& reports, const std::vector<Observation>& rows) {
+  const fs::path path = out / "filter_errors.csv";
+  std::ofstream csv(path);
+  csv << "model,input,sequence_id,time_days,class,answer,net_answer,previous_class,previous_time_days,file\n";
+  const auto write_wrong = [&](const std::string& model, const char* input, const std::vector<ObservationClass>& answers) {
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      if (answers[i] == rows[i].truth) continue;
+      const bool has_previous = i > 0 && rows[i - 1].sequence == rows[i].sequence;
+      csv << fmt::format("{},{},{},{:.3f},{},{},{},{},{},{}\n", model, input, rows[i].sequence, rows[i].time_days,
+                         ToString(rows[i].truth), ToString(answers[i]), ToString(rows[i].predicted),
+                         has_previous ? std::string(ToString(rows[i - 1].truth)) : "",
+                         has_previous ? fmt::format("{:.3f}", rows[i - 1].time_days) : "", rows[i].file);
+    }
+  };
+  for (const FilterReport& r : reports) {
+    write_wrong(r.model, "net", r.filtered_answers);
+    write_wrong(r.model, "truth", r.ceiling_answers);
+  }
+  if (!csv) throw std::runtime_error("cannot write " + path.string());
+}
+
 void WriteNoiseFit(const fs::path& out, const std::vector<FilterReport>& reports, const std::string& split) {
   std::ofstream csv(out / "sensor_noise_fit.csv");
   csv << "model,sensor_noise,macro_precision,macro_recall\n";
@@ -408,9 +446,10 @@ int EvalClassification(const Args& a) {
   WriteSweep(out, reports, a.repeats);
   PlotSweep(out, reports);
   WriteNoiseFit(out, reports, a.split);
+  WriteFilterErrors(out, reports, rows);
   WriteSummary(out, a, dir, model, rows.size(), CountSequences(rows), net_cm, reports);
   std::cout << fmt::format("\nwrote {0}/confusion_matrix.csv, {0}/confusion_matrix_filtered[_<model>].csv, {0}/confusion_matrix_ceiling_<model>.csv, {0}/noise_sweep.csv, "
-                           "{0}/noise_sweep.png, {0}/sensor_noise_fit.csv, {0}/summary.json\n",
+                           "{0}/noise_sweep.png, {0}/sensor_noise_fit.csv, {0}/filter_errors.csv, {0}/summary.json\n",
                            out.string());
   return kExitOk;
 }

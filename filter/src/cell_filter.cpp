@@ -86,8 +86,11 @@ UpdateResult CellFilter::Update(Belief& belief, const Eigen::VectorXf& likelihoo
 }
 
 int CellFilter::PredictionDays(const Belief& belief, double time_days) {
+  // Nearest whole day: the belief's clock then stays within half a day of the observations'. With
+  // floor it lagged by half a day on average, and scans a little less than a day apart (0.96 d)
+  // were taken as the same day, so a change seen at the next scan was weighed as if no time had passed.
   const double elapsed = time_days - belief.last_predicted_days;
-  return elapsed < 1 ? 0 : static_cast<int>(std::floor(elapsed));
+  return elapsed < 0.5 ? 0 : static_cast<int>(std::floor(elapsed + 0.5));
 }
 
 UpdateResult CellFilter::Observe(Belief& belief, double time_days, const Eigen::VectorXf& likelihood) const {

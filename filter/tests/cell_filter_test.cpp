@@ -53,7 +53,7 @@ TEST_CASE("Forecast predicts N days ahead without changing the belief") {
   CHECK_THROWS_AS(filter.Forecast(b, -1), std::invalid_argument);
 }
 
-TEST_CASE("an update less than a day after the last prediction does no prediction") {
+TEST_CASE("an update less than half a day after the last prediction does no prediction") {
   const CellFilter filter{Thesis()};
   Belief b = filter.InitialBelief(1.0);
   filter.Observe(b, 1.0, ObservationClass::kEgg);
@@ -62,8 +62,8 @@ TEST_CASE("an update less than a day after the last prediction does no predictio
   filter.Update(expected, filter.model().Likelihood(ObservationClass::kEgg));
 
   Belief observed = b;
-  CHECK(CellFilter::PredictionDays(observed, 1.99) == 0);
-  filter.Observe(observed, 1.99, ObservationClass::kEgg);
+  CHECK(CellFilter::PredictionDays(observed, 1.49) == 0);
+  filter.Observe(observed, 1.49, ObservationClass::kEgg);
   CHECK(observed.last_predicted_days == doctest::Approx(1.0));
   CHECK(MaxAbsDiff(observed.state_probabilities, expected.state_probabilities) == 0.0f);
 
@@ -71,21 +71,27 @@ TEST_CASE("an update less than a day after the last prediction does no predictio
   CHECK(CellFilter::PredictionDays(b, 0.5) == 0);
 }
 
-TEST_CASE("an observation after a day or more first runs floor(days) predictions") {
+TEST_CASE("an observation runs the elapsed time's nearest whole number of predictions") {
   const CellFilter filter{Thesis()};
   Belief b = filter.InitialBelief(1.0);
   filter.Observe(b, 1.0, ObservationClass::kEgg);
 
-  Belief expected = filter.Forecast(b, 3);
+  Belief expected = filter.Forecast(b, 4);
   filter.Update(expected, filter.model().Likelihood(ObservationClass::kLarva));
 
-  CHECK(CellFilter::PredictionDays(b, 4.9) == 3);
-  CHECK(CellFilter::PredictionDays(b, 2.0) == 1);
+  CHECK(CellFilter::PredictionDays(b, 4.9) == 4);
+  CHECK(CellFilter::PredictionDays(b, 4.4) == 3);
+  CHECK(CellFilter::PredictionDays(b, 1.96) == 1);  // a daily scan 23 hours later is the next day
+  CHECK(CellFilter::PredictionDays(b, 1.5) == 1);   // half a day rounds up
   filter.Observe(b, 4.9, ObservationClass::kLarva);
-  CHECK(b.last_predicted_days == doctest::Approx(4.0));  // advanced by whole days, not to 4.9
+  CHECK(b.last_predicted_days == doctest::Approx(5.0));  // advanced by whole days, to within half a day of 4.9
   CHECK(MaxAbsDiff(b.state_probabilities, expected.state_probabilities) < 1e-7f);
-  // 0.6 days later: update only; then 0.5 more passes the day mark since 4.0.
-  CHECK(CellFilter::PredictionDays(b, 4.9 + 0.6) == 1);
+  // Scans 0.96 days apart: the belief's clock never falls behind by more than half a day.
+  for (int scan = 1; scan <= 20; ++scan) {
+    const double t = 4.9 + 0.96 * scan;
+    filter.Observe(b, t, ObservationClass::kOther);
+    CHECK(std::abs(b.last_predicted_days - t) <= 0.5 + 1e-9);
+  }
 }
 
 TEST_CASE("one-hot and softmax measurements both work") {

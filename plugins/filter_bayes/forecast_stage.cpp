@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 
-#include <cmath>
 #include <map>
 #include <stdexcept>
 
@@ -27,8 +26,7 @@ CombMap ForecastMap(const filter::CellFilter& filter, CombMap map, int days) {
       throw std::runtime_error(fmt::format("filter_bayes.forecast: cell {} has a belief over {} states, the filter has {}",
                                            c.id, c.belief.state_probabilities.size(), filter.num_states()));
     }
-    const int steps = static_cast<int>(std::floor(target - c.belief.last_predicted_days + 1e-9));
-    by_steps[std::max(0, steps)].push_back(i);
+    by_steps[filter::CellFilter::PredictionDays(c.belief, target)].push_back(i);
   }
   for (const auto& [steps, cells] : by_steps) {
     std::vector<Belief> beliefs;

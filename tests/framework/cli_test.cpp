@@ -1,7 +1,9 @@
 // The combmap CLI as a user runs it: validate, inspect, compare, and Ctrl-C.
 #include <doctest/doctest.h>
 
+#include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
@@ -332,6 +334,29 @@ TEST_CASE("combmap eval classification prints Tab. 5 with the filter's ceiling a
   std::stringstream summary;
   summary << std::ifstream(fs::path(out) / "summary.json").rdbuf();
   CHECK(summary.str().find("\"truth_filter\"") != std::string::npos);
+
+  // filter_errors.csv lists exactly the observations off the diagonal of each ceiling matrix.
+  const auto off_diagonal = [&](const std::string& file) {
+    std::ifstream in(fs::path(out) / file);
+    std::string row_line;
+    std::getline(in, row_line);
+    long wrong = 0;
+    for (int k = 0; std::getline(in, row_line); ++k) {
+      std::stringstream ss(row_line);
+      std::string cell;
+      std::getline(ss, cell, ',');
+      for (int j = 0; std::getline(ss, cell, ','); ++j)
+        if (j != k) wrong += std::stol(cell);
+    }
+    return wrong;
+  };
+  std::map<std::string, long> listed;
+  std::ifstream errors(fs::path(out) / "filter_errors.csv");
+  std::getline(errors, line);
+  CHECK(line.rfind("model,input,sequence_id,time_days,class,answer", 0) == 0);
+  while (std::getline(errors, line)) ++listed[line.substr(0, line.find(',', line.find(',') + 1))];
+  for (const char* model : {"thesis", "variable"})
+    CHECK(listed[std::string(model) + ",truth"] == off_diagonal(std::string("confusion_matrix_ceiling_") + model + ".csv"));
 
   const auto bad = RunCli("eval classification --dataset " + data + " --split nope --out " + out);
   CHECK(bad.exit_code != 0);

@@ -54,8 +54,8 @@ class CellFilter {
   // b <- likelihood .* b, renormalised; no prediction, time unchanged.
   UpdateResult Update(Belief& belief, const Eigen::VectorXf& likelihood) const;
 
-  // Number of predictions an observation at `time_days` triggers: floor(time - last) when at
-  // least a day has passed, else 0 (also for a time before the last prediction).
+  // Number of predictions an observation at `time_days` triggers: time - last rounded to the
+  // nearest whole day (half a day rounds up), 0 for a time before the last prediction.
   static int PredictionDays(const Belief& belief, double time_days);
 
   // An observation at `time_days`: PredictionDays() predictions, then Update.
