@@ -82,3 +82,8 @@ variants:
     spatial: {params: {initial_criterion: spatial, update_criterion: spatial,
                        confusion_matrix_path: cell_classifier_w16_confusion.csv}}
     visual: {params: {update_criterion: visual, confusion_matrix_path: cell_classifier_w16_confusion.csv}}
+    # The thesis's temporal filter (fixed stage lengths, slow stores, sensor noise 0.1) instead of
+    # the variable model (docs/filter.md).
+    thesis_filter: {params: {initial_scans: 5, update_criterion: weighted_visual,
+                             confusion_matrix_path: cell_classifier_w16_confusion.csv,
+                             model: thesis, sensor_noise: 0.1}}

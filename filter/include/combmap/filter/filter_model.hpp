@@ -71,10 +71,10 @@
 namespace combmap::filter {
 
 struct FilterOptions {
-  // Which transition model: "variable" (phase-type durations, changing stores) or "thesis".
-  // The thesis chain stays the default until the variable model is measured to win on the
-  // targets of issue 16 (docs/filter.md).
-  std::string model = "thesis";
+  // Which transition model: "variable" (phase-type durations, changing stores) or "thesis". The
+  // variable model is the default since it met issue 16's targets on held-out world 106
+  // (docs/filter.md); the thesis's filter is `model: thesis` with `sensor_noise: 0.1`.
+  std::string model = "variable";
   // Variable model: the durations file (empty: DevelopmentDurations' defaults) and the stores'
   // per-day rates (docs/filter.md says where each default comes from).
   std::string durations_path;
@@ -106,7 +106,8 @@ struct FilterOptions {
   double nectar_to_honey = 0.005;
   double honey_to_nectar = 0.003;
   // Uniform mixes into every sensor row: the classifier's own noise, then deployment noise.
-  double sensor_noise = 0.10;
+  // sensor_noise 0.01: fitted on world 11's val split for the variable model (the thesis used 0.1).
+  double sensor_noise = 0.01;
   double deployment_noise = 0.20;
   std::string measurement = "one_hot";
   std::string confusion_matrix_path;
