@@ -7,7 +7,7 @@ target_link_libraries(combmap_eval PUBLIC combmap::framework opencv_core PRIVATE
 target_link_libraries(combmap_eval PRIVATE opencv_imgproc opencv_imgcodecs  # plot.cpp
   combmap::registration)  # map metrics: the registration's k-d tree over the true cells
 if(COMBMAP_BUILD_TESTS)
-  combmap_add_library_tests(combmap::eval PREFIX eval)
+  combmap_add_library_tests(combmap::eval PREFIX eval LINK opencv_imgcodecs)  # real_images_test writes images
 endif()
 if(COMBMAP_BUILD_TESTS)
   # coco_eval_test.cpp checks COCO mode against coco_reference.py run by Debian's python (numpy).

@@ -1,7 +1,7 @@
 // `combmap eval real`: scores a detector, and the classifier's capped-vs-open answer, on a folder
 // of real comb images whose cells were marked by hand, at each image's true scale. The detector
-// and the classifier are the pipelines' own stages, loaded from their plugins (docs/metrics.md,
-// "Real images"). Writes a table (stdout and real_metrics.txt), real_metrics.csv and an overlay
+// and the classifier are the pipelines' own stages, loaded from their plugins (docs/coco.md,
+// "Marked real images"). Writes a table (stdout and real_metrics.txt), real_metrics.csv and an overlay
 // per image.
 
 #include <fmt/format.h>
@@ -25,6 +25,7 @@ namespace {
 
 struct EvalRealArgs {
   std::string folder;
+  std::string images;  // where marked_cells.json's images are, when not beside it
   std::string detector = "yolo";
   std::vector<std::string> detector_overrides;
   bool lattice = false;
@@ -46,7 +47,7 @@ std::string CsvValue(const std::optional<double>& v) { return v ? fmt::format("{
 int EvalReal(const EvalRealArgs& args) {
   const std::string& detector_stage = DetectorStage(args.detector);
   // Every image must have its marks before anything runs.
-  auto images = eval::ReadMarkedFolder(args.folder);
+  auto images = eval::ReadMarkedFolder(args.folder, args.images);
   PluginRegistry registry(SearchPath(args.plugin_path));
   fs::create_directories(args.out);
   MetricsRecorder metrics;
@@ -66,7 +67,8 @@ int EvalReal(const EvalRealArgs& args) {
   std::vector<eval::RealImageScore> scores;
   std::ofstream csv(fs::path(args.out) / "real_metrics.csv");
   csv << "image,format,scale_um_per_px,marked,marked_open,marked_capped,detections,outside_region,matched,false_positives,"
-         "precision,recall_all,recall_open,recall_capped,capped_called_capped,open_called_open\n";
+         "precision,recall_all,recall_open,recall_capped,capped_called_capped,open_called_open,"
+         "marked_hidden,on_bee,located,located_matched,located_matched_hidden,recall_located,recall_hidden_located,precision_located\n";
   for (std::size_t i = 0; i < images.size(); ++i) {
     auto& marks = images[i];
     Tile tile;
@@ -77,24 +79,30 @@ int EvalReal(const EvalRealArgs& args) {
     tile.scale_mm_per_px = eval::ScaleMmPerPx(marks);
     const Packet tile_packet = Packet::Make(tile);
     Packet found = detector->Process(tile.key(), {{"tile", tile_packet}}).First("detections");
-    if (lattice)  // the detections, then the cells it proposes
-      found = lattice->Process(tile.key(), {{"tile", tile_packet}, {"detections", found}}).First("detections");
+    std::vector<Detection> proposed;  // located, not seen: the lattice's cells on geometry alone
+    if (lattice) {  // the detections, then the cells it proposes that the image shows
+      const Emitted completed = lattice->Process(tile.key(), {{"tile", tile_packet}, {"detections", found}});
+      found = completed.First("detections");
+      proposed = completed.Require<Detections>("proposed").cells;
+    }
     const auto& detections = found.Get<Detections>()->cells;
     std::vector<bool> called_capped;
     if (classifier) {
       const auto classes = classifier->Process(tile.key(), {{"tile", tile_packet}, {"detections", found}});
       for (const auto& p : classes.Require<CellClasses>("classes").probabilities) called_capped.push_back(CalledCapped(p));
     }
-    eval::RealImageMatch match;
-    const auto score = eval::ScoreRealImage(marks, detections, called_capped, options, &match);
+    eval::RealImageMatch match, located_match;
+    const auto score = eval::ScoreRealImage(marks, detections, called_capped, options, &match, proposed, &located_match);
     scores.push_back(score);
     const fs::path overlay = fs::path(args.out) / (marks.image_file.stem().string() + "_real_eval.png");
-    cv::imwrite(overlay.string(), eval::DrawRealOverlay(tile.image, marks, detections, called_capped, match, score));
-    csv << fmt::format("{},{},{:.2f},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", score.image, marks.format, 1000 * score.scale_mm_per_px,
-                       score.marked, score.marked_open, score.marked_capped, score.detections, score.outside_region, score.matched,
-                       score.false_positives, CsvValue(score.precision()), CsvValue(score.recall_all()),
-                       CsvValue(score.recall_open()), CsvValue(score.recall_capped()), CsvValue(score.capped_agreement()),
-                       CsvValue(score.open_agreement()));
+    cv::imwrite(overlay.string(), eval::DrawRealOverlay(tile.image, marks, detections, called_capped, match, score, proposed, &located_match));
+    csv << fmt::format("{},{},{:.2f},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", score.image, marks.format,
+                       1000 * score.scale_mm_per_px, score.marked, score.marked_open, score.marked_capped, score.detections,
+                       score.outside_region, score.matched, score.false_positives, CsvValue(score.precision()),
+                       CsvValue(score.recall_all()), CsvValue(score.recall_open()), CsvValue(score.recall_capped()),
+                       CsvValue(score.capped_agreement()), CsvValue(score.open_agreement()), score.marked_hidden, score.on_bee,
+                       score.located, score.located_matched, score.located_matched_hidden, CsvValue(score.recall_located()),
+                       CsvValue(score.recall_hidden_located()), CsvValue(score.precision_located()));
     std::cout << fmt::format("{}: {} marks ({}, {:.1f} um/px), {} detections at score >= {} -> {}\n", marks.image_file.string(),
                              score.marked, marks.format, 1000 * score.scale_mm_per_px, score.detections, args.score, overlay.string());
   }
@@ -112,8 +120,12 @@ int EvalReal(const EvalRealArgs& args) {
 void AddEvalRealCommand(CLI::App* eval, Command* run) {
   auto args = std::make_shared<EvalRealArgs>();
   auto* cmd = eval->add_subcommand("real", "score a detector and the capped-vs-open answer on real images with marked cells");
-  cmd->add_option("folder", args->folder, "folder of images with their marks (biorobotics JSON, brood-counter TXT, marked_cells.json)")
+  cmd->add_option("folder", args->folder,
+                  "folder of images with their marks (biorobotics JSON, brood-counter TXT, marked_cells.json), or of marked_cells.json "
+                  "alone with --images")
       ->required();
+  cmd->add_option("--images", args->images,
+                  "folder of the images that FOLDER's marked_cells.json names, when they are kept apart from the marks");
   cmd->add_option("--detector", args->detector, DetectorNamesText())->check(CLI::IsMember(DetectorNames()));
   AddSetOption(cmd, &args->detector_overrides, "a detector parameter: name=value (repeatable)");
   cmd->add_flag("--lattice", args->lattice, "complete the detections along the comb's lattice (stage lattice.complete)");

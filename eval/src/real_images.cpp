@@ -92,17 +92,33 @@ bool ReadCocoLike(const fs::path& file, const fs::path& image, MarkedImage* m) {
     const auto& b = a.at("bbox");
     if (!b.is_array() || b.size() != 4) throw std::runtime_error(fmt::format("{}: annotation bbox must be [x, y, w, h]", file.string()));
     const int category = a.value("category_id", 0);
-    if (category != 1 && category != 2)
-      throw std::runtime_error(fmt::format("{}: category_id {} (1 = open_cell, 2 = capped_cell)", file.string(), category));
+    if (category < 1 || category > 3)
+      throw std::runtime_error(
+          fmt::format("{}: category_id {} (1 = open_cell, 2 = capped_cell, 3 = cell_under_bee)", file.string(), category));
     MarkedCell cell;
     const double x = b[0].get<double>(), y = b[1].get<double>(), w = b[2].get<double>(), h = b[3].get<double>();
     cell.centre_px = {x + w / 2, y + h / 2};
     cell.radius_px = std::max(w, h) / 2;
     cell.capped = category == 2;
+    cell.hidden = category == 3;
     m->cells.push_back(cell);
   }
   m->format = kCocoLikeFile;
   return true;
+}
+
+// The file_name of every image marked_cells.json lists, in its order.
+std::vector<std::string> CocoLikeImageNames(const fs::path& file) {
+  const json j = ReadJson(file);
+  if (!j.is_object() || !j.contains("images") || !j["images"].is_array())
+    throw std::runtime_error(fmt::format("{}: expected COCO-like {{images, annotations, categories}}", file.string()));
+  std::vector<std::string> names;
+  for (const auto& im : j["images"]) {
+    if (!im.is_object() || !im.contains("file_name") || !im["file_name"].is_string())
+      throw std::runtime_error(fmt::format("{}: every image needs id and file_name", file.string()));
+    names.push_back(im["file_name"].get<std::string>());
+  }
+  return names;
 }
 
 bool IsImageFile(const fs::path& p) {
@@ -138,8 +154,37 @@ MarkedImage ReadMarkedImage(const fs::path& image) {
   return m;
 }
 
-std::vector<MarkedImage> ReadMarkedFolder(const fs::path& dir) {
+namespace {
+
+// marked_cells.json in `dir`, its images in `images_dir`.
+std::vector<MarkedImage> ReadMarksApart(const fs::path& dir, const fs::path& images_dir) {
+  const fs::path coco = dir / kCocoLikeFile;
+  if (!fs::exists(coco))
+    throw std::runtime_error(fmt::format("'{}' has no {}: marks kept apart from their images are read from that file", dir.string(),
+                                         kCocoLikeFile));
+  if (!fs::is_directory(images_dir))
+    throw std::runtime_error(fmt::format("images folder '{}' not found: {} names images kept there", images_dir.string(), coco.string()));
+  std::vector<MarkedImage> out;
+  for (const auto& name : CocoLikeImageNames(coco)) {
+    const fs::path image = images_dir / fs::path(name).filename();
+    if (!fs::exists(image))
+      throw std::runtime_error(fmt::format("{}: image '{}' not found in '{}'", coco.string(), name, images_dir.string()));
+    MarkedImage m;
+    m.image_file = image;
+    m.marks_file = coco;
+    ReadCocoLike(coco, image, &m);
+    if (m.cells.empty()) throw std::runtime_error(fmt::format("{}: marks no cell of {}", coco.string(), image.string()));
+    out.push_back(std::move(m));
+  }
+  if (out.empty()) throw std::runtime_error(fmt::format("{}: lists no image", coco.string()));
+  return out;
+}
+
+}  // namespace
+
+std::vector<MarkedImage> ReadMarkedFolder(const fs::path& dir, const fs::path& images_dir) {
   if (!fs::is_directory(dir)) throw std::runtime_error(fmt::format("'{}' is not a folder of marked images", dir.string()));
+  if (!images_dir.empty()) return ReadMarksApart(dir, images_dir);
   std::vector<fs::path> images;
   for (const auto& e : fs::directory_iterator(dir))
     if (e.is_regular_file() && IsImageFile(e.path())) images.push_back(e.path());
@@ -193,36 +238,31 @@ void SplitOpenCappedByGrey(const cv::Mat& grey, MarkedImage* marks) {
   for (std::size_t i = 0; i < means.size(); ++i) marks->cells[i].capped = means[i] > threshold;
 }
 
-RealImageScore ScoreRealImage(const MarkedImage& marks, const std::vector<Detection>& detections,
-                              const std::vector<bool>& called_capped, const RealScoreOptions& o, RealImageMatch* match) {
-  RealImageScore s;
-  s.image = marks.image_file.filename().string();
-  s.scale_mm_per_px = ScaleMmPerPx(marks);
-  s.spacing_px = MedianSpacingPx(marks.cells);
-  if (!(s.spacing_px > 0)) s.spacing_px = kWorkerCellSpacingMm / s.scale_mm_per_px;
-  s.every_cell_marked = marks.every_cell_marked;
-  s.marked = static_cast<int>(marks.cells.size());
-  for (const auto& c : marks.cells) (c.capped ? s.marked_capped : s.marked_open)++;
-  std::vector<registration::CellPoint> points(marks.cells.size());
-  for (std::size_t i = 0; i < marks.cells.size(); ++i) points[i].position_mm = marks.cells[i].centre_px;
-  const registration::CellIndex index(std::move(points));
+namespace {
+
+// One to one, closest pairs first: each detection at score >= threshold takes the nearest free mark
+// within match_spacing of the spacing; `outside` marks those farther than region_spacing from every
+// mark.
+RealImageMatch MatchToMarks(const MarkedImage& marks, const registration::CellIndex& index, const std::vector<Detection>& detections,
+                            const RealScoreOptions& o, double spacing_px) {
   RealImageMatch m;
   m.detection_of_mark.assign(marks.cells.size(), -1);
   m.mark_of_detection.assign(detections.size(), -2);
   m.outside.assign(detections.size(), false);
-  // One to one, closest pairs first.
+  m.on_bee.assign(detections.size(), false);
   struct Pair {
     double d;
     int det, mark;
   };
   std::vector<Pair> pairs;
-  const double match_px = o.match_spacing * s.spacing_px;
+  const double match_px = o.match_spacing * spacing_px;
   for (std::size_t i = 0; i < detections.size(); ++i) {
     if (detections[i].score < o.score_threshold) continue;
-    ++s.detections;
     m.mark_of_detection[i] = -1;
     const auto& p = detections[i].centre_px;
-    m.outside[i] = index.Nearest(p, o.region_spacing * s.spacing_px) < 0;
+    const int nearest = index.Nearest(p, o.region_spacing * spacing_px);
+    m.outside[i] = nearest < 0;
+    m.on_bee[i] = nearest >= 0 && marks.cells[nearest].hidden;
     for (int k : index.WithinRadius(p, match_px)) pairs.push_back({(index.points()[k].position_mm - p).norm(), static_cast<int>(i), k});
   }
   std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
@@ -231,11 +271,70 @@ RealImageScore ScoreRealImage(const MarkedImage& marks, const std::vector<Detect
     m.mark_of_detection[p.det] = p.mark;
     m.detection_of_mark[p.mark] = p.det;
     m.outside[p.det] = false;
+    m.on_bee[p.det] = marks.cells[p.mark].hidden;
   }
+  return m;
+}
+
+// The detections and the proposals that are not one of them (a proposal on a detection's centre).
+std::vector<Detection> LocatedCells(const std::vector<Detection>& detections, const std::vector<Detection>& proposed) {
+  std::vector<Detection> located = detections;
+  for (const auto& p : proposed) {
+    const bool known = std::any_of(detections.begin(), detections.end(), [&](const Detection& d) {
+      return (d.centre_px - p.centre_px).norm() < 0.1 * std::max(1.0, p.radius_px);
+    });
+    if (!known) located.push_back(p);
+  }
+  return located;
+}
+
+void CountLocated(const MarkedImage& marks, const RealImageMatch& m, RealImageScore* s) {
+  for (std::size_t i = 0; i < m.mark_of_detection.size(); ++i) {
+    const int k = m.mark_of_detection[i];
+    if (k == -2 || (k < 0 && m.outside[i])) continue;
+    ++s->located;
+    if (k >= 0) {
+      ++s->located_matched;
+      s->located_matched_hidden += marks.cells[k].hidden;
+    } else if (marks.every_cell_marked) {
+      ++s->located_false;
+    }
+  }
+}
+
+}  // namespace
+
+RealImageScore ScoreRealImage(const MarkedImage& marks, const std::vector<Detection>& detections,
+                              const std::vector<bool>& called_capped, const RealScoreOptions& o, RealImageMatch* match,
+                              const std::vector<Detection>& proposed, RealImageMatch* located_match) {
+  RealImageScore s;
+  s.image = marks.image_file.filename().string();
+  s.scale_mm_per_px = ScaleMmPerPx(marks);
+  s.spacing_px = MedianSpacingPx(marks.cells);
+  if (!(s.spacing_px > 0)) s.spacing_px = kWorkerCellSpacingMm / s.scale_mm_per_px;
+  s.every_cell_marked = marks.every_cell_marked;
+  for (const auto& c : marks.cells) {
+    if (c.hidden) {
+      ++s.marked_hidden;
+    } else {
+      ++s.marked;
+      (c.capped ? s.marked_capped : s.marked_open)++;
+    }
+  }
+  std::vector<registration::CellPoint> points(marks.cells.size());
+  for (std::size_t i = 0; i < marks.cells.size(); ++i) points[i].position_mm = marks.cells[i].centre_px;
+  const registration::CellIndex index(std::move(points));
+  RealImageMatch m = MatchToMarks(marks, index, detections, o, s.spacing_px);
   for (std::size_t i = 0; i < detections.size(); ++i) {
     if (m.mark_of_detection[i] == -2) continue;
+    ++s.detections;
     if (m.mark_of_detection[i] >= 0) {
       const MarkedCell& cell = marks.cells[m.mark_of_detection[i]];
+      if (cell.hidden) {
+        ++s.matched_hidden;
+        ++s.on_bee;
+        continue;
+      }
       ++s.matched;
       (cell.capped ? s.matched_capped : s.matched_open)++;
       if (i < called_capped.size()) {
@@ -251,38 +350,51 @@ RealImageScore ScoreRealImage(const MarkedImage& marks, const std::vector<Detect
       ++s.outside_region;
     } else if (marks.every_cell_marked) {
       ++s.false_positives;
+      s.on_bee += m.on_bee[i];
     } else {
       ++s.outside_region;  // only some cells are marked: an unmatched detection may be a real unmarked cell
     }
   }
+  // Located: the same matching over the detections and the proposals, hidden marks included.
+  const RealImageMatch lm = proposed.empty() ? m : MatchToMarks(marks, index, LocatedCells(detections, proposed), o, s.spacing_px);
+  CountLocated(marks, lm, &s);
+  if (located_match) *located_match = lm;
   if (match) *match = std::move(m);
   return s;
 }
 
 cv::Mat DrawRealOverlay(const cv::Mat& grey, const MarkedImage& marks, const std::vector<Detection>& detections,
-                        const std::vector<bool>& called_capped, const RealImageMatch& match, const RealImageScore& score) {
+                        const std::vector<bool>& called_capped, const RealImageMatch& match, const RealImageScore& score,
+                        const std::vector<Detection>& proposed, const RealImageMatch* located_match) {
   cv::Mat out;
   cv::cvtColor(grey, out, cv::COLOR_GRAY2BGR);
   const int thick = std::max(1, cvRound(score.spacing_px / 25));
-  const cv::Scalar green(60, 200, 60), yellow(0, 220, 255), red(40, 40, 230), blue(255, 120, 0), grey_c(160, 160, 160);
+  const cv::Scalar green(60, 200, 60), yellow(0, 220, 255), red(40, 40, 230), blue(255, 120, 0), grey_c(160, 160, 160),
+      orange(0, 140, 255), magenta(220, 60, 220);
+  const auto at = [](const Eigen::Vector2d& p) { return cv::Point(cvRound(p.x()), cvRound(p.y())); };
   for (std::size_t i = 0; i < detections.size(); ++i) {
     if (match.mark_of_detection[i] == -2) continue;
     const auto& d = detections[i];
     cv::Scalar colour = grey_c;
-    if (match.mark_of_detection[i] >= 0) {
+    if (match.on_bee[i]) {
+      colour = orange;
+    } else if (match.mark_of_detection[i] >= 0) {
       const bool agree = i >= called_capped.size() || called_capped[i] == marks.cells[match.mark_of_detection[i]].capped;
       colour = agree ? green : yellow;
     } else if (!match.outside[i] && marks.every_cell_marked) {
       colour = red;
     }
-    cv::circle(out, cv::Point(cvRound(d.centre_px.x()), cvRound(d.centre_px.y())), std::max(2, cvRound(d.radius_px)), colour, thick,
-               cv::LINE_AA);
+    cv::circle(out, at(d.centre_px), std::max(2, cvRound(d.radius_px)), colour, thick, cv::LINE_AA);
   }
+  for (const auto& p : proposed) cv::circle(out, at(p.centre_px), std::max(2, cvRound(0.8 * p.radius_px)), magenta, 1, cv::LINE_AA);
+  const std::vector<int>& located_of_mark = located_match ? located_match->detection_of_mark : match.detection_of_mark;
   for (std::size_t k = 0; k < marks.cells.size(); ++k) {
     const auto& c = marks.cells[k];
-    const cv::Point p(cvRound(c.centre_px.x()), cvRound(c.centre_px.y()));
+    const cv::Point p = at(c.centre_px);
     const int r = std::max(2, cvRound(score.spacing_px / 12));
-    if (match.detection_of_mark[k] < 0) {
+    if (c.hidden) {
+      cv::circle(out, p, r, magenta, located_of_mark[k] >= 0 ? cv::FILLED : thick + 1, cv::LINE_AA);
+    } else if (match.detection_of_mark[k] < 0) {
       cv::drawMarker(out, p, blue, cv::MARKER_TILTED_CROSS, 4 * r, thick + 1, cv::LINE_AA);
     } else {
       cv::circle(out, p, r, c.capped ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0), cv::FILLED, cv::LINE_AA);
@@ -294,16 +406,20 @@ cv::Mat DrawRealOverlay(const cv::Mat& grey, const MarkedImage& marks, const std
       {fmt::format("{}  ({:.0f} um/px)", score.image, 1000 * score.scale_mm_per_px), {}},
       {fmt::format("precision {}  recall all {}  open {}  capped {}", Pct(score.precision()), Pct(score.recall_all()),
                    Pct(score.recall_open()), Pct(score.recall_capped())), {}},
+      {fmt::format("on bees {}  located {} of all cells (under bees {}) at precision {}", score.on_bee, Pct(score.recall_located()),
+                   Pct(score.recall_hidden_located()), Pct(score.precision_located())), {}},
       {"matched (classifier agrees)", green},
       {"matched, classifier says otherwise", yellow},
       {"false positive", red},
-      {"missed mark", blue}};
+      {"on a bee (a cell under it, or nearest one)", orange},
+      {"missed mark", blue},
+      {"cell under a bee: located (filled) / not (ring)", magenta}};
   const int line_h = cvRound(30 * s), pad = cvRound(10 * s);
-  cv::rectangle(out, cv::Rect(0, 0, cvRound(820 * s), line_h * static_cast<int>(lines.size()) + 2 * pad), cv::Scalar(255, 255, 255),
+  cv::rectangle(out, cv::Rect(0, 0, cvRound(1050 * s), line_h * static_cast<int>(lines.size()) + 2 * pad), cv::Scalar(255, 255, 255),
                 cv::FILLED);
   for (std::size_t i = 0; i < lines.size(); ++i) {
-    const cv::Point at(pad + (i >= 2 ? cvRound(30 * s) : 0), pad + line_h * static_cast<int>(i + 1) - cvRound(8 * s));
-    if (i >= 2) cv::circle(out, at + cv::Point(-cvRound(16 * s), -cvRound(8 * s)), cvRound(9 * s), lines[i].second, cv::FILLED);
+    const cv::Point at(pad + (i >= 3 ? cvRound(30 * s) : 0), pad + line_h * static_cast<int>(i + 1) - cvRound(8 * s));
+    if (i >= 3) cv::circle(out, at + cv::Point(-cvRound(16 * s), -cvRound(8 * s)), cvRound(9 * s), lines[i].second, cv::FILLED);
     cv::putText(out, lines[i].first, at, cv::FONT_HERSHEY_SIMPLEX, 0.7 * s, cv::Scalar(20, 20, 20), std::max(1, cvRound(1.5 * s)),
                 cv::LINE_AA);
   }
@@ -321,7 +437,9 @@ RealImageScore Pooled(const std::vector<RealImageScore>& scores) {
                        &RealImageScore::detections, &RealImageScore::outside_region, &RealImageScore::matched,
                        &RealImageScore::matched_open, &RealImageScore::matched_capped, &RealImageScore::false_positives,
                        &RealImageScore::classified_capped, &RealImageScore::capped_called_capped,
-                       &RealImageScore::classified_open, &RealImageScore::open_called_open})
+                       &RealImageScore::classified_open, &RealImageScore::open_called_open, &RealImageScore::marked_hidden,
+                       &RealImageScore::matched_hidden, &RealImageScore::on_bee, &RealImageScore::located,
+                       &RealImageScore::located_matched, &RealImageScore::located_matched_hidden, &RealImageScore::located_false})
       all.*field += s.*field;
     all.every_cell_marked = all.every_cell_marked && s.every_cell_marked;
   }
@@ -329,22 +447,29 @@ RealImageScore Pooled(const std::vector<RealImageScore>& scores) {
 }
 
 std::string ScoreRow(const RealImageScore& s, const std::string& um_per_px) {
-  return fmt::format("{:<28} {:>6} {:>6} {:>5} {:>5} {:>6} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}\n", s.image, um_per_px, s.marked,
-                     s.marked_open, s.marked_capped, s.detections, s.outside_region, Pct(s.precision()), Pct(s.recall_all()), Pct(s.recall_open()),
-                     Pct(s.recall_capped()), Pct(s.capped_agreement()), Pct(s.open_agreement()));
+  return fmt::format("{:<28} {:>6} {:>6} {:>5} {:>5} {:>6} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>5} {:>5} {:>6} {:>6} {:>6}\n",
+                     s.image, um_per_px, s.marked, s.marked_open, s.marked_capped, s.detections, s.outside_region, Pct(s.precision()),
+                     Pct(s.recall_all()), Pct(s.recall_open()), Pct(s.recall_capped()), Pct(s.capped_agreement()),
+                     Pct(s.open_agreement()), s.marked_hidden, s.on_bee, Pct(s.recall_located()), Pct(s.recall_hidden_located()),
+                     Pct(s.precision_located()));
 }
 
 }  // namespace
 
 std::string FormatRealScores(const std::vector<RealImageScore>& scores) {
-  std::string t = fmt::format("{:<28} {:>6} {:>6} {:>5} {:>5} {:>6} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}\n", "image", "um/px",
-                              "marked", "open", "capd", "dets", "out", "prec%", "rec%", "open%", "capd%", "c->c%", "o->o%");
+  std::string t = fmt::format("{:<28} {:>6} {:>6} {:>5} {:>5} {:>6} {:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>5} {:>5} {:>6} {:>6} {:>6}\n",
+                              "image", "um/px", "marked", "open", "capd", "dets", "out", "prec%", "rec%", "open%", "capd%", "c->c%",
+                              "o->o%", "hid", "bee", "loc%", "hloc%", "lprc%");
   for (const auto& s : scores) t += ScoreRow(s, fmt::format("{:.1f}", 1000 * s.scale_mm_per_px));
   t += ScoreRow(Pooled(scores), "");
   t += "out: detections outside the marked region (no cell is marked there, so they are not scored);\n"
        "prec: matched / (matched + detections on no mark in the marked region), images with every cell marked;\n"
        "rec: matched / marked (all, open, capped); c->c: capped marks the classifier calls capped_brood or honey;\n"
-       "o->o: open marks it calls neither. n/a: not defined for the image's marks.\n";
+       "o->o: open marks it calls neither. n/a: not defined for the image's marks.\n"
+       "marked, open, capd: cells in view; hid: cells under bees (marked lattice sites; a detection there counts against prec);\n"
+       "bee: detections on a cell under a bee or nearest one; loc: cells located (the detections and the lattice's\n"
+       "geometry-only proposals) / every marked cell, hidden ones included; hloc: the same of the cells under bees;\n"
+       "lprc: located on a mark / all located in the marked region.\n";
   return t;
 }
 

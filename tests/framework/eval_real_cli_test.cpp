@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
@@ -82,4 +83,95 @@ TEST_CASE("combmap eval real refuses an image without its marked-cells file, nam
   CHECK(r.output.find("unmarked.json") != std::string::npos);
   CHECK(r.output.find("unmarked_annotations.txt") != std::string::npos);
   CHECK(!std::filesystem::exists(dir.path() / "out" / "real_metrics.csv"));  // nothing scored
+}
+
+namespace {
+
+// The comb of WriteMarkedComb, all open, with a striped bee-sized block over two neighbouring cells
+// of the third row; marks in marked_cells.json under `marks` (category 3 for the two cells under the
+// "bee"), the image in `images`. Returns the numbers of cells in view and hidden. (A plain ellipse
+// will not do: its rounded ends are circles a circle detector finds, just where the hidden cells
+// are. Neither will a flat block whose edges lie where the cells' walls would: lattice.complete
+// takes those edges for walls and calls the cells seen.)
+std::pair<int, int> WriteCombWithBee(const std::filesystem::path& marks, const std::filesystem::path& images) {
+  cv::Mat image(560, 800, CV_8UC1, cv::Scalar(170));
+  std::string annotations;
+  int seen = 0, hidden = 0;
+  for (int row = 0; row < 6; ++row) {
+    for (int col = 0; col < 9; ++col) {
+      const double x = 80 + 80 * col + (row % 2 ? 40 : 0), y = 60 + 69.28 * row;
+      if (x > 760) continue;
+      const bool under_bee = row == 2 && (col == 3 || col == 4);
+      cv::circle(image, cv::Point(cvRound(x), cvRound(y)), 35, cv::Scalar(60), cv::FILLED, cv::LINE_AA);
+      (under_bee ? hidden : seen)++;
+      annotations += fmt::format("{}{{\"image_id\": 1, \"bbox\": [{:.1f}, {:.1f}, 70, 70], \"category_id\": {}}}",
+                                 annotations.empty() ? "" : ", ", x - 35, y - 35, under_bee ? 3 : 1);
+    }
+  }
+  for (int x = 360 - 82; x < 360 + 82; ++x)  // 7 px stripes across 164 x 90 px: the hidden cells and their walls
+    image(cv::Rect(x, 199 - 45, 1, 90)).setTo(cv::Scalar((x / 7) % 2 == 0 ? 235 : 130));
+  cv::imwrite((images / "bee_tile.png").string(), image);
+  std::ofstream(marks / "marked_cells.json")
+      << "{\"images\": [{\"id\": 1, \"file_name\": \"bee_tile.png\", \"width\": 800, \"height\": 560}],\n \"annotations\": ["
+      << annotations << "],\n \"categories\": [{\"id\": 1, \"name\": \"open_cell\"}, {\"id\": 2, \"name\": \"capped_cell\"}, "
+      << "{\"id\": 3, \"name\": \"cell_under_bee\"}]}\n";
+  return {seen, hidden};
+}
+
+std::map<std::string, std::string> CsvRow(const std::filesystem::path& csv_file) {
+  std::ifstream csv(csv_file);
+  std::string header, line;
+  std::getline(csv, header);
+  std::getline(csv, line);
+  std::vector<std::string> names, values;
+  std::stringstream hs(header), ls(line);
+  for (std::string x; std::getline(hs, x, ',');) names.push_back(x);
+  for (std::string x; std::getline(ls, x, ',');) values.push_back(x);
+  values.resize(names.size());
+  std::map<std::string, std::string> row;
+  for (std::size_t i = 0; i < names.size(); ++i) row[names[i]] = values[i];
+  return row;
+}
+
+}  // namespace
+
+TEST_CASE("combmap eval real with marks apart from the image: cells under a bee are located by the lattice, not detected") {
+  combmap::testing::TempDir dir;
+  const auto marks = dir.path() / "marks", images = dir.path() / "images";
+  std::filesystem::create_directories(marks);
+  std::filesystem::create_directories(images);
+  const auto [seen, hidden] = WriteCombWithBee(marks, images);
+  for (const bool lattice : {false, true}) {
+    CAPTURE(lattice);
+    const auto out = dir.path() / (lattice ? "lattice" : "plain");
+    const auto r = RunCli(fmt::format("eval real {} --images {} --detector cht --no-classifier {} --out {}", marks.string(),
+                                      images.string(), lattice ? "--lattice" : "", out.string()));
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    auto row = CsvRow(out / "real_metrics.csv");
+    CHECK(row["image"] == "bee_tile.png");
+    CHECK(std::stoi(row["marked"]) == seen);
+    CHECK(std::stoi(row["marked_hidden"]) == hidden);
+    CHECK(std::stod(row["precision"]) == doctest::Approx(1.0));
+    CHECK(std::stod(row["recall_open"]) == doctest::Approx(1.0));
+    CHECK(std::stoi(row["on_bee"]) == 0);  // nothing detected on the bright "bee"
+    // Without the lattice only the cells in view are located; with it the two under the bee too.
+    CHECK(std::stoi(row["located_matched_hidden"]) == (lattice ? hidden : 0));
+    CHECK(std::stod(row["recall_located"]) == doctest::Approx(double(seen + (lattice ? hidden : 0)) / (seen + hidden)).epsilon(1e-3));
+    CHECK(std::stod(row["precision_located"]) == doctest::Approx(1.0));
+    CHECK(std::filesystem::file_size(out / "bee_tile_real_eval.png") > 1000);
+  }
+}
+
+TEST_CASE("combmap eval real --images names the images' folder when it is absent") {
+  combmap::testing::TempDir dir;
+  const auto marks = dir.path() / "marks";
+  std::filesystem::create_directories(marks);
+  std::filesystem::create_directories(dir.path() / "images");
+  WriteCombWithBee(marks, dir.path() / "images");
+  const auto absent = dir.path() / "shared-data-not-here";
+  const auto r = RunCli(fmt::format("eval real {} --images {} --detector cht --no-classifier --out {}", marks.string(), absent.string(),
+                                    (dir.path() / "out").string()));
+  CHECK(r.exit_code != 0);
+  CHECK(r.output.find("images folder '" + absent.string() + "' not found") != std::string::npos);
 }

@@ -1,15 +1,17 @@
 #pragma once
 // Scoring a detector (and the classifier's capped-vs-open answer) on real comb images whose cells
-// were marked by hand (`combmap eval real`, docs/metrics.md "Real images"). Three marking formats
+// were marked by hand (`combmap eval real`, docs/coco.md "Marked real images"). Three marking formats
 // are read:
 //   - biorobotics: IMAGE.png + IMAGE.json, a list of {center_x, center_y, radius, label}: every
 //     cell of the comb marked, open and capped alike (the label does not say which; the interior
 //     grey does: Otsu's threshold over the marked cells' interior means, dark = open);
 //   - brood-counter: IMAGE.png + IMAGE_annotations.txt, one "x y" centre per line ('#' comments):
 //     capped cells only, so only the recall of capped cells is defined;
-//   - marked_cells.json in the folder, COCO-like, for users' own images: images [{id, file_name,
-//     scale_um_per_px (optional), every_cell_marked (optional, default true)}], annotations
-//     [{image_id, bbox [x, y, w, h] px, category_id}], categories 1 = open_cell, 2 = capped_cell.
+//   - marked_cells.json in the folder, COCO-like, for users' own images (docs/coco.md): images [{id,
+//     file_name, scale_um_per_px (optional), every_cell_marked (optional, default true)}],
+//     annotations [{image_id, bbox [x, y, w, h] px, category_id}], categories 1 = open_cell,
+//     2 = capped_cell, 3 = cell_under_bee (a lattice site whose cell a bee hides: located, not seen).
+//     The images may be kept apart from the marks (ReadMarkedFolder's images_dir).
 // The scale of an image is the one its marks file gives, else the marked lattice's median
 // nearest-neighbour spacing taken as 5.3 mm (worker cells): a detector must see real cells at
 // their true size.
@@ -32,6 +34,7 @@ struct MarkedCell {
   Eigen::Vector2d centre_px{0, 0};
   double radius_px = 0;
   bool capped = false;
+  bool hidden = false;  // under a bee: its lattice site is marked, its opening or capping is not in view
 };
 
 struct MarkedImage {
@@ -50,7 +53,10 @@ struct MarkedImage {
 MarkedImage ReadMarkedImage(const std::filesystem::path& image);
 // Every image (.png, .jpg, .jpeg, .tif, .tiff) of `dir` with its marks, in name order; throws as
 // ReadMarkedImage for the first image without marks, and when the folder holds no image.
-std::vector<MarkedImage> ReadMarkedFolder(const std::filesystem::path& dir);
+// With `images_dir`, `dir` holds only marked_cells.json and its images are read from `images_dir`
+// (each file_name there, in the JSON's order): real images that cannot be committed beside their
+// marks. Throws naming the folder or the image when one is missing.
+std::vector<MarkedImage> ReadMarkedFolder(const std::filesystem::path& dir, const std::filesystem::path& images_dir = {});
 
 // Median distance from each marked cell to its nearest marked neighbour, px (0 for < 2 cells).
 double MedianSpacingPx(const std::vector<MarkedCell>& cells);
@@ -70,18 +76,25 @@ struct RealImageScore {
   std::string image;
   double scale_mm_per_px = 0;
   double spacing_px = 0;
-  int marked = 0, marked_open = 0, marked_capped = 0;
+  int marked = 0, marked_open = 0, marked_capped = 0;  // cells in view (open or capped)
+  int marked_hidden = 0;        // cells under a bee (their lattice sites)
   int detections = 0;           // at score >= threshold
   int outside_region = 0;       // not scored: no cell marked there
-  int matched = 0, matched_open = 0, matched_capped = 0;
+  int matched = 0, matched_open = 0, matched_capped = 0;  // on a cell in view
+  int matched_hidden = 0;       // on a cell under a bee: the detector reports what it cannot see
   int false_positives = 0;      // in the marked region, on no mark (scored only where every cell is marked)
+  int on_bee = 0;               // matched_hidden + false positives whose nearest mark is a cell under a bee
+  // Located cells (the detections, and with the lattice the cells it proposes by geometry alone)
+  // against every mark, cells under bees included (issue 14's figure).
+  int located = 0, located_matched = 0, located_matched_hidden = 0, located_false = 0;
   bool every_cell_marked = true;
   // Classifier on matched cells: capped marks called capped_brood or honey, open marks called neither.
   int classified_capped = 0, capped_called_capped = 0;
   int classified_open = 0, open_called_open = 0;
+  // A detection on a cell under a bee counts against precision: the cell is not in view.
   std::optional<double> precision() const {
-    if (!every_cell_marked || matched + false_positives == 0) return std::nullopt;
-    return double(matched) / (matched + false_positives);
+    if (!every_cell_marked || matched + matched_hidden + false_positives == 0) return std::nullopt;
+    return double(matched) / (matched + matched_hidden + false_positives);
   }
   std::optional<double> recall_all() const {
     if (!every_cell_marked || marked == 0) return std::nullopt;
@@ -90,6 +103,17 @@ struct RealImageScore {
   std::optional<double> recall_open() const { return marked_open ? std::optional(double(matched_open) / marked_open) : std::nullopt; }
   std::optional<double> recall_capped() const {
     return marked_capped ? std::optional(double(matched_capped) / marked_capped) : std::nullopt;
+  }
+  std::optional<double> recall_hidden_located() const {
+    return marked_hidden ? std::optional(double(located_matched_hidden) / marked_hidden) : std::nullopt;
+  }
+  std::optional<double> recall_located() const {
+    if (!every_cell_marked || marked + marked_hidden == 0) return std::nullopt;
+    return double(located_matched) / (marked + marked_hidden);
+  }
+  std::optional<double> precision_located() const {
+    if (!every_cell_marked || located_matched + located_false == 0) return std::nullopt;
+    return double(located_matched) / (located_matched + located_false);
   }
   std::optional<double> capped_agreement() const {
     return classified_capped ? std::optional(double(capped_called_capped) / classified_capped) : std::nullopt;
@@ -104,19 +128,26 @@ struct RealImageMatch {
   std::vector<int> detection_of_mark;  // -1: missed
   std::vector<int> mark_of_detection;  // -1: false positive or outside (see outside), -2: below threshold
   std::vector<bool> outside;           // per detection
+  std::vector<bool> on_bee;            // per detection: on a cell under a bee, or a false positive nearest one
 };
 
 // Scores `detections` (tile px) against the marks; `called_capped[i]` is the classifier's answer
-// for detection i (empty: no classifier).
+// for detection i (empty: no classifier). The located figures count the detections and
+// `proposed`: cells located without being seen (lattice.complete's geometry-only proposals; a
+// proposal on a detection's centre is that detection), matched against every mark, hidden ones
+// included; `located_match` gets what was decided for the detections followed by `proposed`.
 RealImageScore ScoreRealImage(const MarkedImage& marks, const std::vector<Detection>& detections,
                               const std::vector<bool>& called_capped, const RealScoreOptions& options,
-                              RealImageMatch* match = nullptr);
+                              RealImageMatch* match = nullptr, const std::vector<Detection>& proposed = {},
+                              RealImageMatch* located_match = nullptr);
 
 // The image with every mark and detection drawn: matched cells green (yellow where the classifier
-// disagrees with the mark), false positives red, missed marks blue, unscored detections grey;
-// the figures in a legend.
+// disagrees with the mark), false positives red, detections on a bee orange, missed marks blue,
+// unscored detections grey; cells under bees magenta (a filled dot where located, a ring where not)
+// and the lattice's geometry-only proposals thin magenta circles; the figures in a legend.
 cv::Mat DrawRealOverlay(const cv::Mat& grey, const MarkedImage& marks, const std::vector<Detection>& detections,
-                        const std::vector<bool>& called_capped, const RealImageMatch& match, const RealImageScore& score);
+                        const std::vector<bool>& called_capped, const RealImageMatch& match, const RealImageScore& score,
+                        const std::vector<Detection>& proposed = {}, const RealImageMatch* located_match = nullptr);
 
 // One line per image and the totals (pooled over images), as `combmap eval real` prints them.
 std::string FormatRealScores(const std::vector<RealImageScore>& scores);
