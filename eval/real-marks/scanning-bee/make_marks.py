@@ -34,6 +34,11 @@ def undistorted(image):
     return cv2.undistort(image, K, D, None, K)
 
 
+def to_undistorted(points):
+    """Raw tile pixels -> undistorted pixel positions (camera matrix K)."""
+    return cv2.undistortPoints(np.asarray(points, np.float64).reshape(-1, 1, 2), K, D, P=K).reshape(-1, 2)
+
+
 def to_raw(points):
     """Undistorted pixel positions (camera matrix K) -> raw tile pixels."""
     n = np.c_[(points[:, 0] - K[0, 2]) / K[0, 0], (points[:, 1] - K[1, 2]) / K[1, 1], np.ones(len(points))]
@@ -110,7 +115,7 @@ def lattice_sites(image_path):
     predicted = o + ij @ np.c_[a, b].T
     residual = agree - predicted
     h, w = image.shape
-    sites = []
+    inside, margin = [], []  # sites in the raw tile; then those up to half a spacing beyond its edges
     for i in range(-30, 31):
         for j in range(-30, 31):
             p = o + i * a + j * b
@@ -121,8 +126,12 @@ def lattice_sites(image_path):
             wt = 1 / (d[nn] + spacing)
             q = p + (wt[:, None] * residual[nn]).sum(0) / wt.sum()
             r = to_raw(q[None])[0]
+            site = dict(i=i, j=j, x=float(r[0]), y=float(r[1]), xu=float(q[0]), yu=float(q[1]))
             if 0 <= r[0] < w and 0 <= r[1] < h:
-                sites.append(dict(i=i, j=j, x=float(r[0]), y=float(r[1]), xu=float(q[0]), yu=float(q[1])))
+                inside.append(site)
+            elif -0.5 * spacing <= r[0] < w + 0.5 * spacing and -0.5 * spacing <= r[1] < h + 0.5 * spacing:
+                margin.append(site)  # centring may bring it into the tile
+    sites = inside + margin  # numbered so: the labels of the inside sites keep their numbers
     return dict(image=Path(image_path).name, origin=o.tolist(), a=a.tolist(), b=b.tolist(), spacing_und_px=float(spacing),
                 cells_agreeing=int(len(agree)), sites=sites)
 
@@ -137,9 +146,10 @@ def wall_template(a, b, spacing, s):
     return t
 
 
-def centre_on_walls(image, lat, in_view, threshold=0.25):
+def centre_on_walls(image, lat, in_view, placed, threshold=0.25):
     """Moves each site in view to where a hexagonal wall outline fits best (NCC > threshold, within
-    0.25 spacing); the other sites move as their fitted neighbours did."""
+    0.25 spacing), or to where it was placed by eye (`placed`: site -> raw x, y); the other sites
+    move as their fitted and placed neighbours did."""
     und = undistorted(image)
     a, b, spacing = np.array(lat["a"]), np.array(lat["b"]), lat["spacing_und_px"]
     s = 0.5
@@ -158,6 +168,9 @@ def centre_on_walls(image, lat, in_view, threshold=0.25):
         _, fit[k], _, loc = cv2.minMaxLoc(cv2.matchTemplate(g[y0:y1, x0:x1], t, cv2.TM_CCOEFF_NORMED))
         moved[k] = np.array([x0 + loc[0] + r + (x - xi), y0 + loc[1] + r + (y - yi)]) / s
     use = (fit > threshold) & in_view
+    for k, xy in placed.items():  # a cell whose walls the outline misses, centred by eye
+        moved[k] = to_undistorted([xy])[0]
+        use[k] = True
     shift = moved - p
     for k in np.where(~use)[0]:
         d = np.hypot(*(p[use] - p[k]).T)
@@ -170,14 +183,19 @@ def centre_on_walls(image, lat, in_view, threshold=0.25):
 
 
 def read_labels(path, n_sites):
-    """labels/IMAGE.txt: 'label: id id ...' lines; every site once."""
-    label_of = {}
+    """labels/IMAGE.txt: 'label: id id ...' lines, every site once; 'at: id x y' places a site's
+    centre by eye (raw tile px) where the lattice and the wall fit miss it."""
+    label_of, placed = {}, {}
     for n, line in enumerate(Path(path).read_text().splitlines(), 1):
         line = line.split("#")[0].strip()
         if not line:
             continue
         name, _, ids = line.partition(":")
         name = name.strip()
+        if name == "at":
+            k, x, y = ids.split()
+            placed[int(k)] = (float(x), float(y))
+            continue
         if name not in LABELS and name != "none":
             raise SystemExit(f"{path}:{n}: unknown label '{name}' (open, capped, cell_under_bee, none)")
         for k in map(int, ids.split()):
@@ -187,7 +205,7 @@ def read_labels(path, n_sites):
     missing = [k for k in range(n_sites) if k not in label_of]
     if missing or max(label_of) >= n_sites:
         raise SystemExit(f"{path}: sites without a label {missing}, or ids beyond the {n_sites} sites")
-    return label_of
+    return label_of, placed
 
 
 def marks(images_dir, out, label_files):
@@ -195,9 +213,9 @@ def marks(images_dir, out, label_files):
     for image_id, label_file in enumerate(label_files, 1):
         name = Path(label_file).stem + ".jpg"
         lat = lattice_sites(Path(images_dir) / name)
-        label_of = read_labels(label_file, len(lat["sites"]))
+        label_of, placed = read_labels(label_file, len(lat["sites"]))
         in_view = np.array([label_of[k] in ("open", "capped") for k in range(len(lat["sites"]))])
-        centre_on_walls(cv2.imread(str(Path(images_dir) / name), cv2.IMREAD_GRAYSCALE), lat, in_view)
+        centre_on_walls(cv2.imread(str(Path(images_dir) / name), cv2.IMREAD_GRAYSCALE), lat, in_view, placed)
         kept = [(q, label_of[k]) for k, q in enumerate(lat["sites"]) if label_of[k] != "none" and 0 <= q["x"] < 1920 and 0 <= q["y"] < 1080]
         p = np.array([[q["x"], q["y"]] for q, _ in kept])
         d = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
@@ -208,7 +226,8 @@ def marks(images_dir, out, label_files):
         scale_um = 1000 * WORKER_SPACING_MM / float(np.median(local))
         print(f"{name}: {len(kept)} cells, lattice spacing {np.median(local):.1f} px ({scale_um:.1f} um/px; "
               f"{np.median(local[centre_dist < 350]):.1f} px near the optical centre, {np.median(local[centre_dist > 900]):.1f} px in the corners; "
-              f"undistorted {lat['spacing_und_px']:.1f} px), {int(sum(q.get('centred', False) for q, _ in kept))} centred on their walls")
+              f"undistorted {lat['spacing_und_px']:.1f} px), {int(sum(q.get('centred', False) for q, _ in kept)) - len(placed)} centred on their walls, "
+              f"{len(placed)} placed by eye")
         images.append(dict(id=image_id, file_name=name, width=1920, height=1080, scale_um_per_px=round(scale_um, 2), every_cell_marked=True))
         for (q, label), spacing in zip(kept, local):
             r = 0.45 * spacing
