@@ -217,8 +217,11 @@ void AddMapCommands(CLI::App& app, Command* run) {
                  fmt::format("the map's anchor error, as eval.map wrote it (default: {} beside --truth, if there; "
                              "without one the offset search starts at zero)",
                              eval::kMapAnchorFileName));
-  em->callback([run, eval_args, truth, anchor] {
-    *run = [eval_args, truth, anchor] {
+  auto spurious_csv = std::make_shared<std::string>();
+  em->add_option("--spurious", *spurious_csv,
+                 "write each spurious map cell (no true cell within the match distance) with its nearest true cell to this CSV");
+  em->callback([run, eval_args, truth, anchor, spurious_csv] {
+    *run = [eval_args, truth, anchor, spurious_csv] {
       const auto [file, m] = eval_args->Load();
       const auto t = eval::ReadTruthCsv(*truth);
       eval::MapMetricsOptions o;
@@ -232,7 +235,12 @@ void AddMapCommands(CLI::App& app, Command* run) {
       } else {
         std::cout << "no map anchor file: the offset search starts at zero\n";
       }
-      std::cout << eval::FormatMapMetrics(eval::EvaluateMap(m, t, o));
+      const eval::MapMetrics metrics = eval::EvaluateMap(m, t, o);
+      std::cout << eval::FormatMapMetrics(metrics);
+      if (!spurious_csv->empty()) {
+        eval::WriteSpuriousCellsCsv(*spurious_csv, metrics);
+        std::cout << fmt::format("{} spurious cells written to {}\n", metrics.spurious.size(), *spurious_csv);
+      }
       return kExitOk;
     };
   });

@@ -24,6 +24,24 @@ double Quantile(std::vector<double> v, double q) {
   return v[k];
 }
 
+constexpr double kSpuriousSearchMm = 20;
+
+SpuriousCell DescribeSpurious(const Cell& cell, const Eigen::Vector2d& offset_mm, const std::vector<TrueCellState>& truth,
+                              const registration::CellIndex& index, const std::vector<int>& map_of_true) {
+  SpuriousCell s;
+  s.map_cell_id = cell.id;
+  s.position_mm = cell.position_mm - offset_mm;
+  s.predicted = cell.summary.predicted_class;
+  s.last_observed_days = cell.last_observed_days;
+  const int nearest = index.Nearest(s.position_mm, kSpuriousSearchMm);
+  if (nearest >= 0) {
+    s.nearest_true_mm = (s.position_mm - truth[nearest].centre_mm).norm();
+    s.nearest_true_id = truth[nearest].cell_id;
+    s.nearest_true_mapped = map_of_true[nearest] >= 0;
+  }
+  return s;
+}
+
 }  // namespace
 
 MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& truth, const MapMetricsOptions& options) {
@@ -91,6 +109,7 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
     for (int k = 0; k < kNumObservationClasses; ++k) m.expected_count[k] += cell.class_probabilities[k];
     if (true_of_map[c] < 0) {
       ++m.spurious_cells;
+      m.spurious.push_back(DescribeSpurious(cell, m.map_offset_mm, truth, index, map_of_true));
       continue;
     }
     const ObservationClass truly = truth[true_of_map[c]].observation;
@@ -223,6 +242,16 @@ Eigen::Vector2d ReadMapAnchorCsv(const std::filesystem::path& path) {
   if (!csv::SplitRecord(line, &f) || f.size() != 2 || !csv::ParseNumber(f[0], &x) || !csv::ParseNumber(f[1], &y))
     throw std::runtime_error(fmt::format("{}:2: expected 'x_mm,y_mm', got '{}'", path.string(), line));
   return {x, y};
+}
+
+void WriteSpuriousCellsCsv(const std::filesystem::path& path, const MapMetrics& m) {
+  std::ofstream out(path);
+  out << "map_cell_id,x_mm,y_mm,nearest_true_mm,nearest_true_id,nearest_true_mapped,predicted_class,last_observed_days\n";
+  for (const SpuriousCell& s : m.spurious)
+    out << fmt::format("{},{:.3f},{:.3f},{:.3f},{},{},{},{:.3f}\n", s.map_cell_id, s.position_mm.x(), s.position_mm.y(),
+                       s.nearest_true_mm, s.nearest_true_id, s.nearest_true_mapped ? 1 : 0, ToString(s.predicted),
+                       s.last_observed_days);
+  if (!out) throw std::runtime_error("cannot write " + path.string());
 }
 
 }  // namespace combmap::eval

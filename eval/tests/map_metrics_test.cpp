@@ -74,15 +74,39 @@ TEST_CASE("missing, spurious, duplicated and misplaced cells are counted as such
     map.cells.push_back(c);
   }
   combmap::Cell dup;  // a second cell on cell 1: only one can be it
+  dup.id = 100;
   dup.position_mm = truth[1].centre_mm + Eigen::Vector2d(0.2, 0);
   map.cells.push_back(dup);
   combmap::Cell far;  // between cells, beyond the match distance
+  far.id = 101;
   far.position_mm = {2.7, 2.7};
   map.cells.push_back(far);
   const auto m = EvaluateMap(map, truth);
   CHECK(m.ever_visible_mapped == 8);
   CHECK(m.coverage() == doctest::Approx(0.8));
   CHECK(m.spurious_cells == 2);
+  // Each spurious cell is listed with its nearest true cell: the duplicate beside mapped cell 1,
+  // the far one nearest to a true cell more than the match distance away.
+  REQUIRE(m.spurious.size() == 2);
+  const auto& listed_dup = m.spurious[0].map_cell_id == 100 ? m.spurious[0] : m.spurious[1];
+  const auto& listed_far = m.spurious[0].map_cell_id == 101 ? m.spurious[0] : m.spurious[1];
+  CHECK(listed_dup.map_cell_id == 100);
+  CHECK(listed_dup.nearest_true_id == truth[1].cell_id);
+  CHECK(listed_dup.nearest_true_mapped);
+  CHECK(listed_dup.nearest_true_mm < 0.3);
+  CHECK(listed_far.map_cell_id == 101);
+  CHECK(listed_far.nearest_true_mm > 1.3);
+  // ... and written one row each, after the header, by `combmap eval map --spurious`'s writer.
+  const auto csv = std::filesystem::temp_directory_path() / ("combmap_spurious_" + std::to_string(::getpid()) + ".csv");
+  WriteSpuriousCellsCsv(csv, m);
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  CHECK(line.rfind("map_cell_id,x_mm,y_mm,nearest_true_mm,nearest_true_id,nearest_true_mapped", 0) == 0);
+  int rows = 0;
+  while (std::getline(in, line)) ++rows;
+  CHECK(rows == 2);
+  std::filesystem::remove(csv);
   CHECK(m.p95_error_mm == doctest::Approx(0.5));
   CHECK(m.recent_cells == 8);
   CHECK(m.recent_correct == 4);

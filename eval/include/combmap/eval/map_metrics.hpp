@@ -37,6 +37,19 @@ struct MapMetricsOptions {
   std::optional<Eigen::Vector2d> prior_offset_mm;
 };
 
+// A confirmed map cell that matches no true cell, and what is nearest to it: a duplicate lies
+// within a cell radius of a true cell another map cell already took; a phantom about one spacing
+// from the nearest true cell is on the lattice's continuation (e.g. beyond the comb's edge).
+struct SpuriousCell {
+  std::int64_t map_cell_id = 0;
+  Eigen::Vector2d position_mm{0, 0};  // in the hive frame (the map's offset removed)
+  double nearest_true_mm = -1;        // distance to the nearest true cell; -1: none within 20 mm
+  std::int64_t nearest_true_id = -1;
+  bool nearest_true_mapped = false;   // that true cell is matched to another map cell
+  ObservationClass predicted = ObservationClass::kOther;
+  double last_observed_days = 0;
+};
+
 struct MapMetrics {
   double time_days = 0;
   std::int64_t map_cells = 0;        // confirmed cells: what the map reports (all of them are scored)
@@ -46,6 +59,7 @@ struct MapMetrics {
   std::int64_t ever_open_cells = 0;     // cells ever in view while open (the thesis's coverage)
   std::int64_t ever_open_mapped = 0;
   std::int64_t spurious_cells = 0;   // map cells matching no true cell
+  std::vector<SpuriousCell> spurious;  // each of them (WriteSpuriousCellsCsv)
   Eigen::Vector2d map_offset_mm{0, 0};  // map frame minus hive frame (the first scan's odometry error)
   double median_error_mm = 0;
   double p95_error_mm = 0;
@@ -77,6 +91,8 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
 std::string MapMetricsCsvHeader();
 std::string MapMetricsCsvLine(const MapMetrics& m, double epoch_unix_s);
 std::string FormatMapMetrics(const MapMetrics& m);
+// One row per spurious cell (header first): where it is and what is nearest to it.
+void WriteSpuriousCellsCsv(const std::filesystem::path& path, const MapMetrics& m);
 
 // The truth as a CSV file (id, x_mm, y_mm, class, ever_visible, ever_visible_open, in_view_now) so
 // that any saved map can be scored later (`combmap eval map`); files without ever_visible_open
