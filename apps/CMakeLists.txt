@@ -8,6 +8,7 @@ add_executable(combmap
   commands/detect_command.cpp
   commands/recording_commands.cpp
   commands/dataset_commands.cpp
+  commands/dataset_real_command.cpp
   commands/render_command.cpp
   commands/eval_registration_command.cpp
   commands/eval_classification_command.cpp

@@ -5,9 +5,11 @@ add_library(combmap::eval ALIAS combmap_eval)
 target_include_directories(combmap_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(combmap_eval PUBLIC combmap::framework opencv_core PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
 target_link_libraries(combmap_eval PRIVATE opencv_imgproc opencv_imgcodecs  # plot.cpp
-  combmap::registration)  # map metrics: the registration's k-d tree over the true cells
+  combmap::registration  # map metrics: the registration's k-d tree over the true cells
+  combmap::imaging)  # real_crops.cpp: the classifier's cell crop
 if(COMBMAP_BUILD_TESTS)
-  combmap_add_library_tests(combmap::eval PREFIX eval LINK opencv_imgcodecs)  # real_images_test writes images
+  # real_images_test and real_crops_test write images
+  combmap_add_library_tests(combmap::eval PREFIX eval LINK opencv_imgproc opencv_imgcodecs combmap::imaging combmap::testkit)
 endif()
 if(COMBMAP_BUILD_TESTS)
   # coco_eval_test.cpp checks COCO mode against coco_reference.py run by Debian's python (numpy).

@@ -14,6 +14,8 @@
 
 namespace combmap::cli {
 
+void AddDatasetFromRealCommand(CLI::App* dataset, Command* run);  // dataset_real_command.cpp
+
 namespace {
 
 struct ExportArgs {
@@ -95,7 +97,7 @@ int RunExport(const ExportArgs& args) {
 }  // namespace
 
 void AddDatasetCommands(CLI::App& app, Command* run) {
-  auto* dataset = app.add_subcommand("dataset", "datasets from the hive simulator");
+  auto* dataset = app.add_subcommand("dataset", "training sets: simulated (export), real marked images (from-real), review corrections (from-review)");
   dataset->require_subcommand(1);
   auto args = std::make_shared<ExportArgs>();
   auto* exp = dataset->add_subcommand("export", "export seeded datasets with train/val/test splits (docs/datasets.md)");
@@ -118,6 +120,7 @@ void AddDatasetCommands(CLI::App& app, Command* run) {
     args->command = c;
     *run = [args] { return RunExport(*args); };
   });
+  AddDatasetFromRealCommand(dataset, run);
 }
 
 }  // namespace combmap::cli

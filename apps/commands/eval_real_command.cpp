@@ -27,6 +27,7 @@ struct EvalRealArgs {
   std::string folder;
   std::string images;  // where marked_cells.json's images are, when not beside it
   std::string detector = "yolo";
+  bool marks_as_detections = false;  // the marks are the detections: the classifier scored on every marked cell
   std::vector<std::string> detector_overrides;
   bool lattice = false;
   std::vector<std::string> lattice_overrides;
@@ -45,14 +46,18 @@ bool CalledCapped(const ClassProbabilities& p) {
 std::string CsvValue(const std::optional<double>& v) { return v ? fmt::format("{:.4f}", *v) : ""; }
 
 int EvalReal(const EvalRealArgs& args) {
+  if (args.marks_as_detections && args.lattice) throw std::invalid_argument("--marks-as-detections: no --lattice (the marks are every cell)");
+  if (args.marks_as_detections && !args.classify) throw std::invalid_argument("--marks-as-detections scores the classifier: drop --no-classifier");
   const std::string& detector_stage = DetectorStage(args.detector);
   // Every image must have its marks before anything runs.
   auto images = eval::ReadMarkedFolder(args.folder, args.images);
   PluginRegistry registry(SearchPath(args.plugin_path));
   fs::create_directories(args.out);
   MetricsRecorder metrics;
-  const auto detector = MakeSingleStage(registry, detector_stage, "detector " + args.detector, args.detector_overrides,
-                                        "name=value", args.out, &metrics);
+  std::unique_ptr<SingleStage> detector;
+  if (!args.marks_as_detections)
+    detector = MakeSingleStage(registry, detector_stage, "detector " + args.detector, args.detector_overrides, "name=value",
+                               args.out, &metrics);
   std::unique_ptr<SingleStage> lattice;
   if (args.lattice)
     lattice = MakeSingleStage(registry, "lattice.complete", "lattice completion", args.lattice_overrides, "name=value",
@@ -73,12 +78,11 @@ int EvalReal(const EvalRealArgs& args) {
     auto& marks = images[i];
     Tile tile;
     tile.tile_index = static_cast<int>(i);
-    tile.image = cv::imread(marks.image_file.string(), cv::IMREAD_GRAYSCALE);
-    if (tile.image.empty()) throw std::runtime_error(marks.image_file.string() + ": cannot read the image");
-    if (marks.open_capped_from_grey) eval::SplitOpenCappedByGrey(tile.image, &marks);
+    tile.image = eval::LoadMarkedImageGrey(&marks);
     tile.scale_mm_per_px = eval::ScaleMmPerPx(marks);
     const Packet tile_packet = Packet::Make(tile);
-    Packet found = detector->Process(tile.key(), {{"tile", tile_packet}}).First("detections");
+    Packet found = detector ? detector->Process(tile.key(), {{"tile", tile_packet}}).First("detections")
+                            : Packet::Make(Detections{tile.key(), tile.scale_mm_per_px, eval::MarksAsDetections(marks)});
     std::vector<Detection> proposed;  // located, not seen: the lattice's cells on geometry alone
     if (lattice) {  // the detections, then the cells it proposes that the image shows
       const Emitted completed = lattice->Process(tile.key(), {{"tile", tile_packet}, {"detections", found}});
@@ -106,7 +110,8 @@ int EvalReal(const EvalRealArgs& args) {
     std::cout << fmt::format("{}: {} marks ({}, {:.1f} um/px), {} detections at score >= {} -> {}\n", marks.image_file.string(),
                              score.marked, marks.format, 1000 * score.scale_mm_per_px, score.detections, args.score, overlay.string());
   }
-  const std::string table = fmt::format("detector {}{}{}\n", args.detector, args.lattice ? " + lattice.complete" : "",
+  const std::string table = fmt::format("detector {}{}{}\n", args.marks_as_detections ? "none (the marks as detections)" : args.detector,
+                                        args.lattice ? " + lattice.complete" : "",
                                         args.classify ? ", classifier classify.xresnet" : "") +
                             eval::FormatRealScores(scores);
   std::cout << table;
@@ -128,6 +133,8 @@ void AddEvalRealCommand(CLI::App* eval, Command* run) {
                   "folder of the images that FOLDER's marked_cells.json names, when they are kept apart from the marks");
   cmd->add_option("--detector", args->detector, DetectorNamesText())->check(CLI::IsMember(DetectorNames()));
   AddSetOption(cmd, &args->detector_overrides, "a detector parameter: name=value (repeatable)");
+  cmd->add_flag("--marks-as-detections", args->marks_as_detections,
+                "no detector: every marked cell in view is a detection, so the classifier's capped-vs-open answer is scored on all marks");
   cmd->add_flag("--lattice", args->lattice, "complete the detections along the comb's lattice (stage lattice.complete)");
   cmd->add_option("--lattice-set", args->lattice_overrides, "a lattice.complete parameter: name=value (repeatable)")
       ->allow_extra_args(false);

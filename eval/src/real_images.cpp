@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "combmap/registration/cell_index.hpp"
@@ -236,6 +237,28 @@ void SplitOpenCappedByGrey(const cv::Mat& grey, MarkedImage* marks) {
   cv::Mat row(1, static_cast<int>(means.size()), CV_8U, means.data()), split;
   const double threshold = cv::threshold(row, split, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
   for (std::size_t i = 0; i < means.size(); ++i) marks->cells[i].capped = means[i] > threshold;
+}
+
+cv::Mat LoadMarkedImageGrey(MarkedImage* marks) {
+  cv::Mat grey = cv::imread(marks->image_file.string(), cv::IMREAD_GRAYSCALE);
+  if (grey.empty()) throw std::runtime_error(marks->image_file.string() + ": cannot read the image");
+  if (marks->open_capped_from_grey) SplitOpenCappedByGrey(grey, marks);
+  return grey;
+}
+
+std::vector<Detection> MarksAsDetections(const MarkedImage& marks) {
+  const double spacing = MedianSpacingPx(marks.cells);
+  std::vector<Detection> out;
+  for (const auto& c : marks.cells) {
+    if (c.hidden) continue;  // under a bee: nothing of the cell to classify
+    Detection d;
+    d.centre_px = c.centre_px;
+    d.radius_px = c.radius_px > 0 ? c.radius_px : 0.43 * spacing;
+    d.box_px = cv::Rect2d(c.centre_px.x() - d.radius_px, c.centre_px.y() - d.radius_px, 2 * d.radius_px, 2 * d.radius_px);
+    d.score = 1.0f;
+    out.push_back(d);
+  }
+  return out;
 }
 
 namespace {

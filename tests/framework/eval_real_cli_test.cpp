@@ -175,3 +175,25 @@ TEST_CASE("combmap eval real --images names the images' folder when it is absent
   CHECK(r.exit_code != 0);
   CHECK(r.output.find("images folder '" + absent.string() + "' not found") != std::string::npos);
 }
+
+TEST_CASE("combmap eval real --marks-as-detections scores the classifier on every marked cell, no detector run") {
+  combmap::testing::TempDir dir;
+  const auto images = dir.path() / "images";
+  std::filesystem::create_directories(images);
+  const auto [open, capped] = WriteMarkedComb(images);
+  const auto out = dir.path() / "out";
+  const auto r = RunCli(fmt::format("eval real {} --marks-as-detections --out {}", images.string(), out.string()));
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  const auto row = CsvRow(out / "real_metrics.csv");
+  CHECK(std::stoi(row.at("detections")) == open + capped);  // one detection per mark
+  CHECK(std::stod(row.at("precision")) == doctest::Approx(1.0));  // each on its mark
+  CHECK(std::stod(row.at("recall_all")) == doctest::Approx(1.0));
+  CHECK(std::stod(row.at("capped_called_capped")) >= 0);  // both classifier columns measured
+  CHECK(std::stod(row.at("open_called_open")) >= 0);
+  CHECK(r.output.find("the marks as detections") != std::string::npos);
+
+  const auto bad = RunCli(fmt::format("eval real {} --marks-as-detections --lattice --out {}", images.string(), out.string()));
+  CHECK(bad.exit_code != 0);
+  CHECK(bad.output.find("--marks-as-detections: no --lattice") != std::string::npos);
+}

@@ -17,6 +17,22 @@ Nothing is selected: the schedule is fixed by --iters (or --max-minutes) and the
 shipped; validation gives the filter's confusion matrix, and the test split is scored once, after
 training, and only reported.
 
+Real crops (--real DIR, a `combmap dataset from-real` folder: crops of real marked images cut as
+classify.xresnet cuts them, each labelled only capped or open): every iteration adds --real-batch
+real crops, half capped and half open, to the simulated batch. The simulated crops keep the 7-class
+cross-entropy; a real crop has no 7-class label, so its loss is the binary cross-entropy of
+P(capped_brood) + P(honey) (the classes `combmap eval real` counts as "called capped") against its
+mark, weighted by --real-weight. Real crops get stronger augmentations than the simulated ones
+(the real images vary in exposure, optics and resolution, and there are few of them): the same
+gamma/contrast/brightness/defocus/flips, plus a resolution loss (down to 1/4 and back, half the
+crops: the brood-counter frame is 3.8x coarser than the gantry's tiles) and sensor noise. Scale
+errors are in the crops themselves (`from-real --scale-factors`). With --real, checkpoints are
+followed: every --eval-every iterations the net is scored on the real val split (its capped and
+open agreement) and on up to --eval-sim-crops simulated val crops; the weights exported are those
+of the checkpoint with the highest min(capped agreement, open agreement) on real val among those
+whose simulated val accuracy is at most --max-sim-drop points below the starting net's (the last
+checkpoint if none is). The real test split, if any, is scored once at the end and only reported.
+
 Fine-tuning (--init MODEL.onnx, e.g. models/cell_classifier_w16.onnx on `combmap dataset
 from-review` crops): only ONNX files are shipped, and their export folded every BatchNorm into the
 convolution before it. The folded weights and biases are put back into the torch net in graph
@@ -261,6 +277,66 @@ def augment(x, gen):
     return x.clamp(0, 1)
 
 
+def augment_real(x, gen):
+    """The simulated crops' augmentations, then a resolution loss and sensor noise (see above)."""
+    x = augment(x, gen)
+    b, _, h, w = x.shape
+    low = torch.rand(b, generator=gen) < 0.5
+    if low.any():
+        side = int(torch.randint(h // 4, h, (1,), generator=gen))  # one size per batch: a coarser camera
+        small = F.interpolate(x[low], size=(side, side), mode="area")
+        x = x.clone()
+        x[low] = F.interpolate(small, size=(h, w), mode="bilinear", align_corners=False)
+    sigma = torch.rand(b, 1, 1, 1, generator=gen) * 0.04
+    x = x + sigma * torch.randn(x.shape, generator=gen)
+    return x.clamp(0, 1)
+
+
+CAPPED_CLASSES = [CLASSES.index("capped_brood"), CLASSES.index("honey")]
+OPEN_CLASSES = [i for i in range(len(CLASSES)) if i not in CAPPED_CLASSES]
+
+
+def capped_loss(logits, capped):
+    """Binary cross-entropy of P(capped_brood) + P(honey) against the marks (1 capped, 0 open), from
+    the logits without forming the probabilities (log-sum-exp over each group)."""
+    total = torch.logsumexp(logits, 1)
+    log_capped = torch.logsumexp(logits[:, CAPPED_CLASSES], 1) - total
+    log_open = torch.logsumexp(logits[:, OPEN_CLASSES], 1) - total
+    return -(capped * log_capped + (1 - capped) * log_open).mean()
+
+
+def load_real_split(root, split):
+    """Crops and capped labels of a `combmap dataset from-real` split (empty arrays when it has none)."""
+    import cv2
+    path = os.path.join(root, split, "labels.csv")
+    if not os.path.exists(path):
+        sys.exit(f"error: {path} not found (expected a `combmap dataset from-real` folder)")
+    rows = list(csv.DictReader(open(path)))
+    images = np.zeros((len(rows), 128, 128), np.uint8)
+    capped = np.zeros(len(rows), np.float32)
+    for i, r in enumerate(rows):
+        for key in ("file", "capped", "scale_factor"):
+            if key not in r:
+                sys.exit(f"error: {path}: no '{key}' column (not a `combmap dataset from-real` folder)")
+        img = cv2.imread(os.path.join(root, r["file"]), cv2.IMREAD_GRAYSCALE)
+        if img is None or img.shape != (128, 128):
+            sys.exit(f"error: {os.path.join(root, r['file'])}: missing or not 128 x 128")
+        images[i] = img
+        capped[i] = float(r["capped"])
+    return images, capped, rows
+
+
+def capped_agreement(model, images, capped, mean, std):
+    """(capped called capped_brood or honey, open called neither), by argmax as `combmap eval real`
+    counts them; None where the split has no such crop."""
+    if len(images) == 0:
+        return None, None
+    best = predict(model, images, mean, std).argmax(1)
+    called = np.isin(best, CAPPED_CLASSES)
+    c, o = capped > 0.5, capped < 0.5
+    return (float(called[c].mean()) if c.any() else None, float((~called[o]).mean()) if o.any() else None)
+
+
 # ---------------------------------------------------------------- evaluation
 def predict(model, images, mean, std, batch=256):
     model.eval()
@@ -300,6 +376,85 @@ def write_confusion_csv(path, cm):
             f.write(c + "," + ",".join(str(int(v)) for v in row) + "\n")
 
 
+# ---------------------------------------------------------------- real crops and checkpoints
+class RealCrops:
+    """The real crops of --real: train (sampled half capped, half open), val (checkpoints), test (reported)."""
+
+    def __init__(self, root):
+        self.root = root
+        self.train = load_real_split(root, "train")[:2]
+        # val and test at the true scale only (scale_factor 1): the crops `combmap eval real` classifies
+        self.val = self.true_scale(load_real_split(root, "val"))
+        self.test = self.true_scale(load_real_split(root, "test"))
+        cap = self.train[1] > 0.5
+        self.capped_idx, self.open_idx = np.flatnonzero(cap), np.flatnonzero(~cap)
+        if not len(self.capped_idx) or not len(self.open_idx):
+            sys.exit(f"error: --real {root}: the train split needs capped and open crops "
+                     f"({len(self.capped_idx)} capped, {len(self.open_idx)} open)")
+
+    @staticmethod
+    def true_scale(split):
+        images, capped, rows = split
+        keep = np.array([abs(float(r["scale_factor"]) - 1.0) < 1e-6 for r in rows], bool)
+        return images[keep], capped[keep]
+
+    def batch(self, n, rng):
+        half = n // 2
+        idx = np.concatenate([rng.choice(self.capped_idx, n - half), rng.choice(self.open_idx, half)])
+        return torch.from_numpy(self.train[0][idx]).float().unsqueeze(1) / 255.0, torch.from_numpy(self.train[1][idx])
+
+    def report(self, model, mean, std, args):
+        out = {"folder": self.root, "real_batch": args.real_batch, "real_weight": args.real_weight}
+        for name, (x, c) in (("train", self.train), ("val", self.val), ("test", self.test)):
+            cc, oo = capped_agreement(model, x, c, mean, std)
+            out[name] = {"crops": int(len(c)), "capped": int((c > 0.5).sum()), "capped_called_capped": cc, "open_called_open": oo}
+        print("real crops (argmax capped_brood/honey):", json.dumps({k: out[k] for k in ("train", "val", "test")}), flush=True)
+        return out
+
+
+def load_real(args):
+    real = RealCrops(args.real)
+    print(f"real crops from {args.real}: train {len(real.train[1])} ({len(real.capped_idx)} capped), "
+          f"val {len(real.val[1])}, test {len(real.test[1])}", flush=True)
+    if not len(real.val[1]):
+        print("warning: --real has no val crops: no checkpoint can be told from another; the last is exported", flush=True)
+    return real
+
+
+class CheckpointTracker:
+    """Scores checkpoints on real val and a fixed sample of simulated val, keeps the best weights (see above)."""
+
+    def __init__(self, args, real, va_x, va_y, mean, std, rng):
+        self.real, self.mean, self.std, self.max_drop = real, mean, std, args.max_sim_drop
+        pick = np.sort(rng.permutation(len(va_y))[:args.eval_sim_crops]) if len(va_y) else np.zeros(0, np.int64)
+        self.sim_x, self.sim_y = va_x[pick], va_y[pick]
+        self.history, self.best_iter, self.best_key, self.best_state, self.start_sim = [], None, None, None, None
+
+    def score(self, model, it):
+        cc, oo = capped_agreement(model, *self.real.val, self.mean, self.std)
+        sim = float((predict(model, self.sim_x, self.mean, self.std).argmax(1) == self.sim_y).mean() * 100) if len(self.sim_y) else None
+        if self.start_sim is None:
+            self.start_sim = sim
+        eligible = sim is None or self.start_sim is None or sim >= self.start_sim - self.max_drop
+        real_score = min(v for v in (cc, oo) if v is not None) if (cc is not None or oo is not None) else 0.0
+        self.history.append({"iter": it, "real_val_capped_called_capped": cc, "real_val_open_called_open": oo,
+                             "sim_val_accuracy": sim, "eligible": eligible})
+        fmt_pct = lambda v: "-" if v is None else f"{100 * v:.1f}"
+        print(f"checkpoint {it}: real val capped->capped {fmt_pct(cc)} open->open {fmt_pct(oo)}; "
+              f"sim val {'-' if sim is None else f'{sim:.2f}'} % ({len(self.sim_y)} crops){'' if eligible else ' (not eligible)'}",
+              flush=True)
+        key = (eligible, real_score, it)  # eligible first, then the real score, then the later
+        if it > 0 and (self.best_key is None or key > self.best_key):
+            self.best_key, self.best_iter = key, it
+            self.best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+
+    def restore_best(self, model):
+        if self.best_state is not None:
+            model.load_state_dict(self.best_state)
+            print(f"exporting checkpoint {self.best_iter} (eligible {self.best_key[0]}, min real val agreement "
+                  f"{100 * self.best_key[1]:.1f} %)", flush=True)
+
+
 # ---------------------------------------------------------------- main
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -314,6 +469,13 @@ def main():
     ap.add_argument("--width", type=int, default=0, help="stem and first-stage width (32, the default: the ~2.8 M-parameter net; 16: a quarter of the compute); with --init, that model's")
     ap.add_argument("--init", default="", help="fine-tune from this ONNX file this script wrote (e.g. models/cell_classifier_w16.onnx), "
                                                "with its .yaml sidecar's normalisation (see above)")
+    ap.add_argument("--real", default="", help="a `combmap dataset from-real` folder: real crops labelled capped/open (see above)")
+    ap.add_argument("--real-batch", type=int, default=16, help="real crops per iteration (half capped, half open)")
+    ap.add_argument("--real-weight", type=float, default=1.0, help="weight of the real crops' capped-vs-open loss")
+    ap.add_argument("--eval-every", type=int, default=100, help="with --real: iterations between checkpoints")
+    ap.add_argument("--eval-sim-crops", type=int, default=2000, help="with --real: simulated val crops scored at a checkpoint")
+    ap.add_argument("--max-sim-drop", type=float, default=0.5,
+                    help="with --real: a checkpoint is eligible if its simulated val accuracy is within this many points of the start's")
     ap.add_argument("--limit", type=int, default=0, help="use only the first n crops of each split (smoke test)")
     ap.add_argument("--log-every", type=int, default=25)
     args = ap.parse_args()
@@ -339,6 +501,7 @@ def main():
     else:
         mean = float(tr_x.mean() / 255.0)
         std = float(tr_x.std() / 255.0)
+    real = load_real(args) if args.real else None
     by_class = [np.flatnonzero(tr_y == c) for c in range(len(CLASSES))]
     present = [c for c in range(len(CLASSES)) if len(by_class[c])]
 
@@ -363,6 +526,9 @@ def main():
         return args.lr * (progress / 0.05 if progress < 0.05 else 0.5 * (1 + math.cos(math.pi * (progress - 0.05) / 0.95)))
     rng = np.random.default_rng(args.seed)
     it, loss_avg = 0, None
+    tracker = CheckpointTracker(args, real, va_x, va_y, mean, std, rng) if real else None
+    if tracker:
+        tracker.score(model, 0)
     t_train = time.time()
     for it in range(1, args.iters + 1):
         # progress by iterations or by the wall-time budget, whichever is further, so the schedule
@@ -380,7 +546,12 @@ def main():
         x = torch.from_numpy(tr_x[idx]).float().unsqueeze(1) / 255.0
         x = (augment(x, gen) - mean) / std
         y = torch.from_numpy(tr_y[idx])
-        loss = F.cross_entropy(model(x), y)
+        if real:
+            rx, rc = real.batch(args.real_batch, rng)
+            logits = model(torch.cat([x, (augment_real(rx, gen) - mean) / std]))
+            loss = F.cross_entropy(logits[:len(y)], y) + args.real_weight * capped_loss(logits[len(y):], rc)
+        else:
+            loss = F.cross_entropy(model(x), y)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -388,10 +559,15 @@ def main():
         if it % args.log_every == 0 or it == 1:
             print(f"iter {it}/{args.iters} loss {loss_avg:.4f} lr {opt.param_groups[0]['lr']:.2e} "
                   f"{time.time() - t0:.0f} s", flush=True)
+        last = progress >= 1.0 or it == args.iters
+        if tracker and (it % args.eval_every == 0 or last):
+            tracker.score(model, it)
         if progress >= 1.0:
             print(f"stopping at iter {it}: --max-minutes {args.max_minutes} reached", flush=True)
             break
     train_s = time.time() - t0
+    if tracker:
+        tracker.restore_best(model)
 
     va_p = predict(model, va_x, mean, std).argmax(1)
     te_p = predict(model, te_x, mean, std).argmax(1)
@@ -452,6 +628,10 @@ def main():
         "opencv_max_abs_diff": max_diff, "normalisation": {"mean": mean, "std": std},
         "init": args.init or None, "init_opencv_max_abs_diff": init_max_diff,
     }
+    if real:
+        metrics["real"] = real.report(model, mean, std, args)
+        metrics["checkpoints"] = tracker.history
+        metrics["selected_checkpoint"] = tracker.best_iter
     json.dump(metrics, open(os.path.join(args.out, "cell_classifier_metrics.json"), "w"), indent=1)
     print(f"done in {time.time() - t0:.0f} s -> {args.out}", flush=True)
 

@@ -66,6 +66,15 @@ double ScaleMmPerPx(const MarkedImage& marks);
 // over the cells, lighter = capped (capped brood and honey are light wax, open cells dark holes).
 void SplitOpenCappedByGrey(const cv::Mat& grey, MarkedImage* marks);
 
+// The image of `marks` as `combmap eval real` and `combmap dataset from-real` see it: 8-bit grey
+// (a colour file converted), with open vs capped split by grey where the format leaves it to the
+// image. Throws std::runtime_error naming the file when it cannot be read.
+cv::Mat LoadMarkedImageGrey(MarkedImage* marks);
+
+// The marks in view (not under a bee) as a detector's output (score 1, the mark's radius, else
+// 0.43 of the spacing): scores the classifier on every marked cell, whatever a detector would find.
+std::vector<Detection> MarksAsDetections(const MarkedImage& marks);
+
 struct RealScoreOptions {
   double score_threshold = 0.5;  // detections below it are not counted
   double match_spacing = 0.3;    // a detection matches a mark within this share of the spacing
