@@ -2,18 +2,20 @@
 // descriptors, classifier, map — scan after scan, with the time each scan takes and the
 // process's resident memory when it ends. Prints figures; asserts nothing.
 //
-//   combmap_bench_map [--scans N] [--initial N] [--out DIR]
+//   combmap_bench_map [--scans N] [--initial N] [--out DIR] [--set NODE.PARAM=VALUE ...]
 //
 // It runs pipelines/week.yaml itself — the same world (held-out seed 101, docs/datasets.md),
 // detector threshold, models and map settings as the figures of docs/map.md — without its
 // pictures, RViz and scoring nodes (what they cost is output, not mapping), stopped after
 // --scans scans (default 11: the week's 5 initial scans and 6 update scans). --initial
-// overrides map.initial_scans (default: the week pipeline's 5).
+// overrides map.initial_scans (default: the week pipeline's 5). --set (repeatable) overrides any
+// parameter as `combmap run --set` does: another classifier, its views, the world's seed.
 //
 // Seconds per scan are measured between the map's snapshots (scan_NNNNNN.cmap appear when a
 // scan is merged); memory is sampled every 50 ms from /proc/self/statm, and the peak resident
-// set is the kernel's (getrusage ru_maxrss). The goal: under 60 s a scan on 2 cores, and memory
-// that stays flat however many scans are replayed. Then the run's profile: each stage's share of
+// set is the kernel's (getrusage ru_maxrss); the process's CPU time (getrusage) is taken at each
+// scan's end too. The goal (issue 21): under 20 s a scan on 2 cores, and memory that stays flat
+// however many scans are replayed (a season: 120 scans, extrapolated from the replay's slope). Then the run's profile: each stage's share of
 // the CPU time and the runtime's (combmap/run_profile.hpp, docs/performance.md).
 
 #include <fmt/format.h>
@@ -23,6 +25,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -49,6 +52,24 @@ double ResidentMiB() {
   return static_cast<double>(resident) * static_cast<double>(::sysconf(_SC_PAGESIZE)) / (1 << 20);
 }
 
+// The process's CPU time so far (user + system, all threads): on a shared machine it says what a
+// scan costs where wall time says how busy the machine was.
+double ProcessCpuSeconds() {
+  rusage ru{};
+  ::getrusage(RUSAGE_SELF, &ru);
+  return static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) + 1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+}
+
+// Least-squares slope of y over x (0 for fewer than two points).
+double Slope(const std::vector<double>& x, const std::vector<double>& y) {
+  const double n = static_cast<double>(x.size());
+  if (x.size() < 2) return 0;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) sx += x[i], sy += y[i], sxx += x[i] * x[i], sxy += x[i] * y[i];
+  const double d = n * sxx - sx * sx;
+  return d > 0 ? (n * sxy - sx * sy) / d : 0;
+}
+
 // The process's peak resident set so far, as the kernel counts it (Linux: in KiB).
 double PeakResidentMiB() {
   rusage ru{};
@@ -58,20 +79,21 @@ double PeakResidentMiB() {
 
 // pipelines/week.yaml without its output sinks, stopped after `scans` scans; `initial` < 0
 // keeps the pipeline's initial_scans.
-combmap::PipelineSpec WeekPipeline(int scans, int initial, combmap::Diagnostics* d) {
+combmap::PipelineSpec WeekPipeline(int scans, int initial, const std::vector<std::string>& sets, combmap::Diagnostics* d) {
   auto spec = combmap::ParsePipelineFile(COMBMAP_SOURCE_DIR "/pipelines/week.yaml", d);
   std::erase_if(spec.nodes, [](const combmap::NodeSpec& n) { return n.id == "pictures" || n.id == "rviz" || n.id == "score"; });
   combmap::ApplyOverride(&spec, fmt::format("gantry.max_scans={}", scans), d);
   if (initial >= 0) combmap::ApplyOverride(&spec, fmt::format("map.initial_scans={}", initial), d);
+  for (const auto& s : sets) combmap::ApplyOverride(&spec, s, d);
   return spec;
 }
 
-// The initial_scans the run uses (the pipeline's, unless overridden).
-int InitialScans(const combmap::PipelineSpec& spec) {
-  int initial = 5;  // map.update's default
-  for (const auto& p : spec.FindNode("map")->params)  // in the order they apply: the last wins
-    if (p.params["initial_scans"]) initial = p.params["initial_scans"].as<int>();
-  return initial;
+// A node's parameter as the run uses it (the pipeline's, unless overridden), or `fallback`.
+int IntParam(const combmap::PipelineSpec& spec, const std::string& node, const std::string& name, int fallback) {
+  int value = fallback;
+  for (const auto& p : spec.FindNode(node)->params)  // in the order they apply: the last wins
+    if (p.params[name]) value = p.params[name].as<int>();
+  return value;
 }
 
 }  // namespace
@@ -79,20 +101,26 @@ int InitialScans(const combmap::PipelineSpec& spec) {
 int main(int argc, char** argv) {
   int scans = 11, initial = -1;
   fs::path out = fs::temp_directory_path() / "combmap-bench-map";
+  std::vector<std::string> sets;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--scans")) scans = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--initial")) initial = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--out")) out = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--set")) sets.emplace_back(argv[i + 1]);
+    else {
+      std::cerr << "combmap_bench_map: unknown option '" << argv[i] << "'\n";
+      return 2;
+    }
   }
   if (!std::getenv("COMBMAP_MODEL_PATH")) ::setenv("COMBMAP_MODEL_PATH", COMBMAP_SOURCE_DIR "/models", 1);
   fs::remove_all(out);
 
   combmap::Diagnostics d;
-  auto spec = WeekPipeline(scans, initial, &d);
+  auto spec = WeekPipeline(scans, initial, sets, &d);
   d.ThrowIfAny("bench pipeline");
-  initial = InitialScans(spec);
+  initial = IntParam(spec, "map", "initial_scans", 5);  // 5: map.update's default
   if (scans <= initial || initial < 1) {
-    std::cerr << "usage: combmap_bench_map [--scans N] [--initial N < N] [--out DIR]\n";
+    std::cerr << "usage: combmap_bench_map [--scans N] [--initial N < N] [--out DIR] [--set NODE.PARAM=VALUE ...]\n";
     return 2;
   }
   combmap::PluginRegistry registry(combmap::PluginRegistry::DefaultSearchPath());
@@ -101,7 +129,7 @@ int main(int argc, char** argv) {
 
   struct ScanEnd {
     std::string file;
-    double at_s, resident_mib;
+    double at_s, cpu_s, resident_mib;
   };
   std::vector<ScanEnd> ends;
   std::atomic<bool> done{false};
@@ -117,7 +145,7 @@ int main(int argc, char** argv) {
       for (const auto& e : fs::directory_iterator(out / "map", ec)) {
         const std::string name = e.path().filename().string();
         if (name.rfind("scan_", 0) == 0 && e.path().extension() == ".cmap" && seen.insert(name).second)
-          ends.push_back({name, now, rss});
+          ends.push_back({name, now, ProcessCpuSeconds(), rss});
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
@@ -135,24 +163,46 @@ int main(int argc, char** argv) {
   std::sort(ends.begin(), ends.end(), [](const ScanEnd& a, const ScanEnd& b) { return a.file < b.file; });
   fmt::print("map benchmark: pipelines/week.yaml (side 0, 90 tiles a scan, world seed {}), {} scans, initial map from {}, "
              "{} threads available\n",
-             spec.FindNode("gantry")->params.front().params["seed"].as<int>(), scans, initial,
+             IntParam(spec, "gantry", "seed", 0), scans, initial,
              std::thread::hardware_concurrency());
-  fmt::print("{:<22} {:>10} {:>12}\n", "snapshot", "s/scan", "resident MiB");
-  std::vector<double> per_scan;
+  for (const auto& s : sets) fmt::print("  --set {}\n", s);
+  fmt::print("{:<22} {:>10} {:>10} {:>12}\n", "snapshot", "s/scan", "CPU s/scan", "resident MiB");
+  std::vector<double> per_scan, cpu_per_scan, scan_number, resident;
   for (std::size_t i = 0; i < ends.size(); ++i) {
     const double dt = i == 0 ? ends[i].at_s / initial : ends[i].at_s - ends[i - 1].at_s;
-    if (i > 0) per_scan.push_back(dt);
-    fmt::print("{:<22} {:>10.1f} {:>12.0f}{}\n", ends[i].file, dt, ends[i].resident_mib, i == 0 ? "  (initial map: mean of its scans)" : "");
+    const double cpu = i == 0 ? ends[i].cpu_s / initial : ends[i].cpu_s - ends[i - 1].cpu_s;
+    if (i > 0) {
+      per_scan.push_back(dt);
+      cpu_per_scan.push_back(cpu);
+      scan_number.push_back(static_cast<double>(initial + i));
+      resident.push_back(ends[i].resident_mib);
+    }
+    fmt::print("{:<22} {:>10.1f} {:>10.1f} {:>12.0f}{}\n", ends[i].file, dt, cpu, ends[i].resident_mib,
+               i == 0 ? "  (initial map: mean of its scans)" : "");
   }
   if (per_scan.empty()) return 0;
-  std::vector<double> sorted = per_scan;
-  std::sort(sorted.begin(), sorted.end());
-  fmt::print("update scans: median {:.1f} s/scan (goal < 60 s), {:.2f} s/tile\n", sorted[sorted.size() / 2],
-             sorted[sorted.size() / 2] / 90);
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  const double wall = median(per_scan), cpu = median(cpu_per_scan);
+  const double load = [] {
+    double l[1] = {0};
+    return ::getloadavg(l, 1) == 1 ? l[0] : -1;
+  }();
+  fmt::print("update scans: median {:.1f} s/scan (goal < 20 s, issue 21), {:.2f} s/tile; median CPU {:.1f} s/scan "
+             "(/ {} threads = {:.1f} s: the scan's wall time on an idle machine if the work spread evenly); load average at the end {:.1f}\n",
+             wall, wall / 90, cpu, std::thread::hardware_concurrency(), cpu / std::max(1u, std::thread::hardware_concurrency()), load);
   fmt::print("resident memory after the first update scan {:.0f} MiB, after the last {:.0f} MiB (growth {:+.0f} MiB over {} scans); peak {:.0f} MiB\n",
              ends[1].resident_mib, ends.back().resident_mib, ends.back().resident_mib - ends[1].resident_mib,
              ends.size() - 2, peak_mib);
   fmt::print("peak resident memory (getrusage ru_maxrss): {:.0f} MiB\n", PeakResidentMiB());
+  // A season of one side (60 days x 2 scans) from this replay: the median scan's time 120 times,
+  // memory grown at the replay's fitted slope (the update scans', least squares).
+  const double slope = Slope(scan_number, resident);
+  fmt::print("season (120 scans of 90 tiles), extrapolated from these {} update scans: {:.2f} h at the median s/scan, "
+             "{:.2f} h of CPU; resident memory slope {:+.2f} MiB/scan -> {:.0f} MiB at scan 120\n",
+             per_scan.size(), 120 * wall / 3600, 120 * cpu / 3600, slope, ends.back().resident_mib + slope * (120 - scan_number.back()));
   fmt::print("{}", combmap::FormatRunProfile(summary));
   return 0;
 }

@@ -1,5 +1,5 @@
 combmap_add_plugin(classify
-  SOURCES xresnet_stage.cpp plugin.cpp
+  SOURCES xresnet_stage.cpp central_window.cpp plugin.cpp
   LIBRARIES combmap::classifier fmt::fmt
   TESTS classify_test.cpp
   TEST_LIBRARIES combmap::sim combmap::imaging)

@@ -1,6 +1,7 @@
 // classify.xresnet: the model checks (missing file, wrong input size, wrong class count, wrong
-// class order), crops identical to the dataset export's, one softmax per detection in order, and
-// both shipped models on cells of a held-out world.
+// class order), crops identical to the dataset export's, one softmax per detection in order,
+// views: central (the central windows of a scan cover the comb once; outside its window a detection
+// is left unclassified), and both shipped models on cells of a held-out world.
 #define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN
 #include <doctest/doctest.h>
 
@@ -11,6 +12,8 @@
 #include <fstream>
 #include <thread>
 
+#include "central_window.hpp"
+#include "combmap/classified.hpp"
 #include "combmap/classifier/cell_classifier.hpp"
 #include "combmap/imaging/cell_crop.hpp"
 #include "combmap/sim/datasets.hpp"
@@ -154,6 +157,124 @@ TEST_CASE("concurrent calls (a stage with concurrency 2) give the results of ser
   for (const auto& p : parallel) CHECK(p == serial);
 }
 
+TEST_CASE("the central windows of a scan's tiles cover the comb once; with the margin, one to four times") {
+  // The simulator's grid (gantry.sim's defaults: 0.73 overlap over 420 x 220 mm), with small
+  // images of the same footprint; windows are in the tiles' pixels, so the true positions decide.
+  constexpr double kScale = 0.067 * 6;
+  const cv::Size image(320, 180);
+  const auto grid = combmap::sim::SnakePath({0, 0, 420, 220}, image.width * kScale, image.height * kScale, 0.73);
+  REQUIRE(grid.cols == 10);
+  REQUIRE(grid.rows == 9);
+  std::vector<combmap::Tile> tiles;
+  for (const auto& planned : grid.tiles) {
+    combmap::Tile t;
+    t.tile_index = planned.tile_index;
+    t.grid_row = planned.grid_row;
+    t.grid_col = planned.grid_col;
+    t.camera_position_mm = planned.true_position_mm;
+    t.scale_mm_per_px = kScale;
+    t.image = cv::Mat(image, CV_8UC1, cv::Scalar(0));
+    tiles.push_back(t);
+  }
+  for (const double margin_mm : {0.0, 1.0}) {
+    CAPTURE(margin_mm);
+    const combmap::classify::CentralWindowOptions o{.tile_overlap = 0.73, .grid_cols = 10, .grid_rows = 9, .margin_mm = margin_mm};
+    std::vector<combmap::classify::PixelWindow> windows;
+    for (const auto& t : tiles) windows.push_back(combmap::classify::CentralWindow(t, o));
+    int points = 0, in_view_total = 0, classified_total = 0, corner_band = 0;
+    // Points off the windows' edges (irrational steps), over the whole region, the outer bands included.
+    for (double y = 0.31; y < 220; y += 1.7 * std::sqrt(2.0)) {
+      for (double x = 0.29; x < 420; x += 1.9 * std::sqrt(3.0)) {
+        const Eigen::Vector2d p_mm(x, y);
+        int in_view = 0, classified = 0;
+        for (std::size_t k = 0; k < tiles.size(); ++k) {
+          const Eigen::Vector2d px = tiles[k].HiveToPixel_px(p_mm);
+          if (px.x() < 0 || px.y() < 0 || px.x() > image.width || px.y() > image.height) continue;
+          ++in_view;
+          if (windows[k].Contains(px)) ++classified;
+        }
+        if (in_view == 0) continue;  // outside every tile
+        ++points;
+        in_view_total += in_view;
+        classified_total += classified;
+        if (x < 40 && y < 20) ++corner_band;  // seen by the corner tile's outer band only
+        if (margin_mm == 0) REQUIRE(classified == 1);
+        else REQUIRE((classified >= 1 && classified <= 4));
+      }
+    }
+    REQUIRE(points > 10000);
+    CHECK(corner_band > 50);
+    const double views = static_cast<double>(in_view_total) / points, classified = static_cast<double>(classified_total) / points;
+    MESSAGE("margin " << margin_mm << " mm: a point in " << views << " tiles, classified in " << classified);
+    CHECK(views > 5);
+    CHECK(classified < (margin_mm == 0 ? 1.0001 : 1.3));
+  }
+}
+
+TEST_CASE("views: central classifies the detections in the central window as views: all does, and no other") {
+  const combmap::Tile tile = SimulatedTile(43);  // row 4 of the default 10 x 9 grid: an inner tile
+  const combmap::Detections d = TrueDetections(tile);
+  const std::string model = (kTestData / "tiny7.onnx").string();
+  combmap::testing::StageRunner all("classify.xresnet", "{model: '" + model + "'}");
+  combmap::testing::StageRunner central(
+      "classify.xresnet", "{model: '" + model + "', views: central, tile_overlap: 0.73, grid_cols: 10, grid_rows: 9, central_margin_mm: 0.5}");
+  const std::map<std::string, combmap::Packet> in{{"tile", combmap::Packet::Make(tile)}, {"detections", combmap::Packet::Make(d)}};
+  const auto a = all.Process(tile.key(), in);
+  const auto c = central.Process(tile.key(), in);
+  const auto& pa = a.Get<combmap::CellClasses>("classes")->probabilities;
+  const auto& pc = c.Get<combmap::CellClasses>("classes")->probabilities;
+  REQUIRE(pa.size() == d.cells.size());
+  REQUIRE(pc.size() == d.cells.size());
+  // One grid step (0.27 of the image) around the centre, plus 0.5 mm.
+  const double half_w = 0.5 * 0.27 * tile.image.cols + 0.5 / tile.scale_mm_per_px;
+  const double half_h = 0.5 * 0.27 * tile.image.rows + 0.5 / tile.scale_mm_per_px;
+  int inside = 0, outside = 0;
+  for (std::size_t i = 0; i < d.cells.size(); ++i) {
+    const Eigen::Vector2d off = (d.cells[i].centre_px - Eigen::Vector2d(tile.image.cols / 2.0, tile.image.rows / 2.0)).cwiseAbs();
+    if (off.x() <= half_w && off.y() <= half_h) {
+      ++inside;
+      CHECK(combmap::IsClassified(pc[i]));
+      for (int k = 0; k < combmap::kNumObservationClasses; ++k) CHECK(pc[i][k] == doctest::Approx(pa[i][k]).epsilon(1e-5));
+    } else {
+      ++outside;
+      CHECK_FALSE(combmap::IsClassified(pc[i]));
+    }
+  }
+  MESSAGE(inside << " detections classified, " << outside << " left to other views");
+  CHECK(inside > 10);
+  CHECK(outside > 5 * inside);
+  // The grid's outer tiles keep their outer band: tile 0 is the top-left corner.
+  const combmap::Tile corner = SimulatedTile(0);
+  const combmap::Detections dc = TrueDetections(corner);
+  const auto cc = central.Process(corner.key(), {{"tile", combmap::Packet::Make(corner)}, {"detections", combmap::Packet::Make(dc)}});
+  int outer_band = 0;  // left of or above the inner window: no other tile's window holds them
+  for (std::size_t i = 0; i < dc.cells.size(); ++i) {
+    const Eigen::Vector2d p = dc.cells[i].centre_px;
+    const bool left_or_above = p.x() < corner.image.cols / 2.0 - half_w || p.y() < corner.image.rows / 2.0 - half_h;
+    const bool right_or_below = p.x() > corner.image.cols / 2.0 + half_w || p.y() > corner.image.rows / 2.0 + half_h;
+    if (left_or_above && !right_or_below) {
+      ++outer_band;
+      CHECK(combmap::IsClassified(cc.Get<combmap::CellClasses>("classes")->probabilities[i]));
+    }
+  }
+  CHECK(outer_band > 20);
+}
+
+TEST_CASE("views: central refuses a tile outside the grid it was given, naming the tile and the parameters") {
+  combmap::Tile tile = SimulatedTile(43);
+  tile.grid_col = 12;
+  combmap::testing::StageRunner central("classify.xresnet", "{model: '" + (kTestData / "tiny7.onnx").string() +
+                                                                "', views: central, grid_cols: 10, grid_rows: 9}");
+  std::string error;
+  try {
+    central.Process(tile.key(), {{"tile", combmap::Packet::Make(tile)}, {"detections", combmap::Packet::Make(TrueDetections(tile, 5))}});
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  CHECK(error.find("tile 43") != std::string::npos);
+  CHECK(error.find("grid_cols x grid_rows = 10 x 9") != std::string::npos);
+}
+
 TEST_CASE("classify.xresnet names a missing model in its error") {
   bool threw = false;
   try {
@@ -279,7 +400,11 @@ TEST_CASE("classify.xresnet conforms") {
   combmap::testing::ConformanceSpec spec;
   spec.stage = "classify.xresnet";
   spec.params_yaml = "{model: '" + (kTestData / "tiny7.onnx").string() + "'}";
-  spec.bad_params = {{"{batch_size: 0}", "batch_size"}, {"{crop_mm: 0}", "crop_mm"}};
+  spec.bad_params = {{"{batch_size: 0}", "batch_size"},
+                     {"{crop_mm: 0}", "crop_mm"},
+                     {"{views: middle}", "views"},
+                     {"{views: central}", "grid_cols"},
+                     {"{views: central, grid_cols: 10, grid_rows: 9, tile_overlap: 1.5}", "tile_overlap"}};
   spec.make_inputs = [](std::uint64_t seed) {
     const combmap::Tile tile = SimulatedTile(static_cast<int>(seed % 90));
     std::vector<combmap::testing::InputSet> in;

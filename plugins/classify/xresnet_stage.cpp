@@ -12,13 +12,27 @@ StageInfo XResNetClassifier::Info() {
           .yaml_example = "id: classify\n"
                           "stage: classify.xresnet\n"
                           "inputs: {tile: gantry/tile, detections: detect/detections}\n"
-                          "params: {model: cell_classifier.onnx, crop_mm: 10.6, batch_size: 50}",
+                          "params: {model: cell_classifier.onnx, crop_mm: 10.6, batch_size: 50,\n"
+                          "         views: central, tile_overlap: 0.73, grid_cols: 10, grid_rows: 9, central_margin_mm: 1}",
           .inputs = {kTile, kDetections},
           .outputs = {kClasses}};
 }
 
 XResNetClassifier::XResNetClassifier(const Options& options, const StageContext& context)
-    : options_(options), classifier_(ResolveModelPath(context, options.model)) {}
+    : options_(options), context_(context), classifier_(ResolveModelPath(context, options.model)) {}
+
+std::vector<std::size_t> XResNetClassifier::Selected(const Tile& tile, const Detections& detections) const {
+  std::vector<std::size_t> selected;
+  selected.reserve(detections.cells.size());
+  if (options_.views == "all") {
+    for (std::size_t i = 0; i < detections.cells.size(); ++i) selected.push_back(i);
+    return selected;
+  }
+  const PixelWindow window = CentralWindow(tile, options_.window);
+  for (std::size_t i = 0; i < detections.cells.size(); ++i)
+    if (window.Contains(detections.cells[i].centre_px)) selected.push_back(i);
+  return selected;
+}
 
 void XResNetClassifier::Process(const Inputs& in, Outputs& out) {
   const Tile& tile = *in.Get(kTile);
@@ -27,11 +41,20 @@ void XResNetClassifier::Process(const Inputs& in, Outputs& out) {
     throw std::runtime_error(fmt::format("classify.xresnet: tile {} is not 8-bit grey", tile.key().tile));
   // Detections carry their tile's scale; the tile's is the same unless a stage resampled one.
   const double scale = detections.scale_mm_per_px > 0 ? detections.scale_mm_per_px : tile.scale_mm_per_px;
+  const std::vector<std::size_t> selected = Selected(tile, detections);
+  std::vector<Detection> cells;
+  cells.reserve(selected.size());
+  for (std::size_t i : selected) cells.push_back(detections.cells[i]);
+  const auto probabilities =
+      classifier_.Classify(classifier_.CropDetections(tile.image, cells, scale, options_.crop_mm), options_.batch_size);
   CellClasses classes;
   classes.key = detections.key;
-  classes.probabilities =
-      classifier_.Classify(classifier_.CropDetections(tile.image, detections.cells, scale, options_.crop_mm),
-                           options_.batch_size);
+  classes.probabilities.assign(detections.cells.size(), ClassProbabilities{});  // all zero: not classified here
+  for (std::size_t k = 0; k < selected.size(); ++k) classes.probabilities[selected[k]] = probabilities[k];
+  if (context_.metrics) {
+    context_.metrics->Add("detections_classified", static_cast<double>(selected.size()));
+    context_.metrics->Add("detections_not_classified", static_cast<double>(detections.cells.size() - selected.size()));
+  }
   out.Emit(kClasses, std::move(classes));
 }
 

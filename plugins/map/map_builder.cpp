@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "combmap/classified.hpp"
 #include "combmap/detection.hpp"
 #include "combmap/registration/image_registration.hpp"
 #include "combmap/registration/least_squares.hpp"
@@ -281,7 +282,7 @@ Cell MapBuilder::CellFromMembers(std::vector<Member> members) {
   c.first_observed_days = members.front().time_days;
   c.belief = filter_.InitialBelief(members.front().time_days);
   for (const Member& m : members) {
-    if (m.probabilities) {
+    if (m.probabilities && IsClassified(*m.probabilities)) {  // a view left unclassified is no observation
       filter_.Observe(c.belief, m.time_days, *m.probabilities);
       c.last_observed_class = Argmax(*m.probabilities);
     }
@@ -312,7 +313,7 @@ void MapBuilder::MergeMeasurement(Cell& c, const TileCells& tile, std::size_t i,
     for (int k = 0; k < kDescriptorSize; ++k) c.descriptor[k] = keep * c.descriptor[k] + (1 - keep) * d[k];
     Normalise(c.descriptor);
   }
-  if (!tile.probabilities.empty()) {
+  if (!tile.probabilities.empty() && IsClassified(tile.probabilities[i])) {  // a view left unclassified is no observation
     filter_.Observe(c.belief, tile.time_days, tile.probabilities[i]);
     c.last_observed_class = Argmax(tile.probabilities[i]);
   }

@@ -39,7 +39,9 @@ struct TileCells {
   std::vector<Eigen::Vector2d> centres_mm;
   std::vector<double> radii_mm;
   std::vector<Descriptor> descriptors;            // empty: no descriptors (spatial criterion only)
-  std::vector<ClassProbabilities> probabilities;  // empty: no classifier (beliefs only predicted)
+  // Empty: no classifier (beliefs only predicted); an all-zero entry: that detection was not
+  // classified in this view (combmap/classified.hpp) and updates no belief.
+  std::vector<ClassProbabilities> probabilities;
   // The tile's image shrunk to MapOptions::scan_offset_image_mm_per_px (8-bit grey); empty: the
   // scan offset comes from the detections' votes alone.
   cv::Mat thumbnail;

@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <array>
 #include <memory>
 #include <set>
 
@@ -375,4 +376,71 @@ TEST_CASE("with tile images, scan offsets come from the images and scans off by 
   CHECK(with_images.score.median_error_mm < 0.2);  // 0.5 mm of tile noise, spatial criterion
   const Result without = run(false, 0.5);
   CHECK_FALSE(without.from_images);  // detection votes then (this small comb's edges settle them)
+}
+
+namespace {
+// The world's scans with each detection's classes kept only in the tile whose centre is nearest
+// it (what classify.xresnet's views: central leaves), the others all zero (not classified).
+void RunCentrallyClassifiedScans(MapBuilder& b, World& w, int first, int count) {
+  for (int s = first; s < first + count; ++s) {
+    auto tiles = w.Scan(s, s * 0.5);
+    for (std::size_t j = 0; j < tiles.size(); ++j) {
+      for (std::size_t i = 0; i < tiles[j].size(); ++i) {
+        const Eigen::Vector2d p = tiles[j].centres_mm[i];
+        std::size_t nearest = 0;
+        for (std::size_t k = 1; k < w.tile_centres_mm.size(); ++k)
+          if ((p - w.tile_centres_mm[k]).norm() < (p - w.tile_centres_mm[nearest]).norm()) nearest = k;
+        if (nearest != j) tiles[j].probabilities[i] = {};
+      }
+      b.AddTile(tiles[j]);
+    }
+    b.EndScan(s, s * 0.5);
+  }
+}
+}  // namespace
+
+TEST_CASE("a cell classified in one view of each scan (the rest left unclassified) gets its class") {
+  World all_views, one_view;
+  for (World* w : {&all_views, &one_view})
+    for (std::size_t i = 0; i < w->cells.size(); ++i)  // stores: their class holds over the scans
+      w->cells[i].content = std::array{ObservationClass::kHoney, ObservationClass::kPollen, ObservationClass::kOther}[i % 3];
+  MapBuilder a(TestOptions()), b(TestOptions());
+  RunScans(a, all_views, 0, 5);
+  RunCentrallyClassifiedScans(b, one_view, 0, 5);
+  for (const auto* m : {&a.map(), &b.map()}) {
+    const auto match = MatchToTruth(one_view, *m);
+    int scored = 0, right = 0;
+    for (int t : one_view.CellsInView()) {
+      const int c = match.map_cell_of_true[t];
+      if (c < 0) continue;
+      ++scored;
+      right += m->cells[c].summary.predicted_class == one_view.cells[t].content;
+    }
+    CAPTURE(m == &a.map() ? "all views" : "one view a scan");
+    REQUIRE(scored > 200);
+    CHECK(right == scored);
+  }
+}
+
+TEST_CASE("all-zero class probabilities are no observation: the map of tiles without classes") {
+  World zeroed, without;
+  MapBuilder a(TestOptions()), b(TestOptions());
+  for (int s = 0; s < 5; ++s) {
+    for (auto t : zeroed.Scan(s, s * 0.5)) {
+      std::fill(t.probabilities.begin(), t.probabilities.end(), combmap::ClassProbabilities{});
+      a.AddTile(t);
+    }
+    for (auto t : without.Scan(s, s * 0.5)) {
+      t.probabilities.clear();
+      b.AddTile(t);
+    }
+    a.EndScan(s, s * 0.5);
+    b.EndScan(s, s * 0.5);
+  }
+  REQUIRE(a.map().cells.size() == b.map().cells.size());
+  REQUIRE(a.map().cells.size() > 200);
+  for (std::size_t i = 0; i < a.map().cells.size(); ++i) {
+    CHECK(a.map().cells[i].class_probabilities == b.map().cells[i].class_probabilities);
+    CHECK(a.map().cells[i].last_observed_class == b.map().cells[i].last_observed_class);
+  }
 }
