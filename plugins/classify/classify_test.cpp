@@ -275,6 +275,21 @@ TEST_CASE("views: central refuses a tile outside the grid it was given, naming t
   CHECK(error.find("grid_cols x grid_rows = 10 x 9") != std::string::npos);
 }
 
+TEST_CASE("views: central says when the scans' tiles span less than the grid it was given") {
+  const std::string model = (kTestData / "tiny7.onnx").string();
+  for (const int rows : {9, 12}) {
+    CAPTURE(rows);
+    combmap::testing::StageRunner central(
+        "classify.xresnet", "{model: '" + model + "', views: central, grid_cols: 10, grid_rows: " + std::to_string(rows) + "}");
+    for (const int index : {9, 85}) {  // row 0's last column, row 8 (the default grid's last)
+      const combmap::Tile tile = SimulatedTile(index);
+      central.Process(tile.key(), {{"tile", combmap::Packet::Make(tile)}, {"detections", combmap::Packet::Make(TrueDetections(tile, 3))}});
+    }
+    central.EndOfScan({});
+    CHECK(central.metrics().Snapshot().count("grid_seen_smaller") == (rows == 12 ? 1u : 0u));
+  }
+}
+
 TEST_CASE("classify.xresnet names a missing model in its error") {
   bool threw = false;
   try {

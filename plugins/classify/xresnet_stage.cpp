@@ -29,9 +29,29 @@ std::vector<std::size_t> XResNetClassifier::Selected(const Tile& tile, const Det
     return selected;
   }
   const PixelWindow window = CentralWindow(tile, options_.window);
+  const auto raise = [](std::atomic<int>& seen, int v) {
+    for (int old = seen.load(); v > old && !seen.compare_exchange_weak(old, v);) {
+    }
+  };
+  raise(last_col_seen_, tile.grid_col);
+  raise(last_row_seen_, tile.grid_row);
   for (std::size_t i = 0; i < detections.cells.size(); ++i)
     if (window.Contains(detections.cells[i].centre_px)) selected.push_back(i);
   return selected;
+}
+
+void XResNetClassifier::EndOfScan(const ScanBoundary& scan, Outputs& out) {
+  (void)scan;
+  (void)out;
+  const int cols = last_col_seen_ + 1, rows = last_row_seen_ + 1;
+  if (options_.views != "central" || cols == 0) return;
+  if ((cols < options_.window.grid_cols || rows < options_.window.grid_rows) && !warned_small_grid_.exchange(true)) {
+    context_.metrics->Set("grid_seen_smaller", 1, "count", "views: central: the tiles spanned less than grid_cols x grid_rows");
+    context_.Warn(fmt::format(
+        "views: central: the tiles so far span a {} x {} grid, grid_cols x grid_rows is {} x {}: the cells beyond "
+        "the last column or row are left unclassified; set grid_cols and grid_rows to the gantry's grid",
+        cols, rows, options_.window.grid_cols, options_.window.grid_rows));
+  }
 }
 
 void XResNetClassifier::Process(const Inputs& in, Outputs& out) {

@@ -17,6 +17,7 @@
 
 #include <fmt/format.h>
 
+#include <atomic>
 #include <string>
 
 #include "central_window.hpp"
@@ -70,6 +71,10 @@ class XResNetClassifier final : public Stage {
 
   XResNetClassifier(const Options& options, const StageContext& context);
   void Process(const Inputs& in, Outputs& out) override;
+  // views: central: warns (once) when the scans' tiles stop short of grid_cols x grid_rows (the
+  // scan region shrank, the grid was not changed with it): beyond the last column or row seen the
+  // windows stay closed and those cells go unclassified.
+  void EndOfScan(const ScanBoundary& scan, Outputs& out) override;
 
  private:
   // The detections to classify: all, or those in the tile's central window (their indices).
@@ -78,6 +83,8 @@ class XResNetClassifier final : public Stage {
   Options options_;
   StageContext context_;
   classifier::CellClassifier classifier_;
+  mutable std::atomic<int> last_col_seen_{-1}, last_row_seen_{-1};  // concurrent calls: the grid's extent seen
+  std::atomic<bool> warned_small_grid_{false};
 };
 
 }  // namespace combmap::classify
