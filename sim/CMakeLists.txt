@@ -10,6 +10,7 @@ add_library(combmap_sim SHARED
   src/gantry.cpp
   src/render.cpp
   src/simulator.cpp
+  src/surface.cpp
   src/datasets_options.cpp
   src/datasets.cpp
   src/dataset_detection.cpp
@@ -24,7 +25,8 @@ target_compile_features(combmap_sim PUBLIC cxx_std_20)
 target_link_libraries(combmap_sim
   PUBLIC combmap::framework opencv_core Eigen3::Eigen
   PRIVATE opencv_imgproc opencv_imgcodecs opencv_calib3d fmt::fmt nlohmann_json::nlohmann_json
-  combmap::imaging TBB::tbb)  # the dataset export: the cell crop, parallel rendering and writing
+  combmap::imaging TBB::tbb  # the dataset export: the cell crop, parallel rendering and writing
+  combmap::eval)  # a real comb face (surface_image): its marks, read as `combmap eval real` reads them
 
 if(COMBMAP_BUILD_TESTS)
   find_package(doctest REQUIRED)

@@ -25,8 +25,19 @@ StageInfo SimulatedGantry::Info() {
           .outputs = {kTile}};
 }
 
-SimulatedGantry::SimulatedGantry(const Options& options, const StageContext&)
-    : options_(options), simulator_(options.simulator) {
+namespace {
+// A relative surface_image is the pipeline's, like every other path a stage reads.
+sim::SimulatorOptions Resolved(sim::SimulatorOptions o, const StageContext& context) {
+  if (!o.comb.surface_image.empty()) o.comb.surface_image = context.Resolve(o.comb.surface_image).string();
+  return o;
+}
+}  // namespace
+
+SimulatedGantry::SimulatedGantry(const Options& options, const StageContext& context)
+    : options_(options), simulator_(Resolved(options.simulator, context)) {
+  if (!options_.simulator.comb.surface_image.empty())
+    context.Note(fmt::format("comb surface: the photo {} and its {} marked cells", Resolved(options.simulator, context).comb.surface_image,
+                             simulator_.comb(0).cells.size()));
   for (auto& plan : simulator_.PlanScans()) {
     if (options_.side >= 0 && plan.side != options_.side) continue;
     if (options_.max_scans > 0 && static_cast<int>(scans_.size()) >= options_.max_scans) break;

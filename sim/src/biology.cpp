@@ -140,4 +140,10 @@ Biology::Biology(const SimulatorOptions& o, const Comb& comb, int days) : days_(
   }
 }
 
+Biology::Biology(const std::vector<CellState>& fixed, int days) : days_(days), n_(fixed.size()) {
+  states_.reserve(static_cast<std::size_t>(days_) * n_);
+  for (int day = 0; day < days_; ++day)
+    for (const CellState& c : fixed) states_.push_back({c.content, day});
+}
+
 }  // namespace combmap::sim::detail

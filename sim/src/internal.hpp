@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 #include <initializer_list>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -66,6 +67,8 @@ std::vector<Comb> BuildCombs(const SimulatorOptions& o);
 class Biology {
  public:
   Biology(const SimulatorOptions& o, const Comb& comb, int days);
+  // Every cell keeps its content all season (a photo's cells, surface.hpp); day_in_stage counts the days.
+  Biology(const std::vector<CellState>& fixed, int days);
   int days() const { return days_; }
   const CellState& At(int day, int cell_index) const { return states_[static_cast<std::size_t>(day) * n_ + cell_index]; }
 
@@ -91,10 +94,13 @@ struct Bee {
   double tone = 0;            // brightness variation between bees, about -1..1
 };
 
+struct Surface;
+
 // Tile images. Built once; Render is const and keeps no state between calls.
 class Renderer {
  public:
-  explicit Renderer(const SimulatorOptions& o);
+  // With a surface (a real comb face), tiles show the photo instead of rendered wax and cells.
+  explicit Renderer(const SimulatorOptions& o, std::shared_ptr<const Surface> surface = nullptr);
   // The bees on a side during a scan (seeded by the scan id).
   std::vector<Bee> BeesOfScan(const Comb& comb, std::int64_t scan_id) const;
   // The scan's bees at frame `frame` of the burst at a stop: frame 0 is BeesOfScan; each later
@@ -115,6 +121,12 @@ class Renderer {
   // Periodic textures in the hive frame, mip levels of texel size texel_mm * 2^k.
   struct Texture { std::vector<cv::Mat> levels; double texel_mm = 0.05; };
   Texture wax_, fine_;
+  // The surface photo, pre-filtered to about the tile scale; its pixel (u, v) lies at
+  // ((u, v) + surface_origin_px_) * surface_texel_mm_ (per axis) in the hive frame.
+  std::shared_ptr<const Surface> surface_;
+  cv::Mat surface_px_;
+  Eigen::Vector2d surface_texel_mm_{0, 0}, surface_origin_px_{0, 0};
+  void SampleSurface(const Eigen::Vector2d& top_left_mm, cv::Mat* out) const;
   cv::Mat map_x_, map_y_;  // lens distortion: distorted pixel -> ideal pixel
   double mean_bee_area_mm2_ = 45;
   void Sample(const Texture& t, const Eigen::Vector2d& top_left_mm, double scale, cv::Mat* out) const;

@@ -75,6 +75,10 @@ double OdometryOptions::EffectiveMax_mm() const {
 
 bool SimulatorOptions::IsValid(std::string* error) const {
   if (!(comb.IsValid(error) && biology.IsValid(error) && render.IsValid(error) && gantry.IsValid(error))) return false;
+  // A photo is one face of one comb: there is no second side to scan.
+  if (!comb.surface_image.empty() && gantry.num_sides != 1)
+    return Fail(error, fmt::format("surface_image = '{}' is one comb face: num_sides = {} must be 1", comb.surface_image,
+                                   gantry.num_sides));
   // A stop's frames must be taken before the gantry moves on to the next stop.
   const double burst_s = (burst.frames_per_stop - 1) * burst.seconds_per_frame;
   if (burst_s > gantry.seconds_per_tile)

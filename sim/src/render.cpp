@@ -16,6 +16,7 @@
 #include <Eigen/Geometry>
 
 #include "internal.hpp"
+#include "surface.hpp"
 
 namespace combmap::sim::detail {
 namespace {
@@ -264,6 +265,31 @@ void DrawBee(Canvas& cv_, const Bee& bee) {
   }
 }
 
+// The wooden frame strips and the dark housing beyond the frames, where they meet the tile's view.
+void DrawFramesAndHousing(Canvas& c, const Comb& comb, const Rect_mm& view) {
+  auto fill_rect = [&](const Rect_mm& r, int level, int amp) {
+    const cv::Point a = c.v.Fix({r.x0, r.y0}), b = c.v.Fix({r.x1, r.y1});
+    std::vector<cv::Point> pts = {a, {b.x, a.y}, b, {a.x, b.y}};
+    const cv::Point* p = pts.data();
+    const int n = 4;
+    cv::fillPoly(c.L, &p, &n, 1, cv::Scalar(level), cv::LINE_8, kShift);
+    cv::fillPoly(c.A, &p, &n, 1, cv::Scalar(amp), cv::LINE_8, kShift);
+  };
+  const double big = 1e4;
+  const Rect_mm& e = comb.extent;
+  for (const Rect_mm& r : {Rect_mm{-big, -big, big, e.y0}, Rect_mm{-big, e.y1, big, big}, Rect_mm{-big, e.y0, e.x0, e.y1},
+                           Rect_mm{e.x1, e.y0, big, e.y1}})
+    if (r.x0 < view.x1 && r.x1 > view.x0 && r.y0 < view.y1 && r.y1 > view.y0) fill_rect(r, kHousingLevel, 20);
+  for (std::size_t k = 0; k < comb.frames.size(); ++k) {
+    const Rect_mm& f = comb.frames[k];
+    const Rect_mm& in = comb.interiors[k];
+    for (const Rect_mm& r : {Rect_mm{f.x0, f.y0, f.x1, in.y0}, Rect_mm{f.x0, in.y1, f.x1, f.y1}, Rect_mm{f.x0, in.y0, in.x0, in.y1},
+                             Rect_mm{in.x1, in.y0, f.x1, in.y1}})
+      if (r.x1 > r.x0 && r.y1 > r.y0 && r.x0 < view.x1 && r.x1 > view.x0 && r.y0 < view.y1 && r.y1 > view.y0)
+        fill_rect(r, kWoodLevel, 45);
+  }
+}
+
 // Periodic band-limited noise (spectral synthesis), mean 128, sd ~40.
 cv::Mat SpectralNoise(int n, std::uint64_t seed, double min_wavelength, double max_wavelength, double beta) {
   Rng rng(seed);
@@ -292,8 +318,19 @@ cv::Mat SpectralNoise(int n, std::uint64_t seed, double min_wavelength, double m
 
 }  // namespace
 
-Renderer::Renderer(const SimulatorOptions& o) : o_(o) {
+Renderer::Renderer(const SimulatorOptions& o, std::shared_ptr<const Surface> surface) : o_(o), surface_(std::move(surface)) {
   const auto seed = static_cast<std::uint64_t>(o.seed);
+  if (surface_) {
+    // Tiles coarser than the photo: average it down once (INTER_AREA) so that sampling does not alias.
+    const double factor = surface_->mm_per_px / o.render.scale_mm_per_px;
+    const cv::Mat& photo = surface_->image;
+    if (factor < 0.8) cv::resize(photo, surface_px_, cv::Size(), factor, factor, cv::INTER_AREA);
+    else surface_px_ = photo;
+    // A resize maps pixel centres: source u = (i + 0.5) k - 0.5 with k = source / destination size.
+    const Eigen::Vector2d k(double(photo.cols) / surface_px_.cols, double(photo.rows) / surface_px_.rows);
+    surface_texel_mm_ = surface_->mm_per_px * k;
+    surface_origin_px_ = Eigen::Vector2d(0.5 - 0.5 / k.x(), 0.5 - 0.5 / k.y());
+  }
   auto mips = [](cv::Mat base, int levels) {
     std::vector<cv::Mat> out{base};
     for (int i = 1; i < levels; ++i) {
@@ -350,6 +387,17 @@ void Renderer::Sample(const Texture& t, const Eigen::Vector2d& top_left_mm, doub
   const cv::Matx23d M(scale / texel, 0, wrap(top_left_mm.x() / texel), 0, scale / texel, wrap(top_left_mm.y() / texel));
   cv::warpAffine(tex, *out, M, cv::Size(o_.render.image_width_px, o_.render.image_height_px),
                  cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_WRAP);
+}
+
+void Renderer::SampleSurface(const Eigen::Vector2d& top_left_mm, cv::Mat* out) const {
+  // Tile pixel x lies at top_left + x * scale mm, i.e. at photo pixel (top_left + x * scale) / texel - origin.
+  const double s = o_.render.scale_mm_per_px;
+  const Eigen::Vector2d& t = surface_texel_mm_;
+  const cv::Matx23d M(s / t.x(), 0, top_left_mm.x() / t.x() - surface_origin_px_.x(), 0, s / t.y(),
+                      top_left_mm.y() / t.y() - surface_origin_px_.y());
+  // Beyond the photo: the dark housing, as beyond a simulated comb.
+  cv::warpAffine(surface_px_, *out, M, cv::Size(o_.render.image_width_px, o_.render.image_height_px),
+                 cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, cv::Scalar(kHousingLevel));
 }
 
 Eigen::Vector2d Renderer::Distort(const Eigen::Vector2d& p) const {
@@ -502,37 +550,21 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
   const Eigen::Vector2d top_left = true_pos - Eigen::Vector2d(W * 0.5, H * 0.5) * s;
   const Rect_mm view{top_left.x(), top_left.y(), top_left.x() + W * s, top_left.y() + H * s};
 
-  // Wax everywhere, then wood and the housing where there is no wax.
-  Sample(wax_, top_left, s, &c.L);
-  c.L.convertTo(c.L, CV_8U, 0.35, kWaxLevel - 0.35 * 128);
-  c.A = cv::Mat(H, W, CV_8U, cv::Scalar(14));
   c.M = cv::Mat::zeros(H, W, CV_8U);
   c.wing = cv::Mat::zeros(H, W, CV_8U);
-  auto fill_rect = [&](const Rect_mm& r, int level, int amp) {
-    const cv::Point a = c.v.Fix({r.x0, r.y0}), b = c.v.Fix({r.x1, r.y1});
-    std::vector<cv::Point> pts = {a, {b.x, a.y}, b, {a.x, b.y}};
-    const cv::Point* p = pts.data();
-    const int n = 4;
-    cv::fillPoly(c.L, &p, &n, 1, cv::Scalar(level), cv::LINE_8, kShift);
-    cv::fillPoly(c.A, &p, &n, 1, cv::Scalar(amp), cv::LINE_8, kShift);
-  };
-  const double big = 1e4;
-  const Rect_mm& e = comb.extent;
-  for (const Rect_mm& r : {Rect_mm{-big, -big, big, e.y0}, Rect_mm{-big, e.y1, big, big}, Rect_mm{-big, e.y0, e.x0, e.y1},
-                           Rect_mm{e.x1, e.y0, big, e.y1}})
-    if (r.x0 < view.x1 && r.x1 > view.x0 && r.y0 < view.y1 && r.y1 > view.y0) fill_rect(r, kHousingLevel, 20);
-  for (std::size_t k = 0; k < comb.frames.size(); ++k) {
-    const Rect_mm& f = comb.frames[k];
-    const Rect_mm& in = comb.interiors[k];
-    for (const Rect_mm& r : {Rect_mm{f.x0, f.y0, f.x1, in.y0}, Rect_mm{f.x0, in.y1, f.x1, f.y1}, Rect_mm{f.x0, in.y0, in.x0, in.y1},
-                             Rect_mm{in.x1, in.y0, f.x1, in.y1}})
-      if (r.x1 > r.x0 && r.y1 > r.y0 && r.x0 < view.x1 && r.x1 > view.x0 && r.y0 < view.y1 && r.y1 > view.y0)
-        fill_rect(r, kWoodLevel, 45);
-  }
-
-  // Cells touching the tile.
   const std::vector<int> cells = CellsOfTile(comb, true_pos);
-  for (int i : cells) DrawCell(c, comb.cells[i], biology.At(day, i), seed, o_.biology);
+  if (surface_) {
+    // A real comb face: the photo is wax and cells at once, with its own texture (none added).
+    SampleSurface(top_left, &c.L);
+    c.A = cv::Mat::zeros(H, W, CV_8U);
+  } else {
+    // Wax everywhere, then wood and the housing where there is no wax; then the cells.
+    Sample(wax_, top_left, s, &c.L);
+    c.L.convertTo(c.L, CV_8U, 0.35, kWaxLevel - 0.35 * 128);
+    c.A = cv::Mat(H, W, CV_8U, cv::Scalar(14));
+    DrawFramesAndHousing(c, comb, view);
+    for (int i : cells) DrawCell(c, comb.cells[i], biology.At(day, i), seed, o_.biology);
+  }
 
   // Bees touching the tile.
   c.soft = cv::Mat::zeros(H, W, CV_8U);

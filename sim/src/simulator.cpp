@@ -5,10 +5,12 @@
 #include <string>
 
 #include "internal.hpp"
+#include "surface.hpp"
 
 namespace combmap::sim {
 
 struct HiveSimulator::Impl {
+  std::shared_ptr<const detail::Surface> surface;  // a real comb face, or null for the simulated comb
   std::vector<Comb> combs;
   std::vector<detail::Biology> biology;  // per side
   std::unique_ptr<detail::Renderer> renderer;
@@ -18,11 +20,17 @@ struct HiveSimulator::Impl {
 HiveSimulator::HiveSimulator(const SimulatorOptions& options) : options_(options) {
   ValidateOrThrow(options_);
   auto impl = std::make_unique<Impl>();
-  impl->combs = detail::BuildCombs(options_);
+  impl->surface = detail::LoadSurface(options_);
   // Days 0 .. ceil(season) inclusive: the last scans of the season may run past midnight.
   impl->days = static_cast<int>(std::ceil(options_.gantry.season_days)) + 1;
-  for (const Comb& comb : impl->combs) impl->biology.emplace_back(options_, comb, impl->days);
-  impl->renderer = std::make_unique<detail::Renderer>(options_);
+  if (impl->surface) {
+    impl->combs = {impl->surface->comb};
+    impl->biology.emplace_back(impl->surface->states, impl->days);
+  } else {
+    impl->combs = detail::BuildCombs(options_);
+    for (const Comb& comb : impl->combs) impl->biology.emplace_back(options_, comb, impl->days);
+  }
+  impl->renderer = std::make_unique<detail::Renderer>(options_, impl->surface);
   impl_ = std::move(impl);
 }
 

@@ -34,6 +34,13 @@ struct CombOptions {
   double drone_patch_radius_mm = 32;
   double drone_cell_spacing_mm = 6.5;
   double drone_cell_radius_mm = 3.0;
+  // A real comb instead of the simulated one (docs/simulator.md, "Real-texture comb"): a bee-free
+  // grey photo of one comb face whose every cell is marked beside it (IMAGE.json or
+  // marked_cells.json, the formats of `combmap eval real`). The photo is the comb's surface, its
+  // marks the cells' truth; the lattice options above are then unused.
+  std::string surface_image;              // "" = the simulated comb
+  double surface_mm_per_px = 0;           // 0 = the marks file's, else the marked lattice's spacing as 5.3 mm
+  std::string surface_capped_content = "capped_brood";  // what a light (capped) marked cell holds
 
   template <class V> void VisitParams(V&& v) {
     v("comb_width_mm", comb_width_mm, Param().Unit("mm").Min(50).Max(2000).Doc("width of one comb frame"));
@@ -55,6 +62,12 @@ struct CombOptions {
     v("drone_patch_radius_mm", drone_patch_radius_mm, Param().Unit("mm").Min(5).Max(150).Doc("mean radius of a drone patch"));
     v("drone_cell_spacing_mm", drone_cell_spacing_mm, Param().Unit("mm").Min(4).Max(9).Doc("drone cell centre-to-centre spacing"));
     v("drone_cell_radius_mm", drone_cell_radius_mm, Param().Unit("mm").Min(1).Max(4.5).Doc("inner radius of a drone cell opening"));
+    v("surface_image", surface_image,
+      Param().Doc("bee-free photo of a real comb face, every cell marked beside it: the comb's surface and truth; '' = simulated comb"));
+    v("surface_mm_per_px", surface_mm_per_px,
+      Param().Unit("mm/px").Min(0).Max(1).Doc("pixel size of surface_image; 0 = from its marks (file, else 5.3 mm cell spacing)"));
+    v("surface_capped_content", surface_capped_content,
+      Param().OneOf({"capped_brood", "honey"}).Doc("content of the marked cells the photo shows capped"));
   }
   bool IsValid(std::string* error) const;
 };
