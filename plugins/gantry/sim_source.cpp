@@ -28,7 +28,7 @@ StageInfo SimulatedGantry::Info() {
 namespace {
 // A relative surface_image is the pipeline's, like every other path a stage reads.
 sim::SimulatorOptions Resolved(sim::SimulatorOptions o, const StageContext& context) {
-  if (!o.comb.surface_image.empty()) o.comb.surface_image = context.Resolve(o.comb.surface_image).string();
+  if (!o.comb.surface_image.empty()) o.comb.surface_image = context.Resolve(o.comb.surface_image).lexically_normal().string();
   return o;
 }
 }  // namespace

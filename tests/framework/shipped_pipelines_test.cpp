@@ -29,8 +29,10 @@ namespace {
 
 const fs::path kPipelines = fs::path(COMBMAP_FIXTURE_DIR) / ".." / ".." / "pipelines";
 
-// The pipelines that read what only a user has (a recording folder, a bag, the gantry itself).
-const std::set<std::string> kNeedOutsideData = {"folder.yaml", "live.yaml", "rosbag.yaml", "ros_live.yaml"};
+// The pipelines that read what only a user has (a recording folder, a bag, the gantry itself, a
+// real comb photo of ../shared).
+const std::set<std::string> kNeedOutsideData = {"folder.yaml", "live.yaml", "rosbag.yaml", "ros_live.yaml",
+                                                "real_texture.yaml"};
 
 // A 2 x 2-tile patch near the brood nest, two scans, the map from the first: what each run is
 // shortened to (node ids as the shipped pipelines name them).
