@@ -8,18 +8,7 @@
 
 using namespace combmap::sim;
 
-namespace {
-
-std::string ErrorOf(const SimulatorOptions& o) {
-  try {
-    HiveSimulator sim(o);
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return {};
-}
-
-}  // namespace
+using testing::ErrorOf;
 
 TEST_CASE("bad option values are rejected with a message naming the field") {
   auto check = [](auto modify, const char* field) {

@@ -65,6 +65,14 @@ std::vector<Mark> WritePhoto(const fs::path& png) {
   return marks;
 }
 
+// The photo and its marks, written to a folder of their own that goes away with them.
+struct WrittenPhoto {
+  TempDir dir;
+  fs::path png = dir.path / "comb.png";
+  std::vector<Mark> marks = WritePhoto(png);
+  cv::Mat image = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
+};
+
 // 4 x 4 tiles of 16 x 12 mm, half overlapping, over the 40 x 30 mm photo; a clean camera, so a tile
 // is exactly the photo's pixels where it stood.
 SimulatorOptions PhotoOptions(const fs::path& png) {
@@ -90,23 +98,13 @@ SimulatorOptions PhotoOptions(const fs::path& png) {
   return o;
 }
 
-std::string ErrorOf(const SimulatorOptions& o) {
-  try {
-    HiveSimulator sim(o);
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return {};
-}
-
 }  // namespace
 
 TEST_CASE("a photo's marks are the comb's cells and truth; each tile is the photo cut where the gantry stood") {
-  TempDir dir;
-  const fs::path png = dir.path / "comb.png";
-  const std::vector<Mark> marks = WritePhoto(png);
-  const cv::Mat photo = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
-  const HiveSimulator sim(PhotoOptions(png));
+  const WrittenPhoto written;
+  const std::vector<Mark>& marks = written.marks;
+  const cv::Mat& photo = written.image;
+  const HiveSimulator sim(PhotoOptions(written.png));
 
   const Comb& comb = sim.comb(0);
   REQUIRE(comb.cells.size() == marks.size());
@@ -152,21 +150,18 @@ TEST_CASE("a photo's marks are the comb's cells and truth; each tile is the phot
 }
 
 TEST_CASE("without surface_mm_per_px the photo's scale is the marked lattice's spacing taken as 5.3 mm") {
-  TempDir dir;
-  const fs::path png = dir.path / "comb.png";
-  const std::vector<Mark> marks = WritePhoto(png);
-  auto o = PhotoOptions(png);
+  const WrittenPhoto written;
+  const std::vector<Mark>& marks = written.marks;
+  auto o = PhotoOptions(written.png);
   o.comb.surface_mm_per_px = 0;
   const HiveSimulator sim(o);
   for (std::size_t i = 0; i < marks.size(); ++i) CHECK((sim.comb(0).cells[i].centre_mm - marks[i].px * kPhotoMmPerPx).norm() < 1e-6);
 }
 
 TEST_CASE("bees are drawn over the photo and hide the cells under them; the photo's content stays") {
-  TempDir dir;
-  const fs::path png = dir.path / "comb.png";
-  WritePhoto(png);
-  const cv::Mat photo = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
-  auto o = PhotoOptions(png);
+  const WrittenPhoto written;
+  const cv::Mat& photo = written.image;
+  auto o = PhotoOptions(written.png);
   o.render.bee_coverage = 0.5;
   const HiveSimulator sim(o);
   const auto plans = sim.PlanScans();
@@ -201,17 +196,17 @@ TEST_CASE("bees are drawn over the photo and hide the cells under them; the phot
 }
 
 TEST_CASE("a missing or corrupt photo or marks file is refused with its path") {
-  TempDir dir;
-  const fs::path png = dir.path / "comb.png";
-  WritePhoto(png);
+  const WrittenPhoto written;
+  const fs::path& png = written.png;
+  const TempDir& dir = written.dir;
   auto check = [](const SimulatorOptions& o, const std::string& path, const char* why) {
-    const std::string error = ErrorOf(o);
+    const std::string error = testing::ErrorOf(o);
     CAPTURE(error);
     CHECK(error.find(path) != std::string::npos);
     CHECK(error.find(why) != std::string::npos);
   };
   auto o = PhotoOptions(png);
-  CHECK(ErrorOf(o).empty());
+  CHECK(testing::ErrorOf(o).empty());
 
   o.comb.surface_image = (dir.path / "absent.png").string();
   check(o, o.comb.surface_image, "no such file");
@@ -243,11 +238,9 @@ TEST_CASE("a missing or corrupt photo or marks file is refused with its path") {
 }
 
 TEST_CASE("tiles coarser than the photo show it averaged down") {
-  TempDir dir;
-  const fs::path png = dir.path / "comb.png";
-  WritePhoto(png);
-  const cv::Mat photo = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
-  auto o = PhotoOptions(png);
+  const WrittenPhoto written;
+  const cv::Mat& photo = written.image;
+  auto o = PhotoOptions(written.png);
   // The photo taken as 0.0625 mm/px (20 x 15 mm), tiles at twice that: 64 x 64 px of 8 x 8 mm, 4 x 2 of them.
   o.comb.surface_mm_per_px = kPhotoMmPerPx / 2;
   o.render.scale_mm_per_px = kPhotoMmPerPx;

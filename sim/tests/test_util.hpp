@@ -2,6 +2,8 @@
 // Small helpers shared by the simulator tests.
 
 #include <algorithm>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "combmap/sim/simulator.hpp"
@@ -13,6 +15,16 @@ inline SimulatorOptions FastOptions(double season_days = 4) {
   SimulatorOptions o;
   o.gantry.season_days = season_days;
   return o;
+}
+
+// The message a simulator made with these options throws (std::invalid_argument), or "".
+inline std::string ErrorOf(const SimulatorOptions& o) {
+  try {
+    HiveSimulator sim(o);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return {};
 }
 
 inline double Percentile(std::vector<double> v, double p) {
