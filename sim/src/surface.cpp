@@ -37,6 +37,10 @@ eval::MarkedImage ReadMarks(const std::string& file, const cv::Mat& grey) {
     Refuse(file, fmt::format("{} marks only some cells ({} format); the comb's truth needs every cell marked",
                              marks.marks_file.string(), marks.format));
   for (std::size_t i = 0; i < marks.cells.size(); ++i) {
+    // A real bee on the photo would stand still all season over the bees drawn on top.
+    if (marks.cells[i].hidden)
+      Refuse(file, fmt::format("{}: cell {} is marked under a bee; the comb's surface must be a bee-free photo",
+                               marks.marks_file.string(), i));
     const Eigen::Vector2d& p = marks.cells[i].centre_px;
     if (!(p.x() >= 0 && p.y() >= 0 && p.x() < grey.cols && p.y() < grey.rows))
       Refuse(file, fmt::format("{}: cell {} at ({}, {}) px lies outside the {} x {} px image", marks.marks_file.string(), i,

@@ -226,6 +226,17 @@ TEST_CASE("a missing or corrupt photo or marks file is refused with its path") {
   std::ofstream(dir.path / "unmarked.json") << "[{\"center_x\": 1000, \"center_y\": 10, \"radius\": 18}]";
   check(o, (dir.path / "unmarked.json").string(), "outside the 320 x 240 px image");
 
+  // COCO-like marks (docs/coco.md) of a photo with a bee on it: category 3 = a cell under a bee.
+  const fs::path bee_dir = dir.path / "with_bee";
+  fs::create_directories(bee_dir);
+  fs::copy_file(png, bee_dir / "comb.png");
+  nlohmann::json coco = {{"images", {{{"id", 1}, {"file_name", "comb.png"}}}},
+                         {"annotations", {{{"image_id", 1}, {"bbox", {10, 10, 36, 36}}, {"category_id", 1}},
+                                          {{"image_id", 1}, {"bbox", {52, 10, 36, 36}}, {"category_id", 3}}}}};
+  std::ofstream(bee_dir / "marked_cells.json") << coco.dump();
+  o.comb.surface_image = (bee_dir / "comb.png").string();
+  check(o, (bee_dir / "marked_cells.json").string(), "under a bee");
+
   o = PhotoOptions(png);
   o.gantry.num_sides = 2;
   check(o, png.string(), "num_sides");
