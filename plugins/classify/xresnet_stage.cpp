@@ -62,11 +62,14 @@ void XResNetClassifier::Process(const Inputs& in, Outputs& out) {
   // Detections carry their tile's scale; the tile's is the same unless a stage resampled one.
   const double scale = detections.scale_mm_per_px > 0 ? detections.scale_mm_per_px : tile.scale_mm_per_px;
   const std::vector<std::size_t> selected = Selected(tile, detections);
-  std::vector<Detection> cells;
-  cells.reserve(selected.size());
-  for (std::size_t i : selected) cells.push_back(detections.cells[i]);
-  const auto probabilities =
-      classifier_.Classify(classifier_.CropDetections(tile.image, cells, scale, options_.crop_mm), options_.batch_size);
+  const bool every_view = selected.size() == detections.cells.size();
+  std::vector<Detection> cells;  // the central window's detections (views: central); every view needs no copy
+  if (!every_view) {
+    cells.reserve(selected.size());
+    for (std::size_t i : selected) cells.push_back(detections.cells[i]);
+  }
+  const auto probabilities = classifier_.Classify(
+      classifier_.CropDetections(tile.image, every_view ? detections.cells : cells, scale, options_.crop_mm), options_.batch_size);
   CellClasses classes;
   classes.key = detections.key;
   classes.probabilities.assign(detections.cells.size(), ClassProbabilities{});  // all zero: not classified here

@@ -36,7 +36,7 @@ sim::SimulatorOptions Resolved(sim::SimulatorOptions o, const StageContext& cont
 SimulatedGantry::SimulatedGantry(const Options& options, const StageContext& context)
     : options_(options), simulator_(Resolved(options.simulator, context)) {
   if (!options_.simulator.comb.surface_image.empty())
-    context.Note(fmt::format("comb surface: the photo {} and its {} marked cells", Resolved(options.simulator, context).comb.surface_image,
+    context.Note(fmt::format("comb surface: the photo {} and its {} marked cells", simulator_.options().comb.surface_image,
                              simulator_.comb(0).cells.size()));
   for (auto& plan : simulator_.PlanScans()) {
     if (options_.side >= 0 && plan.side != options_.side) continue;
