@@ -71,6 +71,10 @@ variants:
     open_only: {params: {model: cell_yolo_open.onnx, confidence_threshold: 0.4}}
     cht: {stage: detect_cht.hough, params: {contrast: clahe, denoise: bilateral}}
     frcnn: {stage: detect_frcnn.onnx, params: {model: cell_frcnn_r18.yaml}}
+  classify:
+    # The classifier's ceiling: the simulator's true class of every detected cell (one-hot), so
+    # the filter's and the map's figures show what a perfect classifier would give them.
+    true_class: {stage: classify.truth, params: {}}
   map:
     spatial: {params: {initial_criterion: spatial, update_criterion: spatial,
                        confusion_matrix_path: cell_classifier_w16_confusion.csv}}

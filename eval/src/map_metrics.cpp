@@ -42,6 +42,19 @@ SpuriousCell DescribeSpurious(const Cell& cell, const Eigen::Vector2d& offset_mm
   return s;
 }
 
+PredictedCell DescribePredicted(const Cell& cell, const TrueCellState& truth) {
+  PredictedCell p;
+  p.map_cell_id = cell.id;
+  p.true_cell_id = truth.cell_id;
+  p.truly = truth.observation;
+  p.predicted = cell.summary.predicted_class;
+  p.confidence = cell.class_probabilities[static_cast<int>(p.predicted)];
+  p.last_observed = cell.last_observed_class;
+  p.last_observed_days = cell.last_observed_days;
+  p.observations = cell.observations;
+  return p;
+}
+
 }  // namespace
 
 MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& truth, const MapMetricsOptions& options) {
@@ -124,6 +137,7 @@ MapMetrics EvaluateMap(const CombMap& map, const std::vector<TrueCellState>& tru
     } else {
       ++m.predicted_cells;
       m.predicted_correct += correct;
+      m.predicted.push_back(DescribePredicted(cell, truth[true_of_map[c]]));
     }
   }
   return m;
@@ -251,6 +265,18 @@ void WriteSpuriousCellsCsv(const std::filesystem::path& path, const MapMetrics& 
     out << fmt::format("{},{:.3f},{:.3f},{:.3f},{},{},{},{:.3f}\n", s.map_cell_id, s.position_mm.x(), s.position_mm.y(),
                        s.nearest_true_mm, s.nearest_true_id, s.nearest_true_mapped ? 1 : 0, ToString(s.predicted),
                        s.last_observed_days);
+  if (!out) throw std::runtime_error("cannot write " + path.string());
+}
+
+void WritePredictedCellsCsv(const std::filesystem::path& path, const std::vector<MapMetrics>& rows) {
+  std::ofstream out(path);
+  out << "time_days,map_cell_id,true_cell_id,true_class,predicted_class,confidence,last_observed_class,"
+         "last_observed_days,unseen_days,observations\n";
+  for (const MapMetrics& m : rows)
+    for (const PredictedCell& p : m.predicted)
+      out << fmt::format("{:.4f},{},{},{},{},{:.4f},{},{:.4f},{:.4f},{}\n", m.time_days, p.map_cell_id, p.true_cell_id,
+                         ToString(p.truly), ToString(p.predicted), p.confidence, ToString(p.last_observed),
+                         p.last_observed_days, m.time_days - p.last_observed_days, p.observations);
   if (!out) throw std::runtime_error("cannot write " + path.string());
 }
 

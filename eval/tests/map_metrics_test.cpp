@@ -192,3 +192,51 @@ TEST_CASE("the truth file keeps which cells were ever seen open; a file from bef
   CHECK_THROWS_WITH(combmap::eval::ReadTruthCsv(file), doctest::Contains(":2: a quoted field is not closed"));
   std::filesystem::remove_all(dir);
 }
+
+TEST_CASE("each predicted cell is listed with its truth, the belief's answer and its last observation, and written per scan") {
+  const auto truth = Lattice(20);
+  CombMap map;
+  map.time_days = 10;
+  for (int i = 0; i < 4; ++i) {
+    combmap::Cell c;
+    c.id = 50 + i;
+    c.position_mm = truth[i].centre_mm;
+    // Cell 0 predicted wrong (a larva believed capped after 3 days unseen), 1 right, 2-3 recent.
+    c.summary.predicted_class = i == 0 ? ObservationClass::kCappedBrood : truth[i].observation;
+    c.class_probabilities[static_cast<int>(c.summary.predicted_class)] = 0.75;
+    c.last_observed_class = ObservationClass::kLarva;
+    c.last_observed_days = i < 2 ? 7 : 9.5;
+    c.observations = 3 + i;
+    map.cells.push_back(c);
+  }
+  const auto m = EvaluateMap(map, truth);
+  REQUIRE(m.predicted.size() == 2);
+  CHECK(m.predicted_correct == 1);
+  const auto& wrong = m.predicted[0].map_cell_id == 50 ? m.predicted[0] : m.predicted[1];
+  CHECK(wrong.true_cell_id == 0);
+  CHECK(wrong.truly == ObservationClass::kLarva);
+  CHECK(wrong.predicted == ObservationClass::kCappedBrood);
+  CHECK(wrong.confidence == doctest::Approx(0.75));
+  CHECK(wrong.last_observed == ObservationClass::kLarva);
+  CHECK(wrong.last_observed_days == doctest::Approx(7));
+  CHECK(wrong.observations == 3);
+
+  const auto dir = std::filesystem::temp_directory_path() / ("combmap_predicted_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto file = dir / "predicted_cells.csv";
+  auto later = m;
+  later.time_days = 11;
+  combmap::eval::WritePredictedCellsCsv(file, {m, later});
+  std::ifstream in(file);
+  std::string header, line;
+  std::getline(in, header);
+  CHECK(header.rfind("time_days,map_cell_id,true_cell_id,true_class,predicted_class", 0) == 0);
+  int rows = 0, wrong_rows = 0;
+  while (std::getline(in, line)) {
+    ++rows;
+    if (line.find(",50,0,larva,capped_brood,0.7500,larva,7.0000,") != std::string::npos) ++wrong_rows;
+  }
+  CHECK(rows == 4);        // two predicted cells in each of two scans
+  CHECK(wrong_rows == 2);  // unseen 3 days at day 10, 4 at day 11
+  std::filesystem::remove_all(dir);
+}

@@ -1,7 +1,7 @@
 combmap_add_plugin(classify
-  SOURCES xresnet_stage.cpp central_window.cpp plugin.cpp
+  SOURCES xresnet_stage.cpp truth_stage.cpp central_window.cpp plugin.cpp
   LIBRARIES combmap::classifier fmt::fmt
-  TESTS classify_test.cpp
+  TESTS classify_test.cpp truth_stage_test.cpp
   TEST_LIBRARIES combmap::sim combmap::imaging)
 if(TARGET combmap_test_plugin_classify)
   target_compile_definitions(combmap_test_plugin_classify PRIVATE

@@ -80,6 +80,7 @@ void MapEval::WriteScores() const {
   std::ofstream csv(context_.output_dir / "map_metrics.csv");
   csv << eval::MapMetricsCsvHeader() << "\n";
   for (const auto& r : rows_) csv << eval::MapMetricsCsvLine(r, context_.season_epoch_unix_s) << "\n";
+  eval::WritePredictedCellsCsv(context_.output_dir / "predicted_cells.csv", rows_);
   if (!forecasts_.empty()) WriteForecastMetrics();
 }
 

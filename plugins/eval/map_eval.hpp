@@ -3,8 +3,10 @@
 // (docs/metrics.md, "Map"): share of the ever-visible cells that are mapped, spurious cells,
 // median and 95th-percentile position error (after removing the map's global offset), class
 // accuracy of cells observed within the last 2 days and of predicted ones, and the count per
-// class. Writes map_metrics.csv (one row per scan), map_metrics.txt (the last one) and
-// true_cells.csv (the truth, so saved maps can be scored with `combmap eval map`). Given the
+// class. Writes map_metrics.csv (one row per scan), map_metrics.txt (the last one),
+// predicted_cells.csv (every scan's cells not observed within recent_days: the filter's
+// prediction beside the truth and the cell's last observation) and true_cells.csv (the truth,
+// so saved maps can be scored with `combmap eval map`). Given the
 // map's forecast (optional input), each forecast is scored against the truth of the first later
 // scan at most 0.6 days before its time (forecast_metrics.csv: class accuracy of the forecast cells).
 // Resumes (docs/runtime.md, "Resume"): what each scan brought (the truth so far, the map, the

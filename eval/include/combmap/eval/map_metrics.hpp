@@ -50,6 +50,19 @@ struct SpuriousCell {
   double last_observed_days = 0;
 };
 
+// A matched map cell not observed within recent_days: its class is the filter's prediction.
+// Listed so that a wrong prediction can be traced to what the cell last showed and how long ago.
+struct PredictedCell {
+  std::int64_t map_cell_id = 0;
+  std::int64_t true_cell_id = 0;
+  ObservationClass truly = ObservationClass::kOther;     // the truth at the map's time
+  ObservationClass predicted = ObservationClass::kOther;  // the belief's most likely class
+  double confidence = 0;                                  // its probability
+  ObservationClass last_observed = ObservationClass::kOther;
+  double last_observed_days = 0;
+  int observations = 0;
+};
+
 struct MapMetrics {
   double time_days = 0;
   std::int64_t map_cells = 0;        // confirmed cells: what the map reports (all of them are scored)
@@ -66,6 +79,7 @@ struct MapMetrics {
   double recent_days = 2;  // the options' recent_days these counts were split by (for the text)
   std::int64_t recent_cells = 0, recent_correct = 0;        // observed within recent_days
   std::int64_t predicted_cells = 0, predicted_correct = 0;  // not observed for longer
+  std::vector<PredictedCell> predicted;  // each of them (WritePredictedCellsCsv)
   std::int64_t capped_cells = 0, capped_correct = 0;        // matched cells that are capped now (capped brood, honey)
   std::array<double, kNumObservationClasses> expected_count{};  // sum of the mapped cells' class probabilities
   std::array<std::int64_t, kNumObservationClasses> true_count{};  // true cells in the latest scan's view
@@ -93,6 +107,8 @@ std::string MapMetricsCsvLine(const MapMetrics& m, double epoch_unix_s);
 std::string FormatMapMetrics(const MapMetrics& m);
 // One row per spurious cell (header first): where it is and what is nearest to it.
 void WriteSpuriousCellsCsv(const std::filesystem::path& path, const MapMetrics& m);
+// One row per predicted cell of every evaluation in `rows` (header first), each with the map's time.
+void WritePredictedCellsCsv(const std::filesystem::path& path, const std::vector<MapMetrics>& rows);
 
 // The truth as a CSV file (id, x_mm, y_mm, class, ever_visible, ever_visible_open, in_view_now) so
 // that any saved map can be scored later (`combmap eval map`); files without ever_visible_open
