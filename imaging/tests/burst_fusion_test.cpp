@@ -17,9 +17,9 @@ cv::Mat Comb() {
   cv::circle(comb, {40, 30}, 6, cv::Scalar(60), cv::FILLED);
   return comb;
 }
-cv::Mat WithBee(cv::Point bee, cv::Mat* mask) {
+cv::Mat WithBee(cv::Point bee, cv::Mat* mask, int bee_grey = 100) {
   cv::Mat frame = Comb();
-  cv::circle(frame, bee, 12, cv::Scalar(100), cv::FILLED);
+  cv::circle(frame, bee, 12, cv::Scalar(bee_grey), cv::FILLED);
   *mask = cv::Mat::zeros(frame.size(), CV_8UC1);
   cv::circle(*mask, bee, 12, cv::Scalar(255), cv::FILLED);
   return frame;
@@ -84,7 +84,50 @@ TEST_CASE("FuseBurst: frames of different sizes are refused, naming the frame an
   CHECK_THROWS_AS(FuseBurst({}, BurstFusion::kFirst), std::invalid_argument);
 }
 
-TEST_CASE("ParseBurstFusion names the three fusions and nothing else") {
-  for (auto f : {BurstFusion::kFirst, BurstFusion::kSharpest, BurstFusion::kMedian}) CHECK(ParseBurstFusion(ToString(f)) == f);
+TEST_CASE("FuseBurst: the consensus shows the cell that bees hid in three of five frames, where the median shows a bee") {
+  // Three walkers over the cell, each a different part of a bee (another grey); two frames see the comb.
+  std::vector<cv::Mat> frames(5), masks(5);
+  frames[0] = WithBee({38, 30}, &masks[0], 100);
+  frames[1] = WithBee({80, 30}, &masks[1]);
+  frames[2] = WithBee({42, 28}, &masks[2], 140);
+  frames[3] = WithBee({40, 33}, &masks[3], 215);
+  frames[4] = WithBee({15, 45}, &masks[4]);
+  const FusedBurst median = FuseBurst(frames, BurstFusion::kMedian);
+  CHECK(median.image.at<std::uint8_t>(30, 40) == 100);  // 60, 60, 100, 140, 215: a bee grey, the ghost the median leaves
+  CHECK(FusedOcclusion(masks, median).at<std::uint8_t>(30, 40) != 0);
+  const FusedBurst agreed = FuseBurst(frames, BurstFusion::kConsensus);
+  CHECK(agreed.frame == -1);
+  CHECK(cv::norm(agreed.image, Comb(), cv::NORM_INF) == 0);  // the comb everywhere
+  const cv::Mat hidden = FusedOcclusion(masks, agreed);
+  CHECK(cv::countNonZero(hidden) == 0);
+  const int source = agreed.source_frame.at<std::uint8_t>(30, 40);
+  CHECK((source == 1 || source == 4));  // the cell's group formed around a frame that saw it
+}
+
+TEST_CASE("FuseBurst: the consensus keeps a bee that rests through the burst, and averages independent sensor noise") {
+  std::vector<cv::Mat> frames(5), masks(5);
+  cv::RNG rng(7);
+  for (int k = 0; k < 5; ++k) {
+    frames[k] = WithBee({40 + (k % 2), 30}, &masks[k]);  // barely moves
+    cv::Mat noise(frames[k].size(), CV_16SC1);
+    rng.fill(noise, cv::RNG::NORMAL, 0, 3);
+    cv::Mat noisy;
+    frames[k].convertTo(noisy, CV_16SC1);
+    noisy += noise;
+    noisy.convertTo(frames[k], CV_8UC1);
+  }
+  const FusedBurst agreed = FuseBurst(frames, BurstFusion::kConsensus);
+  CHECK(std::abs(agreed.image.at<std::uint8_t>(30, 40) - 100) <= 4);  // the resting bee stays
+  CHECK(FusedOcclusion(masks, agreed).at<std::uint8_t>(30, 40) != 0);
+  // Away from the bee all five frames agree despite their noise: the mean is closer to the comb.
+  cv::Mat error_fused, error_single;
+  cv::absdiff(agreed.image(cv::Rect(60, 0, 40, 60)), Comb()(cv::Rect(60, 0, 40, 60)), error_fused);
+  cv::absdiff(frames[0](cv::Rect(60, 0, 40, 60)), Comb()(cv::Rect(60, 0, 40, 60)), error_single);
+  CHECK(cv::mean(error_fused)[0] < 0.6 * cv::mean(error_single)[0]);
+}
+
+TEST_CASE("ParseBurstFusion names the four fusions and nothing else") {
+  for (auto f : {BurstFusion::kFirst, BurstFusion::kSharpest, BurstFusion::kMedian, BurstFusion::kConsensus})
+    CHECK(ParseBurstFusion(ToString(f)) == f);
   CHECK_FALSE(ParseBurstFusion("mean").has_value());
 }

@@ -8,7 +8,7 @@ namespace combmap::gantry {
 
 imaging::BurstFusion BurstFuseOptions::fusion() const {
   const auto f = imaging::ParseBurstFusion(burst_fuse);
-  if (!f) throw std::invalid_argument(fmt::format("burst_fuse = '{}' must be one of first, sharpest, median", burst_fuse));
+  if (!f) throw std::invalid_argument(fmt::format("burst_fuse = '{}' must be one of first, sharpest, median, consensus", burst_fuse));
   return *f;
 }
 

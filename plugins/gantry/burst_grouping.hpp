@@ -25,9 +25,10 @@ struct BurstFuseOptions {
   std::string burst_fuse = "first";
   template <class V> void VisitParams(V&& v) {
     v("burst_fuse", burst_fuse,
-      Param().OneOf({"first", "sharpest", "median"})
-          .Doc("a stop's tile: its first frame, its sharpest (variance of the Laplacian), or the per-pixel median "
-               "(shows the comb where bees covered a pixel in fewer than half of the frames)"));
+      Param().OneOf({"first", "sharpest", "median", "consensus"})
+          .Doc("a stop's tile: its first frame, its sharpest (variance of the Laplacian), the per-pixel median "
+               "(shows the comb where bees covered a pixel in fewer than half of the frames), or the frames' consensus "
+               "(the largest group of frames that agree at each pixel: the comb wherever walkers uncovered it)"));
   }
   imaging::BurstFusion fusion() const;
 };

@@ -86,3 +86,39 @@ TEST_CASE("gantry.sim with a burst per stop: the median tile is the median of th
   CHECK(hidden_fused < hidden_first);
   CHECK_THROWS_WITH(StageRunner("gantry.sim", "{burst_fuse: median}"), doctest::Contains("needs frames_per_stop > 1"));
 }
+
+TEST_CASE("gantry.sim with a burst per stop: the consensus tile is the frames' consensus, its truth hides fewer cells than the median's") {
+  const std::string params =
+      "{side: 0, max_scans: 1, season_days: 1, image_width_px: 480, image_height_px: 360, scale_mm_per_px: 0.134, "
+      "tile_overlap: 0.2, missing_tile_probability: 0, bee_coverage: 0.35, frames_per_stop: 5, seconds_per_tile: 6";
+  StageRunner consensus("gantry.sim", params + ", burst_fuse: consensus}");
+  StageRunner median("gantry.sim", params + ", burst_fuse: median}");
+  const auto agreed_items = consensus.Drain(), median_items = median.Drain();
+  REQUIRE(agreed_items.size() == median_items.size());
+  combmap::sim::SimulatorOptions o;
+  o.gantry.season_days = 1;
+  o.render.image_width_px = 480;
+  o.render.image_height_px = 360;
+  o.render.scale_mm_per_px = 0.134;
+  o.gantry.tile_overlap = 0.2;
+  o.gantry.missing_tile_probability = 0;
+  o.render.bee_coverage = 0.35;
+  o.burst.frames_per_stop = 5;
+  o.gantry.seconds_per_tile = 6;
+  const combmap::sim::HiveSimulator sim(o);
+  const auto plan = sim.PlanScans().front();
+  std::vector<cv::Mat> frames;
+  for (int k = 0; k < 5; ++k) frames.push_back(sim.RenderFrame(plan, 0, k).image);
+  const Tile* t0 = agreed_items[0].Get<Tile>("tile");
+  REQUIRE(t0 != nullptr);
+  CHECK(cv::norm(t0->image, combmap::imaging::ConsensusOfFrames(frames), cv::NORM_INF) == 0);
+  int hidden_agreed = 0, hidden_median = 0;
+  for (std::size_t i = 0; i < agreed_items.size(); ++i) {
+    if (agreed_items[i].boundary) continue;
+    hidden_agreed += Hidden(*agreed_items[i].Get<Tile>("tile"));
+    hidden_median += Hidden(*median_items[i].Get<Tile>("tile"));
+  }
+  MESSAGE("cells hidden by bees, median of 5 ", hidden_median, ", consensus of 5 ", hidden_agreed);
+  CHECK(hidden_median > 0);
+  CHECK(hidden_agreed < hidden_median);
+}

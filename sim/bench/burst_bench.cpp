@@ -82,10 +82,10 @@ int main(int argc, char** argv) {
   bare.render.bee_coverage = 0;
   const sim::HiveSimulator bee_free_sim(bare);
 
-  Counts first, sharpest, median, none_shows;
+  Counts first, sharpest, median, consensus, none_shows;
   int done = 0;
-  double sharpest_s = 0, median_s = 0;  // fusion time, summed over tiles
-  double median_hidden_clean = 0;          // cells the median's truth calls hidden whose pixels are clean
+  double sharpest_s = 0, median_s = 0, consensus_s = 0;  // fusion time, summed over tiles
+  double median_hidden_clean = 0, consensus_hidden_clean = 0;  // cells a fusion's truth calls hidden whose pixels are clean
   for (const auto& plan : sim.PlanScans()) {
     if (plan.side != 0) continue;
     for (int t = 0; t < static_cast<int>(plan.tiles.size()) && done < tiles; ++t, ++done) {
@@ -99,8 +99,12 @@ int main(int argc, char** argv) {
       const auto t1 = std::chrono::steady_clock::now();
       const imaging::FusedBurst med = imaging::FuseBurst(images, imaging::BurstFusion::kMedian);
       const auto t2 = std::chrono::steady_clock::now();
+      const imaging::FusedBurst agreed = imaging::FuseBurst(images, imaging::BurstFusion::kConsensus);
+      const auto t3 = std::chrono::steady_clock::now();
       sharpest_s += std::chrono::duration<double>(t1 - t0).count();
       median_s += std::chrono::duration<double>(t2 - t1).count();
+      consensus_s += std::chrono::duration<double>(t3 - t2).count();
+      const TileGroundTruth agreed_truth = sim.TruthUnderBeeMask(plan, t, imaging::FusedOcclusion(masks, agreed));
       const TileGroundTruth med_truth = sim.TruthUnderBeeMask(plan, t, imaging::FusedOcclusion(masks, med));
       cv::Mat in_every_frame = masks[0].clone();
       for (const cv::Mat& m : masks) in_every_frame &= m;
@@ -112,6 +116,9 @@ int main(int argc, char** argv) {
       median.Add(med_truth);
       median.clean += CleanCells(med.image, bee_free, *shots[0].ground_truth);
       median_hidden_clean += CleanCells(med.image, bee_free, med_truth, true);
+      consensus.Add(agreed_truth);
+      consensus.clean += CleanCells(agreed.image, bee_free, *shots[0].ground_truth);
+      consensus_hidden_clean += CleanCells(agreed.image, bee_free, agreed_truth, true);
       none_shows.Add(sim.TruthUnderBeeMask(plan, t, in_every_frame));
     }
     if (done >= tiles) break;
@@ -130,9 +137,11 @@ int main(int argc, char** argv) {
   row("one frame (burst_fuse: first)", first, true);
   row("sharpest frame", sharpest, true);
   row("median of the burst", median, true);
+  row("consensus of the burst", consensus, true);
   row("bound: hidden in every frame", none_shows, false);
-  fmt::print("of the median's hidden cells, clean by the pixel check: {:.1f} per tile\n", median_hidden_clean / done);
-  fmt::print("fusion time per tile (this thread): sharpest {:.1f} ms, median {:.1f} ms\n", 1e3 * sharpest_s / done,
-             1e3 * median_s / done);
+  fmt::print("of the hidden cells, clean by the pixel check: median {:.1f}, consensus {:.1f} per tile\n",
+             median_hidden_clean / done, consensus_hidden_clean / done);
+  fmt::print("fusion time per tile (this thread): sharpest {:.1f} ms, median {:.1f} ms, consensus {:.1f} ms\n",
+             1e3 * sharpest_s / done, 1e3 * median_s / done, 1e3 * consensus_s / done);
   return 0;
 }
