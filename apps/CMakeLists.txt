@@ -13,6 +13,7 @@ add_executable(combmap
   commands/eval_registration_command.cpp
   commands/eval_classification_command.cpp
   commands/eval_real_command.cpp
+  commands/eval_calibration_command.cpp
   commands/map_commands.cpp
   commands/map_sqlite.cpp
   commands/register_command.cpp

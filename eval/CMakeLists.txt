@@ -9,7 +9,8 @@ target_link_libraries(combmap_eval PRIVATE opencv_imgproc opencv_imgcodecs  # pl
   combmap::imaging)  # real_crops.cpp: the classifier's cell crop
 if(COMBMAP_BUILD_TESTS)
   # real_images_test and real_crops_test write images
-  combmap_add_library_tests(combmap::eval PREFIX eval LINK opencv_imgproc opencv_imgcodecs combmap::imaging combmap::testkit)
+  combmap_add_library_tests(combmap::eval PREFIX eval LINK opencv_imgproc opencv_imgcodecs combmap::imaging combmap::testkit
+    combmap::sim)  # image_statistics_test renders tiles with known settings
 endif()
 if(COMBMAP_BUILD_TESTS)
   # coco_eval_test.cpp checks COCO mode against coco_reference.py run by Debian's python (numpy).

@@ -14,6 +14,7 @@
 namespace combmap::cli {
 
 void AddEvalRealCommand(CLI::App* eval, Command* run);  // eval_real_command.cpp
+void AddEvalCalibrationCommand(CLI::App* eval, Command* run);  // eval_calibration_command.cpp
 
 namespace {
 
@@ -107,6 +108,7 @@ void AddEvalCommands(CLI::App& app, Command* run) {
   det->add_option("--json", args->json_out, "also write every figure to this JSON file");
   det->callback([run, args] { *run = [args] { return EvalDetection(*args); }; });
   AddEvalRealCommand(eval, run);
+  AddEvalCalibrationCommand(eval, run);
 }
 
 }  // namespace combmap::cli
