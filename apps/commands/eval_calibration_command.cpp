@@ -41,7 +41,9 @@ std::vector<eval::MarkedImage> ReadInputs(const EvalCalibrationArgs& args) {
   for (const auto& in : args.inputs) {
     if (!fs::exists(in)) throw std::runtime_error(fmt::format("'{}': no such file or folder", in));
     if (fs::is_directory(in)) {
-      for (auto& m : eval::ReadMarkedFolder(in, args.images)) marked.push_back(std::move(m));
+      // --images is for the folders whose marked_cells.json names images kept elsewhere.
+      const bool apart = !args.images.empty() && fs::exists(fs::path(in) / "marked_cells.json");
+      for (auto& m : eval::ReadMarkedFolder(in, apart ? args.images : std::string())) marked.push_back(std::move(m));
     } else {
       marked.push_back(eval::ReadMarkedImage(in));
     }
@@ -93,30 +95,33 @@ int EvalCalibration(const EvalCalibrationArgs& args) {
   if (args.inputs.empty() && !args.sim) throw std::invalid_argument("nothing to measure: name marked images or folders, or --sim");
   // Every image must have its marks before anything is measured.
   const auto marked = ReadInputs(args);
-  std::vector<eval::CalibrationImage> images;
-  for (const auto& m : marked) images.push_back(eval::CalibrationImageOf(m));
+  std::vector<eval::CalibrationImage> real, rendered;
+  for (const auto& m : marked) real.push_back(eval::CalibrationImageOf(m));
   if (args.sim) {
     const auto o = LoadSimOptions(args);
     std::vector<double> scales;
     for (double um : args.sim_scales_um) scales.push_back(um / 1000);
     if (scales.empty()) scales.push_back(o.render.scale_mm_per_px);
     for (double s : scales)
-      for (auto& im : RenderTiles(o, s, args.sim_tiles)) images.push_back(std::move(im));
+      for (auto& im : RenderTiles(o, s, args.sim_tiles)) rendered.push_back(std::move(im));
   }
+  std::vector<const eval::CalibrationImage*> images;
+  for (const auto* block : {&real, &rendered})
+    for (const auto& im : *block) images.push_back(&im);
   fs::create_directories(args.out);
   std::vector<eval::ImageStatistics> stats;
-  for (const auto& im : images) {
-    stats.push_back(eval::MeasureImageStatistics(im));
+  for (const auto* im : images) {
+    stats.push_back(eval::MeasureImageStatistics(*im));
     const auto& s = stats.back();
     std::cout << fmt::format("{} ({}): {:.1f} um/px, {} cells ({} open, {} capped, {} under bees), {} walls\n", s.name, s.source,
-                             1000 * s.scale_mm_per_px, im.cells.size(), s.cells_open, s.cells_capped, s.cells_under_bee, s.edges);
+                             1000 * s.scale_mm_per_px, im->cells.size(), s.cells_open, s.cells_capped, s.cells_under_bee, s.edges);
   }
   const std::string table = eval::FormatCalibrationTable(stats);
   std::cout << table;
   std::ofstream(fs::path(args.out) / "calibration.md") << table;
   std::ofstream(fs::path(args.out) / "calibration.csv") << eval::CalibrationCsv(stats);
   const fs::path picture = fs::path(args.out) / "calibration.png";
-  cv::imwrite(picture.string(), eval::DrawCalibrationCrops(images, args.px_per_mm, args.crop_mm));
+  cv::imwrite(picture.string(), eval::DrawCalibrationCrops({real, rendered}, args.px_per_mm, args.crop_mm));
   std::cout << "wrote " << (fs::path(args.out) / "calibration.md").string() << ", calibration.csv, " << picture.string() << "\n";
   return kExitOk;
 }
@@ -129,7 +134,7 @@ void AddEvalCalibrationCommand(CLI::App* eval, Command* run) {
   auto* cmd = eval->add_subcommand("calibration", "measure real marked images and rendered tiles side by side (the simulator's calibration)");
   cmd->add_option("inputs", args->inputs,
                   "marked images, or folders of them (the formats `combmap eval real` reads; marked_cells.json alone with --images)");
-  cmd->add_option("--images", args->images, "folder of the images that a folder's marked_cells.json names, when kept apart from the marks");
+  cmd->add_option("--images", args->images, "folder of the images that a folder's marked_cells.json names, when kept apart from the marks (other folders ignore it)");
   cmd->add_flag("--sim", args->sim, "also render tiles of a simulated world and measure them with their truth");
   cmd->add_option("--sim-params", args->sim_params, "YAML file of simulator parameters (the names gantry.sim takes)");
   cmd->add_option("--sim-set", args->sim_overrides, "a simulator parameter: name=value (repeatable), e.g. bee_coverage=0.35")

@@ -126,27 +126,38 @@ std::string CalibrationCsv(const std::vector<ImageStatistics>& stats) {
   return out;
 }
 
-cv::Mat DrawCalibrationCrops(const std::vector<CalibrationImage>& images, double px_per_mm, double crop_mm) {
-  const int side = static_cast<int>(std::lround(px_per_mm * crop_mm)), label_h = 22, gap = 6;
-  const int cols = 3;
-  cv::Mat fig(static_cast<int>(images.size()) * (side + label_h + gap) + label_h, cols * (side + gap), CV_8U, cv::Scalar(255));
-  const char* heads[cols] = {"open cells", "capped cells", "bees"};
-  for (int k = 0; k < cols; ++k)
-    cv::putText(fig, heads[k], {k * (side + gap) + 4, 16}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0), 1, cv::LINE_AA);
-  bool (*wants[cols])(CalibrationCellKind) = {WantOpen, WantCapped, WantBee};
-  for (std::size_t i = 0; i < images.size(); ++i) {
-    const auto& im = images[i];
-    const int y0 = label_h + static_cast<int>(i) * (side + label_h + gap);
-    cv::putText(fig, fmt::format("{} ({:.0f} um/px)", im.name, 1000 * im.scale_mm_per_px), {4, y0 + 16}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                cv::Scalar(0), 1, cv::LINE_AA);
-    const double half_px = 0.5 * crop_mm / im.scale_mm_per_px;
-    for (int k = 0; k < cols; ++k) {
-      cv::Mat dst = fig(cv::Rect(k * (side + gap), y0 + label_h, side, side));
-      const CalibrationCell* c = BestCell(im, wants[k], half_px);
-      if (!c) { dst.setTo(200); continue; }
-      const cv::Rect r(static_cast<int>(c->centre_px.x() - half_px), static_cast<int>(c->centre_px.y() - half_px),
-                       static_cast<int>(2 * half_px), static_cast<int>(2 * half_px));
-      cv::resize(im.grey(r & cv::Rect(0, 0, im.grey.cols, im.grey.rows)), dst, dst.size(), 0, 0, cv::INTER_AREA);
+cv::Mat DrawCalibrationCrops(const std::vector<std::vector<CalibrationImage>>& blocks, double px_per_mm, double crop_mm) {
+  constexpr int kCrops = 3, kLabelH = 22, kGap = 6;
+  const int side = static_cast<int>(std::lround(px_per_mm * crop_mm));
+  const int block_w = kCrops * (side + kGap) + 2 * kGap, row_h = side + kLabelH + kGap;
+  // Images coarser than the picture are left out: a crop is never upsampled.
+  std::vector<std::vector<const CalibrationImage*>> shown(blocks.size());
+  for (std::size_t bi = 0; bi < blocks.size(); ++bi)
+    for (const auto& im : blocks[bi])
+      if (1 / im.scale_mm_per_px >= px_per_mm) shown[bi].push_back(&im);
+  std::size_t rows = 0;
+  for (const auto& b : shown) rows = std::max(rows, b.size());
+  cv::Mat fig(static_cast<int>(rows) * row_h + kLabelH, std::max<int>(1, blocks.size()) * block_w, CV_8U, cv::Scalar(255));
+  const char* heads[kCrops] = {"open cells", "capped cells", "bees"};
+  bool (*wants[kCrops])(CalibrationCellKind) = {WantOpen, WantCapped, WantBee};
+  for (std::size_t bi = 0; bi < shown.size(); ++bi) {
+    const int x0 = static_cast<int>(bi) * block_w;
+    for (int k = 0; k < kCrops; ++k)
+      cv::putText(fig, heads[k], {x0 + k * (side + kGap) + 4, 16}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0), 1, cv::LINE_AA);
+    for (std::size_t i = 0; i < shown[bi].size(); ++i) {
+      const auto& im = *shown[bi][i];
+      const int y0 = kLabelH + static_cast<int>(i) * row_h;
+      cv::putText(fig, fmt::format("{} ({:.0f} um/px)", im.name, 1000 * im.scale_mm_per_px),
+                  {x0 + 4, y0 + 16}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0), 1, cv::LINE_AA);
+      const double half_px = 0.5 * crop_mm / im.scale_mm_per_px;
+      for (int k = 0; k < kCrops; ++k) {
+        cv::Mat dst = fig(cv::Rect(x0 + k * (side + kGap), y0 + kLabelH, side, side));
+        const CalibrationCell* c = BestCell(im, wants[k], half_px);
+        if (!c) { dst.setTo(200); continue; }
+        const cv::Rect r(static_cast<int>(c->centre_px.x() - half_px), static_cast<int>(c->centre_px.y() - half_px),
+                         static_cast<int>(2 * half_px), static_cast<int>(2 * half_px));
+        cv::resize(im.grey(r & cv::Rect(0, 0, im.grey.cols, im.grey.rows)), dst, dst.size(), 0, 0, cv::INTER_AREA);
+      }
     }
   }
   return fig;

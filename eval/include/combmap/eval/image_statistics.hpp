@@ -123,8 +123,10 @@ std::string FormatCalibrationTable(const std::vector<ImageStatistics>& stats);
 // One line per image, every figure (the radial profile in its bins).
 std::string CalibrationCsv(const std::vector<ImageStatistics>& stats);
 
-// Side-by-side crops (open comb, capped comb, bees) of each image at `px_per_mm`, one row per
-// image, labelled: the picture of docs/simulator.md. A crop whose kind the image lacks is grey.
-cv::Mat DrawCalibrationCrops(const std::vector<CalibrationImage>& images, double px_per_mm, double crop_mm);
+// Side-by-side crops (open comb, capped comb, bees) of each image at `px_per_mm`, labelled: the
+// picture of docs/simulator.md. Each block (e.g. real, rendered) is a column of images, one image
+// a row. A crop whose kind the image lacks is grey; an image coarser than `px_per_mm` is not
+// shown (a crop is only ever downscaled, so real images appear small).
+cv::Mat DrawCalibrationCrops(const std::vector<std::vector<CalibrationImage>>& blocks, double px_per_mm, double crop_mm);
 
 }  // namespace combmap::eval
