@@ -46,6 +46,9 @@ bool RenderOptions::IsValid(std::string* error) const {
   if (defocus_sigma_min_mm > defocus_sigma_max_mm)
     return Fail(error, fmt::format("defocus_sigma_min_mm = {} must not exceed defocus_sigma_max_mm = {}",
                                    defocus_sigma_min_mm, defocus_sigma_max_mm));
+  if (jpeg_quality_min > 0 && (jpeg_quality == 0 || jpeg_quality_min > jpeg_quality))
+    return Fail(error, fmt::format("jpeg_quality_min = {} needs a JPEG round trip of at least its quality: jpeg_quality = {}",
+                                   jpeg_quality_min, jpeg_quality));
   if (lens_distortion && (camera_matrix[0] <= 0 || camera_matrix[4] <= 0))
     return Fail(error, fmt::format("camera_matrix: focal lengths K[0] = {} and K[4] = {} must be positive",
                                    camera_matrix[0], camera_matrix[4]));

@@ -638,8 +638,14 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
     col_lin[x] = static_cast<float>(gx * u);
     col_vig[x] = static_cast<float>(0.5 * ro.vignetting * u * u);
   }
+  // Domain randomisation beyond the defaults (issue 15; off unless set, and drawn only then, so
+  // that a default tile keeps its bytes): the tile's noise sd here, its contrast and JPEG quality
+  // after the noise.
+  double noise_sigma = ro.noise_sigma;
+  if (ro.noise_sigma_spread > 0)
+    noise_sigma = std::max(0.0, rng.Uniform(ro.noise_sigma - ro.noise_sigma_spread, ro.noise_sigma + ro.noise_sigma_spread));
   std::uint64_t state = rng.Next() | 1;  // xorshift64*: fast noise, seeded from the tile's stream
-  const float noise_scale = static_cast<float>(ro.noise_sigma / 147.8);  // sd of a sum of 4 bytes
+  const float noise_scale = static_cast<float>(noise_sigma / 147.8);  // sd of a sum of 4 bytes
   for (int y = 0; y < H; ++y) {
     const double v = 2.0 * y / (H - 1) - 1;
     const float row_lin = static_cast<float>(1 + gy * v), row_vig = static_cast<float>(1 - 0.5 * ro.vignetting * v * v);
@@ -659,9 +665,15 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
     }
   }
 
-  if (ro.jpeg_quality > 0) {
+  if (ro.contrast_jitter > 0) {  // about the tile's mean, as a camera's gamma or gain curve would
+    const double c = std::clamp(1 + rng.Normal(0, ro.contrast_jitter), 0.5, 1.5);
+    img.convertTo(img, CV_8U, c, (1 - c) * cv::mean(img)[0]);
+  }
+  int quality = ro.jpeg_quality;
+  if (ro.jpeg_quality > 0 && ro.jpeg_quality_min > 0) quality = ro.jpeg_quality_min + rng.UniformInt(ro.jpeg_quality - ro.jpeg_quality_min + 1);
+  if (quality > 0) {
     std::vector<std::uint8_t> buf;
-    cv::imencode(".jpg", img, buf, {cv::IMWRITE_JPEG_QUALITY, ro.jpeg_quality});
+    cv::imencode(".jpg", img, buf, {cv::IMWRITE_JPEG_QUALITY, quality});
     img = cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
   }
   *image = img;

@@ -151,6 +151,11 @@ struct RenderOptions {
   double defocus_sigma_max_mm = 0.07;
   double noise_sigma = 3;             // sensor noise sd, grey levels
   int jpeg_quality = 90;              // 0 = no JPEG round trip
+  // Domain randomisation measured on real images (docs/simulator.md, "Measured against real
+  // images"), off by default: the shipped models were trained on the defaults.
+  double noise_sigma_spread = 0;      // the tile's noise sd uniform in noise_sigma +- this
+  double contrast_jitter = 0;         // sd of the tile's contrast factor about its mean grey
+  int jpeg_quality_min = 0;           // > 0: the tile's JPEG quality uniform in [this, jpeg_quality]
   bool lens_distortion = false;       // apply the plumb-bob model below
   std::vector<double> camera_matrix = {2102.357666015625, 0, 1048.859375, 0, 2093.36474609375,
                                        554.166748046875, 0, 0, 1};
@@ -173,6 +178,9 @@ struct RenderOptions {
     v("defocus_sigma_max_mm", defocus_sigma_max_mm, Param().Unit("mm").Min(0).Max(1).Doc("largest defocus blur sigma"));
     v("noise_sigma", noise_sigma, Param().Unit("grey levels").Min(0).Max(50).Doc("sensor noise sd"));
     v("jpeg_quality", jpeg_quality, Param().Min(0).Max(100).Doc("JPEG round-trip quality, 0 = none"));
+    v("noise_sigma_spread", noise_sigma_spread, Param().Unit("grey levels").Min(0).Max(50).Doc("per-tile noise sd uniform in noise_sigma +- this (0 = fixed)"));
+    v("contrast_jitter", contrast_jitter, Param().Min(0).Max(0.5).Doc("sd of the per-tile contrast factor about the tile's mean grey (0 = off)"));
+    v("jpeg_quality_min", jpeg_quality_min, Param().Min(0).Max(100).Doc("per-tile JPEG quality uniform in [this, jpeg_quality] (0 = fixed)"));
     v("lens_distortion", lens_distortion, Param().Doc("distort with camera_matrix and distortion_coeffs"));
     v("camera_matrix", camera_matrix, Param().Unit("px").Size(9).Doc("K, row major, for the full image"));
     v("distortion_coeffs", distortion_coeffs, Param().Size(5).Min(-10).Max(10).Doc("plumb-bob k1 k2 p1 p2 k3"));
