@@ -280,9 +280,23 @@ std::optional<double> NoiseSigma(const CalibrationImage& im, double radius_px) {
         if (x > 0 && y > 0 && x + 1 < im.grey.cols && y + 1 < im.grey.rows) v.push_back(r.at<float>(y, x));
       });
   if (v.size() < 100) return std::nullopt;
-  const double med = Quantile(v, 0.5);
-  for (double& x : v) x = std::abs(x - med);
-  return 1.4826 * Quantile(v, 0.5) / 6;
+  // The response to an 8-bit image is an integer and the mask sums to 0: |R| in integer bins, and
+  // the median interpolated within its bin (a grouped median), else low noise would come in
+  // steps of 0.25 grey levels.
+  std::vector<long> count;
+  for (double x : v) {
+    const auto k = static_cast<std::size_t>(std::lround(std::abs(x)));
+    if (k >= count.size()) count.resize(k + 1, 0);
+    ++count[k];
+  }
+  const double half = 0.5 * v.size();
+  long below = 0;
+  std::size_t k = 0;
+  while (below + count[k] < half) below += count[k++];
+  const double lower = k == 0 ? 0 : k - 0.5;  // bin 0 holds |R| in [0, 0.5)
+  const double width = k == 0 ? 0.5 : 1;
+  const double median_abs = lower + width * (half - below) / count[k];
+  return 1.4826 * median_abs / 6;
 }
 
 struct Illumination {
