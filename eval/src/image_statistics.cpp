@@ -96,6 +96,7 @@ bool IsOpen(CalibrationCellKind k) { return k == CalibrationCellKind::kOpen; }
 bool IsCappedAny(CalibrationCellKind k) { return IsCappedKind(k); }
 bool IsBrood(CalibrationCellKind k) { return k == CalibrationCellKind::kCappedBrood; }
 bool IsHoney(CalibrationCellKind k) { return k == CalibrationCellKind::kHoney; }
+bool IsUnderBee(CalibrationCellKind k) { return k == CalibrationCellKind::kUnderBee; }
 
 // A wall between two open neighbours seen from a's side: the profile from a's centre towards b.
 struct HalfWall {
@@ -264,39 +265,39 @@ std::optional<double> CappingSpectrumSlope(const CalibrationImage& im, double sp
   return sxy / sxx;
 }
 
-// Immerkaer's mask [1 -2 1; -2 4 -2; 1 -2 1] has gain 6 on white noise; the median absolute
-// response over the interiors, as a Gaussian sd.
-std::optional<double> NoiseSigma(const CalibrationImage& im, double radius_px) {
+// Immerkaer's mask [1 -2 1; -2 4 -2; 1 -2 1]: a high-pass that cancels every quadratic but
+// x^2 y^2 (smooth shading), with gain 6 on white noise.
+cv::Mat ImmerkaerResponse(const cv::Mat& grey) {
   cv::Mat f, r;
-  im.grey.convertTo(f, CV_32F);
+  grey.convertTo(f, CV_32F);
   const cv::Mat mask = (cv::Mat_<float>(3, 3) << 1, -2, 1, -2, 4, -2, 1, -2, 1);
   cv::filter2D(f, r, CV_32F, mask, {-1, -1}, 0, cv::BORDER_REPLICATE);
-  bool any_open = false;
-  for (const auto& c : im.cells) any_open |= IsOpen(c.kind);
-  std::vector<double> v;
-  for (const auto& c : im.cells)
-    if (any_open ? IsOpen(c.kind) : IsCappedKind(c.kind))
-      ForDisc(im.grey, c.centre_px, radius_px, [&](int x, int y, double) {
-        if (x > 0 && y > 0 && x + 1 < im.grey.cols && y + 1 < im.grey.rows) v.push_back(r.at<float>(y, x));
-      });
-  if (v.size() < 100) return std::nullopt;
-  // The response to an 8-bit image is an integer and the mask sums to 0: |R| in integer bins, and
-  // the median interpolated within its bin (a grouped median), else low noise would come in
-  // steps of 0.25 grey levels.
+  return r;
+}
+
+// The response's median absolute value over the interiors of the cells `want` picks, as the sd
+// of white noise. The response to an 8-bit image is an integer and the mask sums to 0: |R| in
+// integer bins, the median interpolated within its bin (a grouped median), else low noise would
+// come in steps of 0.25 grey levels.
+std::optional<double> HighPassSd(const cv::Mat& r, const CalibrationImage& im, double radius_px, bool (*want)(CalibrationCellKind)) {
   std::vector<long> count;
-  for (double x : v) {
-    const auto k = static_cast<std::size_t>(std::lround(std::abs(x)));
-    if (k >= count.size()) count.resize(k + 1, 0);
-    ++count[k];
-  }
-  const double half = 0.5 * v.size();
+  long n = 0;
+  for (const auto& c : im.cells)
+    if (want(c.kind))
+      ForDisc(im.grey, c.centre_px, radius_px, [&](int x, int y, double) {
+        if (x == 0 || y == 0 || x + 1 == im.grey.cols || y + 1 == im.grey.rows) return;
+        const auto k = static_cast<std::size_t>(std::lround(std::abs(r.at<float>(y, x))));
+        if (k >= count.size()) count.resize(k + 1, 0);
+        ++count[k], ++n;
+      });
+  if (n < 100) return std::nullopt;
+  const double half = 0.5 * n;
   long below = 0;
   std::size_t k = 0;
   while (below + count[k] < half) below += count[k++];
   const double lower = k == 0 ? 0 : k - 0.5;  // bin 0 holds |R| in [0, 0.5)
   const double width = k == 0 ? 0.5 : 1;
-  const double median_abs = lower + width * (half - below) / count[k];
-  return 1.4826 * median_abs / 6;
+  return 1.4826 * (lower + width * (half - below) / count[k]) / 6;
 }
 
 struct Illumination {
@@ -452,8 +453,15 @@ ImageStatistics MeasureImageStatistics(const CalibrationImage& im, const ImageSt
     s.sheen_share = double(bright) / open_px.size();
   }
   s.capping_spectrum_slope = CappingSpectrumSlope(im, s.spacing_px, o);
-  s.noise_sigma = NoiseSigma(im, r_in);
-  if (s.noise_sigma && have_open) s.noise_normalised = *s.noise_sigma / (s.wall.median - s.open_interior.median);
+  // Noise where the image should be flat: the open interiors, else (brood-counter) the cappings.
+  const cv::Mat high_pass = ImmerkaerResponse(im.grey);
+  s.noise_sigma = HighPassSd(high_pass, im, r_in, s.cells_open ? IsOpen : IsCappedAny);
+  const double contrast = have_open ? s.wall.median - s.open_interior.median : 0;
+  if (s.noise_sigma && have_open) s.noise_normalised = *s.noise_sigma / contrast;
+  s.bee = StatsOf(InteriorPixels(im, r_in, IsUnderBee));
+  if (s.bee.n && have_open) s.bee_normalised = (s.bee.median - s.open_interior.median) / contrast;
+  const auto bee_fine = HighPassSd(high_pass, im, r_in, IsUnderBee);
+  if (bee_fine && have_open) s.bee_fine_texture = *bee_fine / contrast;
   const Illumination ill = FitIllumination(s.walls, im.grey.cols, im.grey.rows);
   s.illumination_corner_ratio = ill.corner_ratio, s.illumination_range = ill.range;
   s.jpeg_blockiness = JpegBlockiness(im.grey);

@@ -124,6 +124,9 @@ TEST_CASE("the open interiors are darker than the walls and the cappings between
   REQUIRE(b.bee_pixel_share);
   REQUIRE(b.bee_cell_share);
   CHECK(*b.bee_pixel_share > 0.1);
+  CHECK(b.bee.n > 100);  // bee pixels where they hide a cell
+  REQUIRE(b.bee_normalised);
+  CHECK(!s.bee_normalised);
   // A cell is under a bee when a body covers its centre: the shares agree roughly.
   CHECK(std::abs(*b.bee_cell_share - *b.bee_pixel_share) < 0.35 * *b.bee_pixel_share);
 }

@@ -110,6 +110,11 @@ struct ImageStatistics {
   std::vector<WallSample> walls;
   // Mean |difference| across 8 x 8 block borders over elsewhere (1: no JPEG blocks).
   double jpeg_blockiness = 1;
+  // Bees where they hide a cell (pixels within interior_spacing of the cells under bees): their
+  // grey, normalised, and their fine texture (hair, wing veins, stripes' edges) as the robust sd
+  // of the same high-pass as the noise, over (wall - open).
+  GreyStats bee;
+  std::optional<double> bee_normalised, bee_fine_texture;
   std::optional<double> bee_cell_share;   // cells under bees among the marked ones (where marked)
   std::optional<double> bee_pixel_share;  // rendered tiles: share of the image under bee bodies
 };
