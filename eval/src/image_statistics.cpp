@@ -71,6 +71,29 @@ double CellSpacingPx(const std::vector<CalibrationCell>& cells) {
 
 namespace {
 
+// Lens distortion seen in the lattice: the median nearest-neighbour spacing of the cells far from
+// the image centre (beyond 0.7 of the half diagonal) over that of the cells near it (within 0.35).
+// Barrel distortion shrinks the corners' cells; a flat lattice gives 1.
+std::optional<double> SpacingCornerRatio(const std::vector<CalibrationCell>& cells, int cols, int rows) {
+  const Eigen::Vector2d centre(0.5 * cols, 0.5 * rows);
+  const double half_diagonal = centre.norm();
+  std::vector<double> inner, outer;
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t j = 0; j < cells.size(); ++j)
+      if (i != j) best = std::min(best, (cells[i].centre_px - cells[j].centre_px).norm());
+    const double r = (cells[i].centre_px - centre).norm() / half_diagonal;
+    if (r < 0.35) inner.push_back(best);
+    else if (r > 0.7) outer.push_back(best);
+  }
+  if (inner.size() < 5 || outer.size() < 5) return std::nullopt;
+  return Quantile(outer, 0.5) / Quantile(inner, 0.5);
+}
+
+}  // namespace
+
+namespace {
+
 // Visits every pixel within `radius_px` of `c` inside the image.
 template <class F>
 void ForDisc(const cv::Mat& g, const Eigen::Vector2d& c, double radius_px, F&& f) {
@@ -465,6 +488,7 @@ ImageStatistics MeasureImageStatistics(const CalibrationImage& im, const ImageSt
   const Illumination ill = FitIllumination(s.walls, im.grey.cols, im.grey.rows);
   s.illumination_corner_ratio = ill.corner_ratio, s.illumination_range = ill.range;
   s.jpeg_blockiness = JpegBlockiness(im.grey);
+  s.spacing_corner_ratio = SpacingCornerRatio(im.cells, im.grey.cols, im.grey.rows);
   if (im.bees_marked) s.bee_cell_share = double(s.cells_under_bee) / im.cells.size();
   if (!im.bee_mask.empty()) s.bee_pixel_share = double(cv::countNonZero(im.bee_mask)) / im.bee_mask.total();
   return s;

@@ -56,6 +56,7 @@ std::vector<Row> Rows() {
       {"noise / (wall - open)", [](const ImageStatistics& s) { return Opt(s.noise_normalised, "{:.3f}"); }},
       {"illumination, corners / centre", [](const ImageStatistics& s) { return Opt(s.illumination_corner_ratio); }},
       {"illumination range over the walls", [](const ImageStatistics& s) { return Opt(s.illumination_range); }},
+      {"distortion: spacing at the corners / centre", [](const ImageStatistics& s) { return Opt(s.spacing_corner_ratio, "{:.3f}"); }},
       {"JPEG blockiness (1 = none)", [](const ImageStatistics& s) { return fmt::format("{:.3f}", s.jpeg_blockiness); }},
       {"bee grey at cells under bees", [](const ImageStatistics& s) { return Grey(s.bee); }},
       {"  normalised", [](const ImageStatistics& s) { return Opt(s.bee_normalised); }},
@@ -109,19 +110,19 @@ std::string CalibrationCsv(const std::vector<ImageStatistics>& stats) {
       "image,source,scale_um_per_px,spacing_mm,cells_open,cells_capped,cells_under_bee,open_median,open_iqr,wall_median,wall_iqr,"
       "capping_median,capping_iqr,brood_median,honey_median,wall_open_ratio,capping_normalised,capping_wall_ratio,sheen_share,"
       "capping_spectrum_slope,edge_width_mm,blur_sigma_mm,edges,noise_sigma,noise_normalised,illumination_corner_ratio,"
-      "illumination_range,jpeg_blockiness,bee_median,bee_normalised,bee_fine_texture,bee_cell_share,bee_pixel_share";
+      "illumination_range,spacing_corner_ratio,jpeg_blockiness,bee_median,bee_normalised,bee_fine_texture,bee_cell_share,bee_pixel_share";
   for (int b = 0; b < kRadialBins; ++b) out += fmt::format(",radial_{:.2f}", 0.05 * b);
   out += "\n";
   for (const auto& s : stats) {
     const auto g = [](const GreyStats& x, double field) { return x.n ? fmt::format("{:.4g}", field) : std::string(); };
-    out += fmt::format("{},{},{:.2f},{:.3f},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.4f},{},{},{},{},{}", s.name,
+    out += fmt::format("{},{},{:.2f},{:.3f},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.4f},{},{},{},{},{}", s.name,
                        s.source, 1000 * s.scale_mm_per_px, s.spacing_mm, s.cells_open, s.cells_capped, s.cells_under_bee,
                        g(s.open_interior, s.open_interior.median), g(s.open_interior, s.open_interior.iqr), g(s.wall, s.wall.median),
                        g(s.wall, s.wall.iqr), g(s.capping, s.capping.median), g(s.capping, s.capping.iqr),
                        g(s.capping_brood, s.capping_brood.median), g(s.capping_honey, s.capping_honey.median), v(s.wall_open_ratio),
                        v(s.capping_normalised), v(s.capping_wall_ratio), v(s.sheen_share), v(s.capping_spectrum_slope),
                        v(s.edge_width_mm), v(s.blur_sigma_mm), s.edges, v(s.noise_sigma), v(s.noise_normalised),
-                       v(s.illumination_corner_ratio), v(s.illumination_range), s.jpeg_blockiness, g(s.bee, s.bee.median),
+                       v(s.illumination_corner_ratio), v(s.illumination_range), v(s.spacing_corner_ratio), s.jpeg_blockiness, g(s.bee, s.bee.median),
                        v(s.bee_normalised), v(s.bee_fine_texture), v(s.bee_cell_share), v(s.bee_pixel_share));
     for (int b = 0; b < kRadialBins; ++b) out += "," + v(s.radial_profile[b]);
     out += "\n";

@@ -99,6 +99,19 @@ TEST_CASE("the illumination falloff is the rendering's vignetting") {
   CHECK(std::abs(*vignetted.illumination_corner_ratio / *flat.illumination_corner_ratio - 0.7) < 0.03);
 }
 
+TEST_CASE("the lattice shrinks towards the corners with the lens distortion") {
+  // The Scanning Bee camera's plumb-bob model (the defaults), for the full 1920 x 1080 image.
+  auto o = CleanCamera();
+  o.render.image_width_px = 1920, o.render.image_height_px = 1080, o.render.scale_mm_per_px = 0.067;
+  const auto flat = Measure(o);
+  o.render.lens_distortion = true;
+  const auto barrel = Measure(o);
+  REQUIRE(flat.spacing_corner_ratio);
+  REQUIRE(barrel.spacing_corner_ratio);
+  CHECK(std::abs(*flat.spacing_corner_ratio - 1) < 0.02);
+  CHECK(*barrel.spacing_corner_ratio < 0.95);
+}
+
 TEST_CASE("JPEG blockiness appears with the JPEG round trip") {
   auto o = CleanCamera();
   o.render.noise_sigma = 3;

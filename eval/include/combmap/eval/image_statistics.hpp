@@ -108,6 +108,9 @@ struct ImageStatistics {
   // over its value at the centre, and its range over the walls measured over its mean there.
   std::optional<double> illumination_corner_ratio, illumination_range;
   std::vector<WallSample> walls;
+  // Lens distortion: the lattice's nearest-neighbour spacing beyond 0.7 of the half diagonal from
+  // the image centre over that within 0.35 (barrel distortion < 1; marks or truth in raw pixels).
+  std::optional<double> spacing_corner_ratio;
   // Mean |difference| across 8 x 8 block borders over elsewhere (1: no JPEG blocks).
   double jpeg_blockiness = 1;
   // Bees where they hide a cell (pixels within interior_spacing of the cells under bees): their
