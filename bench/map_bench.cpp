@@ -2,7 +2,7 @@
 // descriptors, classifier, map — scan after scan, with the time each scan takes and the
 // process's resident memory when it ends. Prints figures; asserts nothing.
 //
-//   combmap_bench_map [--scans N] [--initial N] [--out DIR] [--set NODE.PARAM=VALUE ...]
+//   combmap_bench_map [--scans N] [--initial N] [--opencv-threads N] [--out DIR] [--set NODE.PARAM=VALUE ...]
 //
 // It runs pipelines/week.yaml itself — the same world (held-out seed 101, docs/datasets.md),
 // detector threshold, models and map settings as the figures of docs/map.md — without its
@@ -10,6 +10,7 @@
 // --scans scans (default 11: the week's 5 initial scans and 6 update scans). --initial
 // overrides map.initial_scans (default: the week pipeline's 5). --set (repeatable) overrides any
 // parameter as `combmap run --set` does: another classifier, its views, the world's seed.
+// --opencv-threads overrides the pipeline's top-level opencv_threads (0: OpenCV's default).
 //
 // Seconds per scan are measured between the map's snapshots (scan_NNNNNN.cmap appear when a
 // scan is merged); memory is sampled every 50 ms from /proc/self/statm, and the peak resident
@@ -99,12 +100,13 @@ int IntParam(const combmap::PipelineSpec& spec, const std::string& node, const s
 }  // namespace
 
 int main(int argc, char** argv) {
-  int scans = 11, initial = -1;
+  int scans = 11, initial = -1, opencv_threads = -1;
   fs::path out = fs::temp_directory_path() / "combmap-bench-map";
   std::vector<std::string> sets;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--scans")) scans = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--initial")) initial = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--opencv-threads")) opencv_threads = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--out")) out = argv[i + 1];
     else if (!std::strcmp(argv[i], "--set")) sets.emplace_back(argv[i + 1]);
     else {
@@ -119,10 +121,12 @@ int main(int argc, char** argv) {
   auto spec = WeekPipeline(scans, initial, sets, &d);
   d.ThrowIfAny("bench pipeline");
   initial = IntParam(spec, "map", "initial_scans", 5);  // 5: map.update's default
-  if (scans <= initial || initial < 1) {
-    std::cerr << "usage: combmap_bench_map [--scans N] [--initial N < N] [--out DIR] [--set NODE.PARAM=VALUE ...]\n";
+  if (scans <= initial || initial < 1 || opencv_threads > 1024) {
+    std::cerr << "usage: combmap_bench_map [--scans N] [--initial N < N] [--opencv-threads 0..1024] [--out DIR] "
+                 "[--set NODE.PARAM=VALUE ...]\n";
     return 2;
   }
+  if (opencv_threads >= 0) spec.opencv_threads = opencv_threads;
   combmap::PluginRegistry registry(combmap::PluginRegistry::DefaultSearchPath());
   combmap::ValidatePipeline(spec, registry, &d);
   d.ThrowIfAny("bench pipeline");
@@ -162,9 +166,9 @@ int main(int argc, char** argv) {
   }
   std::sort(ends.begin(), ends.end(), [](const ScanEnd& a, const ScanEnd& b) { return a.file < b.file; });
   fmt::print("map benchmark: pipelines/week.yaml (side 0, 90 tiles a scan, world seed {}), {} scans, initial map from {}, "
-             "{} threads available\n",
+             "{} threads available, opencv_threads {}\n",
              IntParam(spec, "gantry", "seed", 0), scans, initial,
-             std::thread::hardware_concurrency());
+             std::thread::hardware_concurrency(), spec.opencv_threads);
   for (const auto& s : sets) fmt::print("  --set {}\n", s);
   fmt::print("{:<22} {:>10} {:>10} {:>12}\n", "snapshot", "s/scan", "CPU s/scan", "resident MiB");
   std::vector<double> per_scan, cpu_per_scan, scan_number, resident;

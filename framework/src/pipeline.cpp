@@ -174,8 +174,8 @@ struct Parser {
       d->Error(At(root), "a pipeline is a YAML map with 'version' and 'nodes'");
       return spec;
     }
-    CheckKeys(root, {"version", "description", "plugin_path", "max_in_flight", "max_failed_tiles", "season_epoch", "nodes",
-                     "variants"},
+    CheckKeys(root, {"version", "description", "plugin_path", "max_in_flight", "max_failed_tiles", "opencv_threads", "season_epoch",
+                     "nodes", "variants"},
               "pipeline");
     if (!root["version"]) {
       d->Error(At(root), "pipeline: no 'version'", fmt::format("add 'version: {}'", kPipelineVersion));
@@ -195,6 +195,7 @@ struct Parser {
     if (const auto m = root["max_in_flight"]) ReadInt(m, "max_in_flight", 1, 100000, &spec.max_in_flight);
     if (const auto e = root["season_epoch"]) ReadSeasonEpoch(e, &spec);
     if (const auto m = root["max_failed_tiles"]) ReadInt(m, "max_failed_tiles", 0, 1000000000, &spec.max_failed_tiles);
+    if (const auto t = root["opencv_threads"]) ReadInt(t, "opencv_threads", 0, 1024, &spec.opencv_threads);
     std::set<std::string> ids;
     if (!root["nodes"]) {
       d->Error(At(root), "pipeline: no 'nodes'");
@@ -533,6 +534,7 @@ YAML::Node EffectivePipeline(const PipelineSpec& spec, const PluginRegistry& reg
   root["max_in_flight"] = spec.max_in_flight;
   root["season_epoch"] = spec.season_epoch;
   root["max_failed_tiles"] = spec.max_failed_tiles;
+  root["opencv_threads"] = spec.opencv_threads;
   for (const auto& n : spec.nodes) {
     YAML::Node node;
     node["id"] = n.id;

@@ -50,7 +50,7 @@ void CompareMaps(const std::string& prefix, const YAML::Node& a, const YAML::Nod
 std::vector<PipelineDifference> ComparePipelines(const YAML::Node& saved, const YAML::Node& now) {
   std::vector<PipelineDifference> out;
   // How fast and how parallel it runs: the runtime keeps results independent of these.
-  for (const char* key : {"description", "plugin_path", "max_in_flight", "max_failed_tiles"})
+  for (const char* key : {"description", "plugin_path", "max_in_flight", "max_failed_tiles", "opencv_threads"})
     Compare(key, saved[key], now[key], false, &out);
   const auto a = NodesById(saved), b = NodesById(now);
   std::set<std::string> ids;

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/core/utility.hpp>
 #include <tbb/flow_graph.h>
 
 #include <condition_variable>
@@ -853,6 +854,25 @@ RunSummary SummariseRun(const PipelineSpec& spec, const RunOptions& options, con
   return summary;
 }
 
+// The pipeline's opencv_threads for the run (its stages are built and run inside it), OpenCV's
+// previous setting restored after it: the setting is process-wide and a process may run several
+// pipelines (combmap compare, tests).
+class OpenCvThreads {
+ public:
+  explicit OpenCvThreads(int threads) : previous_(cv::getNumThreads()), set_(threads > 0) {
+    if (set_) cv::setNumThreads(threads);
+  }
+  ~OpenCvThreads() {
+    if (set_) cv::setNumThreads(previous_);
+  }
+  OpenCvThreads(const OpenCvThreads&) = delete;
+  OpenCvThreads& operator=(const OpenCvThreads&) = delete;
+
+ private:
+  int previous_;
+  bool set_;
+};
+
 }  // namespace
 
 RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry, const RunOptions& options) {
@@ -860,6 +880,7 @@ RunSummary RunPipeline(const PipelineSpec& spec, const PluginRegistry& registry,
   CheckOutputWritable(options);
   if (ResumeFindsFinishedRun(spec, registry, options)) return AlreadyFinished(options);
   if (!options.output_dir.empty()) fs::create_directories(options.output_dir);
+  const OpenCvThreads opencv_threads(spec.opencv_threads);
   RunClocks clocks;
   tbb::flow::graph graph;
   RunState run;

@@ -7,6 +7,7 @@
 #include <iterator>
 #include <map>
 
+#include "combmap/resume.hpp"
 #include "test_util.hpp"
 
 using combmap::test::Fixture;
@@ -146,4 +147,15 @@ TEST_CASE("resuming a run that saved nothing starts from the beginning") {
   CHECK(r.output.find("nothing to resume") != std::string::npos);
   CHECK(r.output.find("resumed after scan") == std::string::npos);
   CHECK(fs::exists(fresh.path() / "map" / "latest.cmap"));
+}
+
+TEST_CASE("opencv_threads, like max_in_flight, changes no result: a resume may change it, a seed it may not") {
+  const YAML::Node saved = YAML::Load("{version: 1, max_in_flight: 8, opencv_threads: 0, nodes: [{id: gantry, stage: gantry.sim, params: {seed: 5}}]}");
+  const YAML::Node now = YAML::Load("{version: 1, max_in_flight: 4, opencv_threads: 1, nodes: [{id: gantry, stage: gantry.sim, params: {seed: 99}}]}");
+  std::map<std::string, bool> changes;
+  for (const auto& d : combmap::ComparePipelines(saved, now)) changes[d.key] = d.changes_results;
+  CHECK(changes.size() == 3);
+  CHECK(changes.at("opencv_threads") == false);
+  CHECK(changes.at("max_in_flight") == false);
+  CHECK(changes.at("gantry.seed") == true);
 }

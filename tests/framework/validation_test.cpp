@@ -192,3 +192,23 @@ TEST_CASE("season_epoch: a time that is not ISO-8601, or out of range, is an err
   }
   CHECK(errors("2099-12-31T23:59:59Z").first.empty());
 }
+
+TEST_CASE("opencv_threads: a count outside [0, 1024] or not an integer is an error naming the key and the bound") {
+  const auto errors = [](const std::string& threads) {
+    combmap::Diagnostics d;
+    const auto spec = combmap::ParsePipelineText("version: 1\nopencv_threads: " + threads +
+                                                     "\nnodes:\n  - id: source\n    stage: testing.counter_source\n",
+                                                 "threads.yaml", &d);
+    return std::make_pair(d.ToString(), spec.opencv_threads);
+  };
+  CHECK(errors("1").first.empty());
+  CHECK(errors("1").second == 1);
+  CHECK(errors("0").second == 0);
+  for (const char* text : {"-1", "1025", "two"}) {
+    INFO(text);
+    const auto message = errors(text).first;
+    CHECK(message.find("threads.yaml:2:") != std::string::npos);
+    CHECK(message.find("opencv_threads: ") != std::string::npos);
+    CHECK(message.find("allowed: [0, 1024]") != std::string::npos);
+  }
+}

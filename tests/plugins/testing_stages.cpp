@@ -12,6 +12,8 @@
 #include <random>
 #include <thread>
 
+#include <opencv2/core/utility.hpp>
+
 #include "combmap/plugin.hpp"
 
 namespace combmap::testing_stages {
@@ -314,6 +316,37 @@ class Warn final : public Stage {
   StageContext context_;
 };
 
+// Reports the OpenCV thread count its constructor and its calls see (the pipeline's opencv_threads).
+class OpenCvThreadsProbe final : public Stage {
+ public:
+  struct Options {
+    template <class V> void VisitParams(V&&) {}
+  };
+  static constexpr Input<Tile> kIn{"tile", "any tile"};
+  static StageInfo Info() {
+    return {.name = "testing.opencv_threads",
+            .summary = "reports cv::getNumThreads() when built and in each call (metrics)",
+            .yaml_example = "id: probe\nstage: testing.opencv_threads\ninputs: {tile: source/tile}",
+            .inputs = {kIn}};
+  }
+  OpenCvThreadsProbe(const Options&, const StageContext& context) : context_(context) {
+    context_.metrics->Set("threads_when_built", cv::getNumThreads(), "count", "cv::getNumThreads() in the constructor");
+  }
+  void Process(const Inputs&, Outputs&) override {
+    const int n = cv::getNumThreads();
+    std::lock_guard lock(mutex_);
+    least_ = std::min(least_, n);
+    most_ = std::max(most_, n);
+    context_.metrics->Set("least_threads_in_calls", least_, "count", "fewest cv::getNumThreads() seen in a call");
+    context_.metrics->Set("most_threads_in_calls", most_, "count", "most cv::getNumThreads() seen in a call");
+  }
+
+ private:
+  StageContext context_;
+  std::mutex mutex_;
+  int least_ = 1 << 30, most_ = 0;
+};
+
 // A stage whose constructor throws.
 class ThrowingConstructor final : public Stage {
  public:
@@ -337,4 +370,4 @@ COMBMAP_PLUGIN("testing", "1.0", COMBMAP_STAGE(combmap::testing_stages::CounterS
                COMBMAP_STAGE(combmap::testing_stages::Delay), COMBMAP_STAGE(combmap::testing_stages::Busy), COMBMAP_STAGE(combmap::testing_stages::Fanout),
                COMBMAP_STAGE(combmap::testing_stages::OrderRecorder), COMBMAP_STAGE(combmap::testing_stages::JoinCheck),
                COMBMAP_STAGE(combmap::testing_stages::ThrowingConstructor), COMBMAP_STAGE(combmap::testing_stages::RaiseSignal),
-               COMBMAP_STAGE(combmap::testing_stages::Warn));
+               COMBMAP_STAGE(combmap::testing_stages::Warn), COMBMAP_STAGE(combmap::testing_stages::OpenCvThreadsProbe));

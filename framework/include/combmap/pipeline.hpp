@@ -5,6 +5,7 @@
 //   plugin_path: [../build/plugins]   # optional, relative to this file
 //   max_in_flight: 8                  # tiles in the graph at once
 //   max_failed_tiles: 10              # tiles a stage may fail on (skipped) before the run stops
+//   opencv_threads: 1                 # threads of OpenCV's own parallel loops (0: OpenCV's default)
 //   nodes:
 //     - id: gantry
 //       stage: gantry.sim
@@ -72,6 +73,11 @@ struct PipelineSpec {
   // Tiles a stage may throw on, each skipped and counted, before the next one ends the run
   // (docs/runtime.md, "Bad tiles"); 0: the first one does.
   int max_failed_tiles = 10;
+  // Threads of OpenCV's parallel loops (cv::setNumThreads) for the run, restored after it: one
+  // process-wide setting, as OpenCV has no per-thread one. 0 leaves OpenCV's default (one per
+  // core); 1 runs each OpenCV call on the stage's own thread, where the stages' concurrency
+  // already keeps the cores busy (docs/performance.md, "OpenCV's threads").
+  int opencv_threads = 0;
   std::vector<NodeSpec> nodes;
   std::vector<VariantSpec> variants;
 

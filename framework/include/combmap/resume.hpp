@@ -19,7 +19,7 @@ struct PipelineDifference {
   std::string key;
   std::string saved;  // as YAML, "(absent)" when not there
   std::string now;
-  bool changes_results = true;  // false for concurrency, max_in_flight, max_failed_tiles, description, plugin_path
+  bool changes_results = true;  // false for concurrency, max_in_flight, max_failed_tiles, opencv_threads, description, plugin_path
 };
 
 // Compares two effective pipelines (EffectivePipeline / effective_pipeline.yaml) key by key.
