@@ -8,6 +8,9 @@ version: 1
 season_epoch: 2026-05-01T00:00:00Z   # time_days 0 (combmap map export prints times as ISO-8601 UTC from it)
 description: a simulated week of one full comb side, full method, scored against the truth
 max_in_flight: 8
+# The net stages run two calls at a time on the 2 cores: OpenCV's own parallel loops on top only
+# cost CPU (3-4 % a scan, results byte for byte the same: docs/performance.md, "OpenCV's threads").
+opencv_threads: 1
 nodes:
   - id: gantry
     stage: gantry.sim
