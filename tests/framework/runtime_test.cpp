@@ -290,9 +290,11 @@ nodes:
   CHECK(record->queue_wait_seconds <= 12 * record->busy_seconds);
 }
 
-TEST_CASE("opencv_threads holds for the stages' construction and calls, and OpenCV's setting is restored after the run") {
+TEST_CASE("opencv_threads holds for the stages' construction and calls (0: OpenCV's own setting), and OpenCV's setting is restored after the run") {
   const int before = cv::getNumThreads();
-  for (const int threads : {1, 3}) {
+  for (const int threads : {1, 3, 0}) {
+    CAPTURE(threads);
+    const int expected = threads > 0 ? threads : before;
     combmap::testing::TempDir dir;
     const auto s = Run(fmt::format(R"(version: 1
 opencv_threads: {}
@@ -301,21 +303,9 @@ nodes:
   - {{id: probe, stage: testing.opencv_threads, inputs: {{tile: source/tile}}, concurrency: 2}}
 )", threads), dir.path());
     REQUIRE(s.status == "ok");
-    CHECK(Metric(s, "probe", "threads_when_built") == threads);
-    CHECK(Metric(s, "probe", "least_threads_in_calls") == threads);
-    CHECK(Metric(s, "probe", "most_threads_in_calls") == threads);
+    CHECK(Metric(s, "probe", "threads_when_built") == expected);
+    CHECK(Metric(s, "probe", "least_threads_in_calls") == expected);
+    CHECK(Metric(s, "probe", "most_threads_in_calls") == expected);
     CHECK(cv::getNumThreads() == before);
   }
-}
-
-TEST_CASE("opencv_threads 0 leaves OpenCV's setting as it is") {
-  const int before = cv::getNumThreads();
-  combmap::testing::TempDir dir;
-  const auto s = Run(R"(version: 1
-nodes:
-  - {id: source, stage: testing.counter_source, params: {scans: 1, tiles: 2}}
-  - {id: probe, stage: testing.opencv_threads, inputs: {tile: source/tile}}
-)", dir.path());
-  REQUIRE(s.status == "ok");
-  CHECK(Metric(s, "probe", "most_threads_in_calls") == before);
 }
