@@ -18,7 +18,10 @@ constexpr double kEvidenceSpacingPx = 16;  // the wall check runs where a cell i
 constexpr double kMaxEnclosingGapRad = 170.0 * kPi / 180.0;  // surrounding cells must not all lie in one half-plane
 constexpr double kFlatPatch = 1e-3;         // a gradient patch with less spread shows nothing
 constexpr double kMinWallFit = 0.1;         // flat wax and noise fit the outline nowhere, a cell's walls at least this
-constexpr double kWorkerSpacingMm = 5.3;    // centre distance of worker cells: the scale the checks are sized by
+constexpr double kWorkerSpacingMm = 5.3;
+constexpr double kEdgeSpacingPx = 32;       // the per-edge check runs where a cell is this far from the next
+constexpr double kMinEdgeSpacingPx = 20;    // walls (~0.1 spacing) under 2 px wide are not resolved: no per-edge check
+constexpr double kEdgeContrastFloor = 1;    // grey levels: a perfectly steady edge is not infinitely sure    // centre distance of worker cells: the scale the checks are sized by
 
 // A cell of the completed tile: detected, or proposed in an earlier ring.
 struct LatticeCell {
@@ -26,6 +29,7 @@ struct LatticeCell {
   double radius_px = 0;
   bool detected = true;              // a confident detection (score >= min_score), else proposed
   std::optional<LocalLattice> lattice;
+  bool shown = true;                 // detected or grown by image evidence; false: located by geometry alone
 };
 
 // One predicted site, from one cell's lattice.
@@ -127,12 +131,14 @@ cv::Mat WallOutline(const Eigen::Vector2d& a, int side) {
   return outline;
 }
 
-// Sites predicted by `cells` that no cell occupies yet, grouped where the predictions agree.
-std::vector<Site> PredictSites(const std::vector<LatticeCell>& cells, const registration::CellIndex& index, double tolerance) {
+// Sites predicted by `cells` (those the image shows, or with `hidden_too` every located cell) that
+// no cell occupies yet, grouped where the predictions agree.
+std::vector<Site> PredictSites(const std::vector<LatticeCell>& cells, const registration::CellIndex& index, double tolerance,
+                               bool hidden_too) {
   std::vector<Prediction> predictions;
   for (std::size_t i = 0; i < cells.size(); ++i) {
     const auto& l = cells[i].lattice;
-    if (!l) continue;
+    if (!l || !(cells[i].shown || hidden_too)) continue;
     for (int k = 0; k < 6; ++k) {
       if (l->neighbour_present[k]) continue;
       const Eigen::Vector2d site = l->centre_px + l->neighbour_px[k];
@@ -256,6 +262,68 @@ double WallEvidence(const cv::Mat& gradient, const Eigen::Vector2d& site_px, con
 
 namespace {
 
+// The grey level at p (bilinear); the nearest border pixel's beyond the image.
+double Bilinear(const cv::Mat& grey, const Eigen::Vector2d& p) {
+  const double px = std::clamp(p.x(), 0.0, grey.cols - 1.001), py = std::clamp(p.y(), 0.0, grey.rows - 1.001);
+  const int x = static_cast<int>(px), y = static_cast<int>(py);
+  const double fx = px - x, fy = py - y;
+  const float* r0 = grey.ptr<float>(y);
+  const float* r1 = grey.ptr<float>(y + 1);
+  return (1 - fy) * ((1 - fx) * r0[x] + fx * r0[x + 1]) + fy * ((1 - fx) * r1[x] + fx * r1[x + 1]);
+}
+
+}  // namespace
+
+cv::Mat EdgeEvidenceImage(const cv::Mat& image, double scale_mm_per_px, double* factor) {
+  *factor = kEdgeSpacingPx * scale_mm_per_px / kWorkerSpacingMm;
+  cv::Mat grey;
+  image.convertTo(grey, CV_32F);
+  if (*factor != 1) cv::resize(grey, grey, cv::Size(), *factor, *factor, *factor < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  cv::GaussianBlur(grey, grey, cv::Size(), 0.7);
+  return grey;
+}
+
+std::array<double, 6> EdgeWallContrast(const cv::Mat& grey, const Eigen::Vector2d& site_px, const Eigen::Vector2d& a_px,
+                                       const Eigen::Vector2d& b_px) {
+  const std::array<Eigen::Vector2d, 6> u{a_px, b_px, Eigen::Vector2d(b_px - a_px), Eigen::Vector2d(-a_px), Eigen::Vector2d(-b_px),
+                                         Eigen::Vector2d(a_px - b_px)};
+  std::array<double, 6> t{};
+  for (int k = 0; k < 6; ++k) {
+    const double spacing = u[k].norm();
+    const Eigen::Vector2d n = u[k] / spacing, along(-n.y(), n.x());
+    const Eigen::Vector2d mid = site_px + 0.5 * u[k];
+    // The wall line against the cell's inside next to it, at points along the edge's middle
+    // (the corners, where three walls meet, are left out).
+    std::array<double, 5> contrast{};
+    int k_along = 0;
+    for (double x : {-0.2, -0.1, 0.0, 0.1, 0.2}) {
+      const Eigen::Vector2d p = mid + x * spacing * along;
+      double wall = 0, inside = 0;
+      for (double d : {-0.04, 0.0, 0.04}) wall += Bilinear(grey, p + d * spacing * n) / 3;
+      for (double d : {-0.28, -0.22, -0.16}) inside += Bilinear(grey, p + d * spacing * n) / 3;
+      contrast[k_along++] = wall - inside;
+    }
+    double mean = 0, var = 0;
+    for (double c : contrast) mean += c / contrast.size();
+    for (double c : contrast) var += (c - mean) * (c - mean) / (contrast.size() - 1);
+    // A wall is one line along the whole edge: its contrast is steady there; wax mottle, a bee's
+    // stripes and hair vary along it.
+    t[k] = mean / ((std::sqrt(var) + kEdgeContrastFloor) / std::sqrt(static_cast<double>(contrast.size())));
+  }
+  return t;
+}
+
+int WallEdges(const std::array<double, 6>& contrast_t, double min_t) {
+  std::array<double, 6> sorted = contrast_t;
+  std::sort(sorted.begin(), sorted.end());
+  // A cell's walls are all lighter than its inside (open) or all darker (capped, honey): the
+  // edges count with the sign most of them share.
+  const double sign = sorted[2] + sorted[3] >= 0 ? 1 : -1;
+  return static_cast<int>(std::count_if(contrast_t.begin(), contrast_t.end(), [&](double t) { return sign * t > min_t; }));
+}
+
+namespace {
+
 // True when the detected cells within radius_px of the site surround it: no half-plane through
 // it holds them all (a site beyond the comb's last row has them all on one side).
 bool EnclosedByDetections(const Eigen::Vector2d& site, const registration::CellIndex& detected, double radius_px) {
@@ -272,7 +340,7 @@ bool EnclosedByDetections(const Eigen::Vector2d& site, const registration::CellI
 std::vector<LatticeCell> AnchoredCells(const std::vector<Detection>& detections, double min_px, double max_px, const LatticeOptions& o) {
   std::vector<LatticeCell> cells;
   for (const auto& d : detections)
-    if (d.score >= o.min_score) cells.push_back({d.centre_px, d.radius_px, true, std::nullopt});
+    if (d.score >= o.min_score) cells.push_back({d.centre_px, d.radius_px, true, std::nullopt, true});
   const auto index = IndexOf(cells);
   for (std::size_t i = 0; i < cells.size(); ++i)
     cells[i].lattice = FitLocalLattice(cells, index, static_cast<int>(i), min_px, max_px, o.site_tolerance);
@@ -312,6 +380,49 @@ void LiftWeakDetections(Completion& out, double site_px, const LatticeOptions& o
   }
 }
 
+// True when a cell may stand at c: inside the tile, and not too close to a cell to be another
+// one, nor to a site accepted in this ring.
+bool Vacant(const Eigen::Vector2d& c, double spacing, const std::vector<LatticeCell>& cells, const registration::CellIndex& index,
+            const std::vector<int>& added, const cv::Rect2d& inside, double tolerance) {
+  if (!inside.contains(cv::Point2d(c.x(), c.y()))) return false;
+  if (index.Nearest(c, (1 - tolerance) * spacing) >= 0) return false;
+  for (int k : added)
+    if ((cells[k].centre_px - c).norm() < (1 - tolerance) * spacing) return false;
+  return true;
+}
+
+// Adds the cell at site s, with the lattice of the cell that first predicted it, to the cells and
+// to the proposals: seen (the image shows its walls) or located by geometry alone.
+void Propose(const Site& s, bool seen, std::vector<LatticeCell>& cells, std::vector<int>& added, Completion& out, const LatticeOptions& o) {
+  LatticeCell proposed{s.centre(), s.radius_px, false, cells[s.predictors.front()].lattice, seen};
+  proposed.lattice->centre_px = proposed.centre_px;
+  proposed.lattice->neighbour_present.fill(false);
+  cells.push_back(proposed);
+  added.push_back(static_cast<int>(cells.size()) - 1);
+  out.proposed.push_back(ProposedCell(proposed.centre_px, s.radius_px, seen, static_cast<float>(o.proposal_score)));
+}
+
+// Rings located by geometry alone (max_geometry_rings): a patch under bees is filled from its
+// rim. Every located cell predicts; a site needs geometry_growth_support of them to agree and
+// the detected cells within max_patch_radius_mm to surround it (inside the comb: never beyond
+// its last detected row). These cells are not seen: they go to `proposed` only.
+void GrowHidden(std::vector<LatticeCell>& cells, const registration::CellIndex& detected, double enclosure_px, const cv::Rect2d& inside,
+                Completion& out, const LatticeOptions& o) {
+  for (int ring = 0; ring < o.max_geometry_rings; ++ring) {
+    const auto index = IndexOf(cells);
+    std::vector<int> added;
+    for (const Site& s : PredictSites(cells, index, o.site_tolerance, true)) {
+      const Eigen::Vector2d c = s.centre();
+      if (static_cast<int>(s.predictors.size()) < o.geometry_growth_support) continue;
+      if (!Vacant(c, s.a_px.norm(), cells, index, added, inside, o.site_tolerance)) continue;
+      if (!EnclosedByDetections(c, detected, enclosure_px)) continue;
+      Propose(s, false, cells, added, out, o);
+    }
+    if (added.empty()) break;
+    MarkOccupiedNeighbours(cells, added, o.site_tolerance);
+  }
+}
+
 }  // namespace
 
 Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const std::vector<Detection>& detections,
@@ -324,39 +435,36 @@ Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const s
   const auto detected = IndexOf(cells);
   double factor = 1;
   const cv::Mat gradient = WallEvidenceImage(image, scale_mm_per_px, &factor);
+  double edge_factor = 1;
+  const cv::Mat grey = EdgeEvidenceImage(image, scale_mm_per_px, &edge_factor);
   const double enclosure_px = o.max_patch_radius_mm / scale_mm_per_px;
   const cv::Rect2d inside(0, 0, image.cols, image.rows);
   for (int ring = 0; ring <= o.max_rings; ++ring) {
     const auto index = IndexOf(cells);
     std::vector<int> added;
-    for (const Site& s : PredictSites(cells, index, o.site_tolerance)) {
+    for (const Site& s : PredictSites(cells, index, o.site_tolerance, false)) {
       const Eigen::Vector2d c = s.centre();
       const double spacing = s.a_px.norm();
-      if (!inside.contains(cv::Point2d(c.x(), c.y()))) continue;
-      if (index.Nearest(c, (1 - o.site_tolerance) * spacing) >= 0) continue;  // too close to a cell to be another
-      bool crowded = false;  // nor to a site accepted in this ring
-      for (int k : added) crowded = crowded || (cells[k].centre_px - c).norm() < (1 - o.site_tolerance) * spacing;
-      if (crowded) continue;
+      if (!Vacant(c, spacing, cells, index, added, inside, o.site_tolerance)) continue;
       // Walls in view: the cell is seen (open, capped or honey); wood, flat wax and bees show none.
       const bool room = c.x() >= spacing && c.y() >= spacing && c.x() < image.cols - spacing && c.y() < image.rows - spacing;
       const bool by_image = room && static_cast<int>(s.predictors.size()) >= o.min_growth_support &&
                             WallEvidence(gradient, c * factor, s.a_px * factor, s.b_px * factor) >= o.evidence_threshold &&
-                            EnclosedByDetections(c, detected, enclosure_px);
+                            EnclosedByDetections(c, detected, enclosure_px) &&
+                            (o.min_wall_edges == 0 || spacing < kMinEdgeSpacingPx ||
+                             WallEdges(EdgeWallContrast(grey, c * edge_factor, s.a_px * edge_factor, s.b_px * edge_factor), o.wall_edge_t) >=
+                                 o.min_wall_edges);
       const bool by_geometry = DetectedPredictors(s, cells) >= o.min_support && Surrounded(s, cells);
       if (!by_image && !by_geometry) continue;
-      LatticeCell proposed{c, s.radius_px, false, cells[s.predictors.front()].lattice};
-      proposed.lattice->centre_px = c;
-      proposed.lattice->neighbour_present.fill(false);
-      if (!by_image) proposed.lattice.reset();  // a cell nothing shows grows nothing further
-      cells.push_back(proposed);
-      added.push_back(static_cast<int>(cells.size()) - 1);
-      const Detection cell = ProposedCell(c, s.radius_px, by_image, static_cast<float>(o.proposal_score));
-      out.proposed.push_back(cell);
+      // A cell nothing shows grows nothing in these rings (only in GrowHidden's).
+      Propose(s, by_image, cells, added, out, o);
     }
     if (added.empty()) break;
     MarkOccupiedNeighbours(cells, added, o.site_tolerance);
   }
   LiftWeakDetections(out, o.site_tolerance * kWorkerSpacingMm / scale_mm_per_px, o);
+  // After the lift: a weak detection under a bee is not made a seen cell by geometry that far from detections.
+  GrowHidden(cells, detected, enclosure_px, inside, out, o);
   return out;
 }
 

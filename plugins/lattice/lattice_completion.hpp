@@ -49,6 +49,10 @@ struct LatticeOptions {
   double evidence_threshold = 0;   // wall evidence of a seen cell (WallEvidence)
   double max_patch_radius_mm = 30; // detected cells this near must surround a cell grown by image evidence
   int max_rings = 6;               // growth steps from detected cells into undetected patches
+  int min_wall_edges = 4;          // edges of six whose wall must show for a cell grown by image evidence
+  double wall_edge_t = 2;          // how surely an edge's wall must differ from the cell's inside (EdgeWallContrast)
+  int max_geometry_rings = 0;      // rings grown by geometry alone from the located cells into a hidden patch
+  int geometry_growth_support = 2; // located cells that must predict a site of such a ring
   double proposal_score = 0.5;     // score of a proposed cell
   template <class V> void VisitParams(V&& v) {
     v("enabled", enabled, Param().Doc("false: pass the detections on unchanged (no lattice completion)"));
@@ -64,6 +68,13 @@ struct LatticeOptions {
     v("max_patch_radius_mm", max_patch_radius_mm,
       Param().Unit("mm").Above(0).Max(500).Doc("detected cells within this distance must surround a cell grown by image evidence"));
     v("max_rings", max_rings, Param().Min(0).Max(50).Doc("rings of cells grown by image evidence beyond the detected ones"));
+    v("min_wall_edges", min_wall_edges,
+      Param().Min(0).Max(6).Doc("edges of six whose wall must show (a steady line lighter or darker than the cell's inside) for a cell grown by image evidence; 0: no per-edge check"));
+    v("wall_edge_t", wall_edge_t, Param().Min(0).Max(20).Doc("t statistic an edge's wall contrast must reach to count as a wall"));
+    v("max_geometry_rings", max_geometry_rings,
+      Param().Min(0).Max(20).Doc("rings of cells located by geometry alone, grown from the located cells into a patch nothing shows (under bees); 0: only holes that detected cells surround"));
+    v("geometry_growth_support", geometry_growth_support,
+      Param().Min(2).Max(6).Doc("located cells whose lattices must agree on a site of a geometry ring"));
     v("proposal_score", proposal_score, Param().Min(0).Max(1).Doc("score given to a proposed cell"));
   }
   bool IsValid(std::string* error) const;
@@ -95,6 +106,19 @@ cv::Mat WallEvidenceImage(const cv::Mat& image, double scale_mm_per_px, double* 
 // where a cell's walls are centred on the site (open, capped or honey); at or below 0 on wood,
 // flat wax, housing, a bee's body, and half a cell off the lattice.
 double WallEvidence(const cv::Mat& gradient, const Eigen::Vector2d& site_px, const Eigen::Vector2d& a_px, const Eigen::Vector2d& b_px);
+
+// The grey image the per-edge check reads: resampled so that cells are ~32 px apart, lightly blurred.
+cv::Mat EdgeEvidenceImage(const cv::Mat& image, double scale_mm_per_px, double* factor);
+// Per edge k of the hexagon at `site_px` (edge k faces the neighbour at site + u_k; u_0 = a,
+// u_1 = b, then b - a, -a, -b, a - b): how surely the wall line differs from the cell's inside
+// next to it, as a t statistic over five points along the edge's middle (the mean of wall minus
+// inside, over its spread). A wall is a steady line: lighter than an open cell's inside, darker
+// than a capping's. Unbuilt wax beside a cell has no wall of its own, a bee's stripes and hair
+// are not steady along an edge.
+std::array<double, 6> EdgeWallContrast(const cv::Mat& grey, const Eigen::Vector2d& site_px, const Eigen::Vector2d& a_px,
+                                       const Eigen::Vector2d& b_px);
+// How many of the six edges show a wall (contrast_t beyond min_t), with the sign most share.
+int WallEdges(const std::array<double, 6>& contrast_t, double min_t);
 
 class LatticeCompletion final : public Stage {
  public:

@@ -98,9 +98,10 @@ constexpr double kSameCellPx = 1.0 / 0.067;  // a proposal within 1 mm of a true
 }  // namespace
 
 // Issue 14 wants every capped cell of the patch and nothing else; measured on this tile (seed 5,
-// 67 um/px, the detector given every open cell): 99 of 105 proposals on true cells, 89 of 109
-// capped cells found (docs/lattice.md). The checks hold what is reached, so a change that loses it fails.
-TEST_CASE("in a capped patch the detector missed, >= 90 % of proposals are true cells and >= 80 % of the capped cells are found") {
+// 67 um/px, the detector given every open cell): 99 of 99 proposals on true cells, 89 of 109
+// capped cells found (docs/lattice.md; before the per-edge wall check 99 of 105). The checks hold
+// what is reached, so a change that loses it fails.
+TEST_CASE("in a capped patch the detector missed, >= 97 % of proposals are true cells and >= 80 % of the capped cells are found") {
   // The brood nest of seed 5: capped brood (and honey around it); the detector found only open cells.
   const World w = TileAt({210, 125});
   std::vector<Detection> open;
@@ -124,15 +125,17 @@ TEST_CASE("in a capped patch the detector missed, >= 90 % of proposals are true 
   }
   MESSAGE(fmt::format("{} open cells given, {} proposed ({} on a true cell); capped cells found {} of {}", open.size(),
                       proposed.size(), right, capped_found, capped));
-  CHECK(right >= 0.9 * static_cast<double>(proposed.size()));
+  CHECK(right >= 0.97 * static_cast<double>(proposed.size()));
   CHECK(capped_found >= 0.8 * capped);
   for (std::size_t i = 0; i < open.size(); ++i) CHECK(completed[i].centre_px == open[i].centre_px);  // the detections come first
 }
 
 // Issue 14 wants no phantom at all; measured (10 dislocations, every fourth true cell withheld):
-// 58 of 74 proposals true, 16 phantoms, mostly on the flat wax the simulator draws along the
-// dislocation lines, and all 58 withheld cells back (docs/lattice.md). The checks hold what is reached.
-TEST_CASE("across dislocations >= 75 % of proposals are true cells and >= 95 % of withheld cells come back") {
+// 56 of 63 proposals true, 7 phantoms, on the flat wax the simulator draws along the dislocation
+// lines, and 56 of the 58 withheld cells back (docs/lattice.md). Before the per-edge wall check:
+// 58 of 74, 16 phantoms, all 58 back; the check trades 2 true cells for 9 phantoms. The checks
+// hold what is reached.
+TEST_CASE("across dislocations >= 85 % of proposals are true cells and >= 95 % of withheld cells come back") {
   // Many dislocation lines on one comb: some cross this tile. Every fourth true cell is withheld,
   // so the lattice has sites to propose; every proposal must be a true cell.
   const World w = TileAt({210, 110}, [](combmap::sim::SimulatorOptions& o) {
@@ -169,7 +172,7 @@ TEST_CASE("across dislocations >= 75 % of proposals are true cells and >= 95 % o
   }
   MESSAGE(fmt::format("{} neighbour pairs across dislocations; {} cells withheld, {} proposed: {} true, {} phantom", crossings,
                       withheld, proposed.size(), recovered, phantoms));
-  CHECK(recovered >= 0.75 * static_cast<double>(proposed.size()));
+  CHECK(recovered >= 0.85 * static_cast<double>(proposed.size()));
   CHECK(recovered >= 0.95 * withheld);
 }
 
@@ -177,24 +180,195 @@ TEST_CASE("no cell is proposed on the frame, the wood or the housing beyond the 
   // The top-left corner of the comb: the wooden frame strip and the dark housing are in view.
   const World w = TileAt({50, 25});
   const auto& interior = w.sim->comb(0).interiors.front();
-  std::vector<Detection> given;
-  int k = 0;
-  for (const auto& c : w.tile.ground_truth->cells)
-    if (k++ % 3 != 0) given.push_back(AsDetection(c));
-  const auto proposed = CompleteLattice(w.tile.image, w.tile.scale_mm_per_px, given, LatticeOptions{}).proposed;
-  REQUIRE(!proposed.empty());
-  WriteOverlay("frame", w.tile, given, proposed);
   Tile truth_frame = w.tile;
   truth_frame.camera_position_mm = w.tile.ground_truth->true_camera_position_mm;
-  int outside = 0, phantoms = 0;
-  for (const auto& p : proposed) {
-    const Eigen::Vector2d mm = truth_frame.PixelToHive_mm(p.centre_px);
-    outside += !(mm.x() >= interior.x0 && mm.y() >= interior.y0);
-    phantoms += TrueCellAt(w.tile, p.centre_px, kSameCellPx) == nullptr;
+  const auto score = [&](const std::vector<Detection>& given, const LatticeOptions& o, const char* name) {
+    const auto proposed = CompleteLattice(w.tile.image, w.tile.scale_mm_per_px, given, o).proposed;
+    WriteOverlay(name, w.tile, given, proposed);
+    int outside = 0, phantoms = 0;
+    for (const auto& p : proposed) {
+      const Eigen::Vector2d mm = truth_frame.PixelToHive_mm(p.centre_px);
+      outside += !(mm.x() >= interior.x0 && mm.y() >= interior.y0);
+      phantoms += TrueCellAt(w.tile, p.centre_px, kSameCellPx) == nullptr;
+    }
+    MESSAGE(fmt::format("{}: {} proposed, {} outside the comb's wax, {} on no true cell", name, proposed.size(), outside, phantoms));
+    CHECK(outside == 0);
+    CHECK(phantoms == 0);
+    return proposed.size();
+  };
+  std::vector<Detection> every_third_withheld, edge_rows_withheld;
+  int k = 0;
+  for (const auto& c : w.tile.ground_truth->cells) {
+    if (k++ % 3 != 0) every_third_withheld.push_back(AsDetection(c));
+    // As if bees sat on the comb's two outermost rows: geometry rings grow towards the frame.
+    if (std::min(c.centre_mm.x() - interior.x0, c.centre_mm.y() - interior.y0) > 2.2 * 5.3) edge_rows_withheld.push_back(AsDetection(c));
   }
-  MESSAGE(fmt::format("{} proposed, {} outside the comb's wax, {} on no true cell", proposed.size(), outside, phantoms));
-  CHECK(outside == 0);
-  CHECK(phantoms == 0);
+  LatticeOptions holes, rings;
+  rings.max_geometry_rings = 6;
+  CHECK(score(every_third_withheld, holes, "frame") > 0);
+  CHECK(score(every_third_withheld, rings, "frame_rings") > 0);
+  // Beyond the last detected row the detected cells lie on one side of every site: not inside
+  // the comb, so nothing grows there (the rows under the bees stay unlocated).
+  score(edge_rows_withheld, rings, "frame_edge_rows");
+}
+
+// The per-edge check on drawn cells, 32 px apart: an open cell (dark inside, light walls) and a
+// capping (light, a dark seam) show all six walls, each with its own sign; flat wax shows none;
+// a site beside one open cell, in wax, shows a wall on no edge, though the cell's side is there.
+TEST_CASE("the per-edge wall check: six walls on an open cell and a capping, none on wax or beside a cell") {
+  using combmap::lattice::EdgeWallContrast;
+  using combmap::lattice::WallEdges;
+  const double spacing = 32;
+  const Eigen::Vector2d a(spacing, 0), b(spacing / 2, spacing * std::sqrt(3.0) / 2);
+  const auto hexagon = [&](cv::Mat& img, const Eigen::Vector2d& c, double inradius, int grey) {
+    std::vector<cv::Point> corners;
+    for (int k = 0; k < 6; ++k) {
+      const double t = 3.14159265358979 / 6 + k * 3.14159265358979 / 3;  // corners between the neighbour directions
+      const double r = inradius / std::cos(3.14159265358979 / 6);
+      corners.emplace_back(cvRound(c.x() + r * std::cos(t)), cvRound(c.y() + r * std::sin(t)));
+    }
+    cv::fillConvexPoly(img, corners, cv::Scalar(grey), cv::LINE_AA);
+  };
+  cv::Mat noise(200, 200, CV_32F);
+  cv::RNG(3).fill(noise, cv::RNG::NORMAL, 0, 3);
+  const auto image = [&](int wax, const std::function<void(cv::Mat&)>& draw) {
+    cv::Mat img(200, 200, CV_8U, cv::Scalar(wax));
+    draw(img);
+    cv::Mat f;
+    img.convertTo(f, CV_32F);
+    return cv::Mat(f + noise);
+  };
+  const Eigen::Vector2d c(100, 100);
+  const cv::Mat open = image(170, [&](cv::Mat& img) { hexagon(img, c, 0.45 * spacing, 70); });
+  const cv::Mat capped = image(130, [&](cv::Mat& img) { hexagon(img, c, 0.46 * spacing, 185); });
+  const cv::Mat wax = image(170, [](cv::Mat&) {});
+  const cv::Mat beside = image(170, [&](cv::Mat& img) { hexagon(img, c + a, 0.45 * spacing, 70); });
+  const auto walls = [&](const cv::Mat& img) { return WallEdges(EdgeWallContrast(img, c, a, b), 2); };
+  MESSAGE(fmt::format("walls shown: open {}, capped {}, wax {}, wax beside an open cell {}", walls(open), walls(capped), walls(wax), walls(beside)));
+  CHECK(walls(open) == 6);
+  CHECK(walls(capped) == 6);
+  CHECK(walls(wax) <= 1);
+  CHECK(walls(beside) <= 1);
+  for (double t : EdgeWallContrast(open, c, a, b)) CHECK(t > 0);    // walls lighter than the inside
+  for (double t : EdgeWallContrast(capped, c, a, b)) CHECK(t < 0);  // a seam darker than the capping
+}
+
+// The simulator's unbuilt wax (one-cell-wide strips along dislocations, small holes: 246 of the
+// 247 spurious cells of the week, docs/map.md) drawn here on purpose: a row of open cells painted
+// over with the wax of their walls. The strip's sides are the walls of the cells beside it, so
+// the whole outline fits there; the per-edge check sees that the strip's own side of each edge
+// is no cell's inside.
+TEST_CASE("a strip of unbuilt wax one cell wide is refused, the same strip's cells open are proposed") {
+  World w = TileAt({150, 110});
+  const double spacing_px = kSpacingPx;
+  // The strip: the true cells within a third of a spacing of the row through the tile's centre.
+  const Eigen::Vector2d centre(w.tile.image.cols / 2.0, w.tile.image.rows / 2.0);
+  const CellTruth* middle = TrueCellAt(w.tile, centre, spacing_px);
+  REQUIRE(middle != nullptr);
+  // The row runs towards the middle cell's nearest neighbour.
+  Eigen::Vector2d along(1, 0);
+  double nearest = 2 * spacing_px;
+  for (const auto& c : w.tile.ground_truth->cells) {
+    const double d = (c.centre_px - middle->centre_px).norm();
+    if (d > 1 && d < nearest) {
+      nearest = d;
+      along = (c.centre_px - middle->centre_px) / d;
+    }
+  }
+  const auto on_strip = [&](const CellTruth& c) {
+    const Eigen::Vector2d d = c.centre_px - middle->centre_px;
+    return std::abs(d.x() * along.y() - d.y() * along.x()) < spacing_px / 3 && std::abs(d.dot(along)) < 8 * spacing_px;
+  };
+  std::vector<Detection> given;
+  std::vector<Eigen::Vector2d> strip;
+  for (const auto& c : w.tile.ground_truth->cells) {
+    if (on_strip(c)) strip.push_back(c.centre_px);
+    else given.push_back(AsDetection(c));
+  }
+  REQUIRE(strip.size() >= 12);
+  const auto proposed_on_strip = [&](const cv::Mat& image) {
+    // Seen cells only (those the map gets); geometry alone calls a strip that detected cells
+    // surround a hole, located but not seen.
+    const auto proposed = CompleteLattice(image, w.tile.scale_mm_per_px, given, LatticeOptions{}).proposed;
+    int n = 0;
+    for (const auto& p : proposed)
+      for (const auto& c : strip) n += p.detection_class == combmap::DetectionClass::kFullyVisible && (p.centre_px - c).norm() < kSameCellPx;
+    return n;
+  };
+  const int open_found = proposed_on_strip(w.tile.image);
+  // Unbuilt: each strip cell's hexagon, out to its walls' centre lines, painted with wax: the
+  // wall's grey (the upper quartile of a ring about the strip, where the walls are) and a mottle
+  // (noise smoothed over ~2 px, sd ~8 grey levels), as the simulator draws comb without cells.
+  cv::Mat unbuilt = w.tile.image.clone();
+  cv::Mat noise(unbuilt.size(), CV_32F);
+  cv::RNG(7).fill(noise, cv::RNG::NORMAL, 0, 40);
+  cv::GaussianBlur(noise, noise, cv::Size(), 2);
+  cv::Mat mask = cv::Mat::zeros(unbuilt.size(), CV_8U), ring = mask.clone();
+  const double corner_px = 0.5 * spacing_px / std::cos(3.14159265358979 / 6);
+  const double first_corner = std::atan2(along.y(), along.x()) + 3.14159265358979 / 6;
+  for (const auto& c : strip) {
+    std::vector<cv::Point> hexagon;
+    for (int k = 0; k < 6; ++k) {
+      const double t = first_corner + k * 3.14159265358979 / 3;
+      hexagon.emplace_back(cvRound(c.x() + corner_px * std::cos(t)), cvRound(c.y() + corner_px * std::sin(t)));
+    }
+    cv::fillConvexPoly(mask, hexagon, cv::Scalar(255));
+  }
+  cv::dilate(mask, ring, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(9, 9)));
+  ring -= mask;
+  std::vector<std::uint8_t> wall;
+  for (int y = 0; y < ring.rows; ++y)
+    for (int x = 0; x < ring.cols; ++x)
+      if (ring.at<std::uint8_t>(y, x)) wall.push_back(unbuilt.at<std::uint8_t>(y, x));
+  std::nth_element(wall.begin(), wall.begin() + static_cast<std::ptrdiff_t>(wall.size() * 3 / 4), wall.end());
+  const double wax = wall[wall.size() * 3 / 4];
+  for (int y = 0; y < unbuilt.rows; ++y)
+    for (int x = 0; x < unbuilt.cols; ++x)
+      if (mask.at<std::uint8_t>(y, x)) unbuilt.at<std::uint8_t>(y, x) = cv::saturate_cast<std::uint8_t>(wax + noise.at<float>(y, x));
+  Tile painted = w.tile;
+  painted.image = unbuilt;
+  const int unbuilt_found = proposed_on_strip(unbuilt);
+  WriteOverlay("unbuilt_strip", painted, given, CompleteLattice(unbuilt, w.tile.scale_mm_per_px, given, LatticeOptions{}).proposed);
+  MESSAGE(fmt::format("strip of {} cells (wax grey {}): open, {} proposed on it; unbuilt, {}", strip.size(), wax, open_found, unbuilt_found));
+  CHECK(open_found >= 0.8 * static_cast<double>(strip.size()));
+  CHECK(unbuilt_found <= 0.15 * static_cast<double>(strip.size()));  // 2 of 14 (without the per-edge check: 4)
+}
+
+// Bees lie side by side over patches of cells whose detected neighbours are on one side only
+// (the Scanning Bee tiles: 5-20 cells a patch): a hole that detected cells surround is rare
+// there. Geometry rings fill such a patch from its rim; those cells are located, not seen.
+TEST_CASE("with geometry rings a patch under bees is filled from its rim, inside the comb only") {
+  const World w = TileAt({150, 110}, [](combmap::sim::SimulatorOptions& o) { o.render.bee_coverage = 0.5; });
+  std::vector<Detection> in_view;
+  std::vector<Eigen::Vector2d> hidden;
+  for (const auto& c : w.tile.ground_truth->cells) {
+    if (combmap::InView(c)) in_view.push_back(AsDetection(c));
+    else if (Inside(w.tile, c.centre_px, 0)) hidden.push_back(c.centre_px);
+  }
+  REQUIRE(hidden.size() > 40);
+  const auto located_hidden = [&](const LatticeOptions& o, int* wrong, int* count) {
+    const auto proposed = CompleteLattice(w.tile.image, w.tile.scale_mm_per_px, in_view, o).proposed;
+    int n = 0;
+    *wrong = 0;
+    *count = static_cast<int>(proposed.size());
+    for (const auto& p : proposed) {
+      *wrong += TrueCellAt(w.tile, p.centre_px, kSameCellPx) == nullptr;
+      for (const auto& c : hidden) n += (p.centre_px - c).norm() < kSameCellPx;
+    }
+    return n;
+  };
+  LatticeOptions holes, rings;
+  rings.max_geometry_rings = 3;
+  int wrong_holes = 0, wrong_rings = 0, n_holes = 0, n_rings = 0;
+  const int by_holes = located_hidden(holes, &wrong_holes, &n_holes), by_rings = located_hidden(rings, &wrong_rings, &n_rings);
+  WriteOverlay("bee_patch", w.tile, in_view, CompleteLattice(w.tile.image, w.tile.scale_mm_per_px, in_view, rings).proposed);
+  MESSAGE(fmt::format("{} cells under bees; located: holes only {} ({} proposed, {} on no true cell), with {} geometry rings {} ({}, {})",
+                      hidden.size(), by_holes, n_holes, wrong_holes, rings.max_geometry_rings, by_rings, n_rings, wrong_rings));
+  // Measured (seed 5, half the comb under bees): holes only 4 of 226; 1, 2, 3, 4 rings 60, 103,
+  // 137, 155, with 2, 7, 8, 13 proposals on no true cell (each ring's sites carry the lattice a
+  // cell further, so the error grows). The checks hold what 3 rings reach.
+  CHECK(by_rings >= by_holes + 0.5 * static_cast<double>(hidden.size()));
+  CHECK(wrong_rings <= 0.06 * n_rings);
 }
 
 TEST_CASE("a weak detection on a site the lattice proposes is lifted to the proposal score, not doubled") {
