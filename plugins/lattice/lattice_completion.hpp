@@ -13,10 +13,16 @@
 //     observation of its content; or
 //   - with image evidence: a hexagonal wall outline fits the image gradient centred on the site,
 //     and better than half a cell away (open, capped and honey cells show walls; flat wax,
-//     wood, housing and bees do not), at least `min_growth_support` cells' lattices agree on the
-//     site, and detected cells within `max_patch_radius_mm` surround it (never beyond the
-//     comb's last detected row); these cells are seen, and grow ring by ring (`max_rings`) into
-//     patches no detector found a cell in.
+//     wood, housing and bees do not), at least `min_wall_edges` of its six edges show a wall
+//     of their own (a steady line lighter or darker than the cell's inside: unbuilt wax beside
+//     cells fits the whole outline with its neighbours' walls, but shows none itself), at least
+//     `min_growth_support` cells' lattices agree on the site, and detected cells within
+//     `max_patch_radius_mm` surround it (never beyond the comb's last detected row); these
+//     cells are seen, and grow ring by ring (`max_rings`) into patches no detector found a cell in.
+// With `max_geometry_rings` > 0, the located cells then grow that many rings more by geometry
+// alone into what is still empty inside the comb (a patch under bees, filled from its rim): a site
+// that `geometry_growth_support` located cells predict. Off by default: on bee-free comb those
+// rings also fill unbuilt wax.
 // Detections below `min_score` neither anchor the lattice nor occupy a site; a proposed cell on
 // one is that detection, its score lifted to `proposal_score` (the lattice confirms it).
 // Output `detections`: the detector's cells, then the proposed cells the image shows (classified
