@@ -414,7 +414,10 @@ TEST_CASE("enabled: false passes the detections on unchanged") {
 TEST_CASE("lattice.complete conforms") {
   combmap::testing::ConformanceSpec spec;
   spec.stage = "lattice.complete";
-  spec.bad_params = {{"{min_support: 1}", "min_support"}, {"{min_spacing_mm: 8}", "max_spacing_mm"}};
+  spec.bad_params = {{"{min_support: 1}", "min_support"},
+                     {"{min_spacing_mm: 8}", "max_spacing_mm"},
+                     {"{min_wall_edges: 7}", "min_wall_edges"},
+                     {"{geometry_growth_support: 1}", "geometry_growth_support"}};
   spec.make_inputs = [](std::uint64_t seed) {
     const World w = TileAt({150.0 + 10 * static_cast<double>(seed % 5), 110});
     combmap::Detections d;
