@@ -13,9 +13,10 @@
 //     observation of its content; or
 //   - with image evidence: a hexagonal wall outline fits the image gradient centred on the site,
 //     and better than half a cell away (open, capped and honey cells show walls; flat wax,
-//     wood, housing and bees do not), at least `min_wall_edges` of its six edges show a wall
-//     of their own (a steady line lighter or darker than the cell's inside: unbuilt wax beside
-//     cells fits the whole outline with its neighbours' walls, but shows none itself), at least
+//     wood, housing and bees do not), with `min_wall_edges` > 0 (off by default) at least that
+//     many of its six edges show a wall of their own (a steady line lighter or darker than the
+//     cell's inside: unbuilt wax beside cells fits the whole outline with its neighbours' walls,
+//     but shows none itself), at least
 //     `min_growth_support` cells' lattices agree on the site, and detected cells within
 //     `max_patch_radius_mm` surround it (never beyond the comb's last detected row); these
 //     cells are seen, and grow ring by ring (`max_rings`) into patches no detector found a cell in.
@@ -55,7 +56,7 @@ struct LatticeOptions {
   double evidence_threshold = 0;   // wall evidence of a seen cell (WallEvidence)
   double max_patch_radius_mm = 30; // detected cells this near must surround a cell grown by image evidence
   int max_rings = 6;               // growth steps from detected cells into undetected patches
-  int min_wall_edges = 4;          // edges of six whose wall must show for a cell grown by image evidence
+  int min_wall_edges = 0;          // edges of six whose wall must show for a cell grown by image evidence (0: off; 4 measured, docs/lattice.md)
   double wall_edge_t = 2;          // how surely an edge's wall must differ from the cell's inside (EdgeWallContrast)
   int max_geometry_rings = 0;      // rings grown by geometry alone from the located cells into a hidden patch
   int geometry_growth_support = 2; // located cells that must predict a site of such a ring

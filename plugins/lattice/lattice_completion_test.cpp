@@ -92,15 +92,22 @@ void WriteOverlay(const char* name, const Tile& tile, const std::vector<Detectio
   cv::imwrite(fmt::format("{}/{}.png", dir, name), vis);
 }
 
+// The per-edge wall check on (off by default: docs/lattice.md, "Measured").
+LatticeOptions WithWallCheck() {
+  LatticeOptions o;
+  o.min_wall_edges = 4;
+  return o;
+}
+
 constexpr double kSpacingPx = 5.3 / 0.067;
 constexpr double kSameCellPx = 1.0 / 0.067;  // a proposal within 1 mm of a true cell is that cell
 
 }  // namespace
 
 // Issue 14 wants every capped cell of the patch and nothing else; measured on this tile (seed 5,
-// 67 um/px, the detector given every open cell): 99 of 99 proposals on true cells, 89 of 109
-// capped cells found (docs/lattice.md; before the per-edge wall check 99 of 105). The checks hold
-// what is reached, so a change that loses it fails.
+// 67 um/px, the detector given every open cell, the per-edge wall check on): 99 of 99 proposals
+// on true cells, 89 of 109 capped cells found (docs/lattice.md; without the per-edge check 99 of
+// 105). The checks hold what is reached, so a change that loses it fails.
 TEST_CASE("in a capped patch the detector missed, >= 97 % of proposals are true cells and >= 80 % of the capped cells are found") {
   // The brood nest of seed 5: capped brood (and honey around it); the detector found only open cells.
   const World w = TileAt({210, 125});
@@ -111,7 +118,7 @@ TEST_CASE("in a capped patch the detector missed, >= 97 % of proposals are true 
     capped += combmap::IsCapped(c) && Inside(w.tile, c.centre_px, 1.5 * kSpacingPx);
   }
   REQUIRE(capped > 100);
-  const auto completion = CompleteLattice(w.tile.image, w.tile.scale_mm_per_px, open, LatticeOptions{});
+  const auto completion = CompleteLattice(w.tile.image, w.tile.scale_mm_per_px, open, WithWallCheck());
   const auto& completed = completion.cells;
   const auto& proposed = completion.proposed;
   WriteOverlay("capped_patch", w.tile, open, proposed);
@@ -130,7 +137,8 @@ TEST_CASE("in a capped patch the detector missed, >= 97 % of proposals are true 
   for (std::size_t i = 0; i < open.size(); ++i) CHECK(completed[i].centre_px == open[i].centre_px);  // the detections come first
 }
 
-// Issue 14 wants no phantom at all; measured (10 dislocations, every fourth true cell withheld):
+// Issue 14 wants no phantom at all; measured (10 dislocations, every fourth true cell withheld,
+// the per-edge wall check on):
 // 56 of 63 proposals true, 7 phantoms, on the flat wax the simulator draws along the dislocation
 // lines, and 56 of the 58 withheld cells back (docs/lattice.md). Before the per-edge wall check:
 // 58 of 74, 16 phantoms, all 58 back; the check trades 2 true cells for 9 phantoms. The checks
@@ -163,7 +171,7 @@ TEST_CASE("across dislocations >= 85 % of proposals are true cells and >= 95 % o
       crossings += diff > 2 * 3.14159265358979 / 180;
     }
   REQUIRE(crossings > 5);
-  const auto proposed = CompleteLattice(w.tile.image, w.tile.scale_mm_per_px, given, LatticeOptions{}).proposed;
+  const auto proposed = CompleteLattice(w.tile.image, w.tile.scale_mm_per_px, given, WithWallCheck()).proposed;
   WriteOverlay("dislocations", w.tile, given, proposed);
   int phantoms = 0, recovered = 0;
   for (const auto& p : proposed) {
@@ -286,10 +294,10 @@ TEST_CASE("a strip of unbuilt wax one cell wide is refused, the same strip's cel
     else given.push_back(AsDetection(c));
   }
   REQUIRE(strip.size() >= 12);
-  const auto proposed_on_strip = [&](const cv::Mat& image) {
+  const auto proposed_on_strip = [&](const cv::Mat& image, const LatticeOptions& o = WithWallCheck()) {
     // Seen cells only (those the map gets); geometry alone calls a strip that detected cells
     // surround a hole, located but not seen.
-    const auto proposed = CompleteLattice(image, w.tile.scale_mm_per_px, given, LatticeOptions{}).proposed;
+    const auto proposed = CompleteLattice(image, w.tile.scale_mm_per_px, given, o).proposed;
     int n = 0;
     for (const auto& p : proposed)
       for (const auto& c : strip) n += p.detection_class == combmap::DetectionClass::kFullyVisible && (p.centre_px - c).norm() < kSameCellPx;
@@ -327,11 +335,13 @@ TEST_CASE("a strip of unbuilt wax one cell wide is refused, the same strip's cel
       if (mask.at<std::uint8_t>(y, x)) unbuilt.at<std::uint8_t>(y, x) = cv::saturate_cast<std::uint8_t>(wax + noise.at<float>(y, x));
   Tile painted = w.tile;
   painted.image = unbuilt;
-  const int unbuilt_found = proposed_on_strip(unbuilt);
-  WriteOverlay("unbuilt_strip", painted, given, CompleteLattice(unbuilt, w.tile.scale_mm_per_px, given, LatticeOptions{}).proposed);
-  MESSAGE(fmt::format("strip of {} cells (wax grey {}): open, {} proposed on it; unbuilt, {}", strip.size(), wax, open_found, unbuilt_found));
+  const int unbuilt_found = proposed_on_strip(unbuilt), unbuilt_without = proposed_on_strip(unbuilt, LatticeOptions{});
+  WriteOverlay("unbuilt_strip", painted, given, CompleteLattice(unbuilt, w.tile.scale_mm_per_px, given, WithWallCheck()).proposed);
+  MESSAGE(fmt::format("strip of {} cells (wax grey {}): open, {} proposed on it; unbuilt, {} ({} without the per-edge check)", strip.size(),
+                      wax, open_found, unbuilt_found, unbuilt_without));
   CHECK(open_found >= 0.8 * static_cast<double>(strip.size()));
-  CHECK(unbuilt_found <= 0.15 * static_cast<double>(strip.size()));  // 2 of 14 (without the per-edge check: 4)
+  CHECK(unbuilt_found <= 0.15 * static_cast<double>(strip.size()));  // 2 of 14 (without the per-edge check: 6)
+  CHECK(unbuilt_found < unbuilt_without);
 }
 
 // Bees lie side by side over patches of cells whose detected neighbours are on one side only
