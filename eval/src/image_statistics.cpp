@@ -56,16 +56,16 @@ double Sample(const cv::Mat& g, double x, double y) {
   return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
 }
 
+std::vector<double> NearestNeighbourDistancesPx(const std::vector<CalibrationCell>& cells) {
+  std::vector<Eigen::Vector2d> centres;
+  for (const auto& c : cells) centres.push_back(c.centre_px);
+  return eval::NearestNeighbourDistancesPx(centres);
+}
+
 }  // namespace
 
 double CellSpacingPx(const std::vector<CalibrationCell>& cells) {
-  std::vector<double> nn;
-  for (std::size_t i = 0; i < cells.size(); ++i) {
-    double best = std::numeric_limits<double>::infinity();
-    for (std::size_t j = 0; j < cells.size(); ++j)
-      if (i != j) best = std::min(best, (cells[i].centre_px - cells[j].centre_px).norm());
-    if (std::isfinite(best)) nn.push_back(best);
-  }
+  const std::vector<double> nn = NearestNeighbourDistancesPx(cells);
   return nn.empty() ? 0 : Quantile(nn, 0.5);
 }
 
@@ -78,10 +78,9 @@ std::optional<double> SpacingCornerRatio(const std::vector<CalibrationCell>& cel
   const Eigen::Vector2d centre(0.5 * cols, 0.5 * rows);
   const double half_diagonal = centre.norm();
   std::vector<double> inner, outer;
-  for (std::size_t i = 0; i < cells.size(); ++i) {
-    double best = std::numeric_limits<double>::infinity();
-    for (std::size_t j = 0; j < cells.size(); ++j)
-      if (i != j) best = std::min(best, (cells[i].centre_px - cells[j].centre_px).norm());
+  const std::vector<double> nearest = NearestNeighbourDistancesPx(cells);
+  for (std::size_t i = 0; i < nearest.size(); ++i) {
+    const double best = nearest[i];
     const double r = (cells[i].centre_px - centre).norm() / half_diagonal;
     if (r < 0.35) inner.push_back(best);
     else if (r > 0.7) outer.push_back(best);

@@ -196,16 +196,24 @@ std::vector<MarkedImage> ReadMarkedFolder(const fs::path& dir, const fs::path& i
   return out;
 }
 
+std::vector<double> NearestNeighbourDistancesPx(const std::vector<Eigen::Vector2d>& centres_px) {
+  std::vector<double> d;
+  if (centres_px.size() < 2) return d;
+  std::vector<registration::CellPoint> points(centres_px.size());
+  for (std::size_t i = 0; i < centres_px.size(); ++i) points[i].position_mm = centres_px[i];
+  const registration::CellIndex index(std::move(points));
+  for (const auto& c : centres_px) {
+    const auto near = index.WithinRadius(c, 1e9);
+    if (near.size() > 1) d.push_back((index.points()[near[1]].position_mm - c).norm());
+  }
+  return d;
+}
+
 double MedianSpacingPx(const std::vector<MarkedCell>& cells) {
   if (cells.size() < 2) return 0;
-  std::vector<registration::CellPoint> points(cells.size());
-  for (std::size_t i = 0; i < cells.size(); ++i) points[i].position_mm = cells[i].centre_px;
-  const registration::CellIndex index(std::move(points));
-  std::vector<double> d;
-  for (const auto& c : cells) {
-    const auto near = index.WithinRadius(c.centre_px, 1e9);
-    if (near.size() > 1) d.push_back((index.points()[near[1]].position_mm - c.centre_px).norm());
-  }
+  std::vector<Eigen::Vector2d> centres;
+  for (const auto& c : cells) centres.push_back(c.centre_px);
+  std::vector<double> d = NearestNeighbourDistancesPx(centres);
   std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
   return d[d.size() / 2];
 }

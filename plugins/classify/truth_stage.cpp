@@ -2,8 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <limits>
 #include <stdexcept>
+
+#include "combmap/classified.hpp"
 
 namespace combmap::classify {
 
@@ -59,9 +62,7 @@ void TrueClassClassifier::Process(const Inputs& in, Outputs& out) {
   classes.probabilities =
       TrueClasses(*tile.ground_truth, detections, detection_scale / tile.scale_mm_per_px, options_.match_radius_share);
   if (context_.metrics) {
-    std::size_t matched = 0;
-    for (const auto& p : classes.probabilities)
-      for (float v : p) matched += v > 0;
+    const auto matched = static_cast<std::size_t>(std::count_if(classes.probabilities.begin(), classes.probabilities.end(), IsClassified));
     context_.metrics->Add("detections_classified", static_cast<double>(matched));
     context_.metrics->Add("detections_not_classified", static_cast<double>(detections.cells.size() - matched));
   }

@@ -18,10 +18,10 @@ constexpr double kEvidenceSpacingPx = 16;  // the wall check runs where a cell i
 constexpr double kMaxEnclosingGapRad = 170.0 * kPi / 180.0;  // surrounding cells must not all lie in one half-plane
 constexpr double kFlatPatch = 1e-3;         // a gradient patch with less spread shows nothing
 constexpr double kMinWallFit = 0.1;         // flat wax and noise fit the outline nowhere, a cell's walls at least this
-constexpr double kWorkerSpacingMm = 5.3;
+constexpr double kWorkerSpacingMm = 5.3;    // centre distance of worker cells: the scale the checks are sized by
 constexpr double kEdgeSpacingPx = 32;       // the per-edge check runs where a cell is this far from the next
 constexpr double kMinEdgeSpacingPx = 20;    // walls (~0.1 spacing) under 2 px wide are not resolved: no per-edge check
-constexpr double kEdgeContrastFloor = 1;    // grey levels: a perfectly steady edge is not infinitely sure    // centre distance of worker cells: the scale the checks are sized by
+constexpr double kEdgeContrastFloor = 1;    // grey levels: a perfectly steady edge is not infinitely sure
 
 // A cell of the completed tile: detected, or proposed in an earlier ring.
 struct LatticeCell {
@@ -435,8 +435,8 @@ Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const s
   const auto detected = IndexOf(cells);
   double factor = 1;
   const cv::Mat gradient = WallEvidenceImage(image, scale_mm_per_px, &factor);
-  double edge_factor = 1;
-  const cv::Mat grey = EdgeEvidenceImage(image, scale_mm_per_px, &edge_factor);
+  double edge_factor = 1;  // the per-edge check's image only where it is on (off by default)
+  const cv::Mat grey = o.min_wall_edges > 0 ? EdgeEvidenceImage(image, scale_mm_per_px, &edge_factor) : cv::Mat();
   const double enclosure_px = o.max_patch_radius_mm / scale_mm_per_px;
   const cv::Rect2d inside(0, 0, image.cols, image.rows);
   for (int ring = 0; ring <= o.max_rings; ++ring) {

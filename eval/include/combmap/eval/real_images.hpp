@@ -58,6 +58,8 @@ MarkedImage ReadMarkedImage(const std::filesystem::path& image);
 // marks. Throws naming the folder or the image when one is missing.
 std::vector<MarkedImage> ReadMarkedFolder(const std::filesystem::path& dir, const std::filesystem::path& images_dir = {});
 
+// Each centre's distance to its nearest other centre, px, in the centres' order (empty for < 2).
+std::vector<double> NearestNeighbourDistancesPx(const std::vector<Eigen::Vector2d>& centres_px);
 // Median distance from each marked cell to its nearest marked neighbour, px (0 for < 2 cells).
 double MedianSpacingPx(const std::vector<MarkedCell>& cells);
 // The image's pixel size: the marks file's, else kWorkerCellSpacingMm over the median spacing.
