@@ -3,7 +3,8 @@
 
 How the marks in marked_cells.json were made (README.md):
 
-  make_marks.py sites  IMAGE SITES.json            # every lattice site of the tile, numbered
+  make_marks.py sites  IMAGE SITES.json [--spacing PX [--angles FROM,TO,STEP] [--seeds I,J,...] | --vectors AX,AY,BX,BY]
+                                                   # every lattice site of the tile, numbered
   make_marks.py crops  IMAGE SITES.json PREFIX     # four full-resolution quarter crops with the numbers
   make_marks.py marks  IMAGES_DIR OUT.json labels/image_N.txt ...   # sites + labels -> COCO-like marks
 
@@ -13,6 +14,13 @@ inherit a detector's misses): the tile is undistorted with the camera's plumb-bo
 open cells (local-contrast blobs) that agree on one lattice; every site of that lattice within the
 tile is kept, moved by the residuals of the nearest cells that agree, then centred on the cell's
 walls where a hexagonal wall outline fits (sites in view only), and mapped back into the raw tile.
+Where bees cover most of a tile the autocorrelation's ring can be another period (two peaks of
+unequal length): `sites` then stops, and `--spacing` (the undistorted spacing guessed by eye, px)
+finds the vectors instead by trying spacings within +-12 px and orientations (`--angles`, degrees)
+for the lattice that most dark cells (or the `--seeds`, indices into them, checked by eye) lie on;
+or `--vectors` gives the two lattice vectors by eye (undistorted px) for the fit to start from.
+A label file's `lattice: spacing PX [angles F,T,S] [seeds I,J,...]` or `lattice: vectors
+AX,AY,BX,BY` line makes `marks` rebuild the sites the same way.
 Each site's label (open, capped, cell_under_bee, none) is decided by eye on the crops and kept in
 labels/IMAGE.txt. Needs Debian's python3-opencv and python3-numpy.
 """
@@ -68,8 +76,26 @@ def lattice_vectors(und):
     a = peaks[0]
     for p in peaks[1:]:
         if 50 < np.degrees(np.arccos(np.clip(np.dot(a, p) / np.linalg.norm(a) / np.linalg.norm(p), -1, 1))) < 70:
+            if abs(np.linalg.norm(p) / np.linalg.norm(a) - 1) > 0.1:  # a hexagon's sides are equal: not its ring
+                break
             return a, p
-    raise SystemExit("no hexagonal lattice found in the autocorrelation")
+    raise SystemExit("no hexagonal lattice found in the autocorrelation: give the spacing (--spacing PX)")
+
+
+def scanned_lattice_vectors(seeds, spacing_guess, angles_deg):
+    """Two lattice vectors 60 degrees apart on which the most seeds lie (within 0.15 spacing), over
+    spacings within +-12 px of the guess and the orientations given."""
+    best = None
+    for sp in np.arange(spacing_guess - 12, spacing_guess + 13, 2.0):
+        for th in np.radians(angles_deg):
+            a = sp * np.array([np.cos(th), np.sin(th)])
+            b = sp * np.array([np.cos(th + np.pi / 3), np.sin(th + np.pi / 3)])
+            for o in seeds:
+                uv = np.linalg.inv(np.c_[a, b]) @ (seeds - o).T
+                n = (np.hypot(*(np.c_[a, b] @ (uv - np.round(uv)))) < 0.15 * sp).sum()
+                if best is None or n > best[0]:
+                    best = (n, a, b)
+    return best[1], best[2]
 
 
 def dark_cells(und, spacing):
@@ -104,13 +130,26 @@ def fit_lattice(seeds, a, b, tol=0.2):
     return o, a, b, ij[inl].astype(int), seeds[inl]
 
 
-def lattice_sites(image_path):
+def lattice_sites(image_path, spacing=None, angles_deg=None, seed_ids=None, vectors=None):
+    """The sites of the tile's lattice: from the autocorrelation; with `spacing` (undistorted px)
+    from a scan of spacings and `angles_deg` over the dark cells (or those of them in `seed_ids`);
+    or fitted from the two lattice `vectors` given (undistorted px)."""
     image = cv2.imread(str(image_path), cv2.IMREAD_GRAYSCALE)
     if image is None:
         raise SystemExit(f"{image_path}: cannot read the image")
     und = undistorted(image)
-    a, b = lattice_vectors(und)
-    o, a, b, ij, agree = fit_lattice(dark_cells(und, np.linalg.norm(a)), a, b)
+    if vectors is not None:
+        a, b = np.array(vectors[:2], float), np.array(vectors[2:], float)
+        seeds = dark_cells(und, np.linalg.norm(a))
+    elif spacing is None:
+        a, b = lattice_vectors(und)
+        seeds = dark_cells(und, np.linalg.norm(a))
+    else:
+        seeds = dark_cells(und, spacing)
+        if seed_ids:
+            seeds = seeds[list(seed_ids)]
+        a, b = scanned_lattice_vectors(seeds, spacing, np.arange(0, 60, 1.0) if angles_deg is None else angles_deg)
+    o, a, b, ij, agree = fit_lattice(seeds, a, b)
     spacing = (np.linalg.norm(a) + np.linalg.norm(b) + np.linalg.norm(a - b)) / 3
     predicted = o + ij @ np.c_[a, b].T
     residual = agree - predicted
@@ -173,6 +212,9 @@ def centre_on_walls(image, lat, in_view, placed, threshold=0.25):
         use[k] = True
     shift = moved - p
     for k in np.where(~use)[0]:
+        if use.sum() == len(placed):  # no outline fits: a few sites placed by eye say nothing of the rest
+            moved[k] = p[k]
+            continue
         d = np.hypot(*(p[use] - p[k]).T)
         nn = np.argsort(d)[:5]
         wt = 1 / (d[nn] + spacing)
@@ -182,9 +224,29 @@ def centre_on_walls(image, lat, in_view, placed, threshold=0.25):
         q.update(xu=float(m[0]), yu=float(m[1]), x=float(rr[0]), y=float(rr[1]), wall_fit=float(f), centred=bool(u))
 
 
+def read_lattice_line(path):
+    """The label file's 'lattice: spacing PX [angles F,T,S] [seeds I,J,...]' or 'lattice: vectors
+    AX,AY,BX,BY' line as keyword arguments of lattice_sites (none: the autocorrelation's lattice)."""
+    for n, line in enumerate(Path(path).read_text().splitlines(), 1):
+        name, _, rest = line.split("#")[0].strip().partition(":")
+        if name.strip() != "lattice":
+            continue
+        words = rest.split()
+        args = dict(zip(words[0::2], words[1::2]))
+        if args.keys() == {"vectors"} and len(args["vectors"].split(",")) == 4:
+            return dict(vectors=[float(t) for t in args["vectors"].split(",")])
+        if len(words) % 2 or "spacing" not in args or set(args) - {"spacing", "angles", "seeds"}:
+            raise SystemExit(f"{path}:{n}: expected 'lattice: spacing PX [angles FROM,TO,STEP] [seeds I,J,...]' "
+                             "or 'lattice: vectors AX,AY,BX,BY'")
+        return dict(spacing=float(args["spacing"]),
+                    angles_deg=np.arange(*map(float, args["angles"].split(","))) if "angles" in args else None,
+                    seed_ids=[int(t) for t in args["seeds"].split(",")] if "seeds" in args else None)
+    return {}
+
+
 def read_labels(path, n_sites):
     """labels/IMAGE.txt: 'label: id id ...' lines, every site once; 'at: id x y' places a site's
-    centre by eye (raw tile px) where the lattice and the wall fit miss it."""
+    centre by eye (raw tile px) where the lattice and the wall fit miss it; 'lattice: ...' (above)."""
     label_of, placed = {}, {}
     for n, line in enumerate(Path(path).read_text().splitlines(), 1):
         line = line.split("#")[0].strip()
@@ -192,6 +254,8 @@ def read_labels(path, n_sites):
             continue
         name, _, ids = line.partition(":")
         name = name.strip()
+        if name == "lattice":
+            continue
         if name == "at":
             k, x, y = ids.split()
             placed[int(k)] = (float(x), float(y))
@@ -212,7 +276,7 @@ def marks(images_dir, out, label_files):
     images, annotations = [], []
     for image_id, label_file in enumerate(label_files, 1):
         name = Path(label_file).stem + ".jpg"
-        lat = lattice_sites(Path(images_dir) / name)
+        lat = lattice_sites(Path(images_dir) / name, **read_lattice_line(label_file))
         label_of, placed = read_labels(label_file, len(lat["sites"]))
         in_view = np.array([label_of[k] in ("open", "capped") for k in range(len(lat["sites"]))])
         centre_on_walls(cv2.imread(str(Path(images_dir) / name), cv2.IMREAD_GRAYSCALE), lat, in_view, placed)
@@ -258,7 +322,18 @@ def crops(image_path, sites_json, prefix):
 
 def main(argv):
     if len(argv) >= 3 and argv[0] == "sites":
-        Path(argv[2]).write_text(json.dumps(lattice_sites(argv[1]), indent=1))
+        options = dict(zip(argv[3::2], argv[4::2]))
+        if len(argv[3:]) % 2 or set(options) - {"--spacing", "--angles", "--seeds", "--vectors"}:
+            raise SystemExit(__doc__)
+        lat = lattice_sites(
+            argv[1], float(options["--spacing"]) if "--spacing" in options else None,
+            np.arange(*map(float, options["--angles"].split(","))) if "--angles" in options else None,
+            [int(t) for t in options["--seeds"].split(",")] if "--seeds" in options else None,
+            [float(t) for t in options["--vectors"].split(",")] if "--vectors" in options else None)
+        Path(argv[2]).write_text(json.dumps(lat, indent=1))
+        # A wrong period or angle is not an error the fit sees: look at the crops before labelling.
+        print(f"{len(lat['sites'])} sites, undistorted spacing {lat['spacing_und_px']:.1f} px, "
+              f"{lat['cells_agreeing']} dark cells on the lattice")
     elif len(argv) == 4 and argv[0] == "crops":
         crops(*argv[1:])
     elif len(argv) >= 4 and argv[0] == "marks":
