@@ -13,7 +13,7 @@ if(TARGET combmap_detect_cht_objects AND TARGET combmap_detect_yolo_objects)
   target_compile_definitions(combmap_bench_detectors PRIVATE COMBMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
 add_executable(combmap_bench_map map_bench.cpp)
-target_link_libraries(combmap_bench_map PRIVATE combmap::framework fmt::fmt)
+target_link_libraries(combmap_bench_map PRIVATE combmap::framework fmt::fmt CLI11::CLI11)
 target_compile_definitions(combmap_bench_map PRIVATE COMBMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # The temporal filter's batch prediction: 10,000 cells by one day (target < 1 ms).
 add_executable(combmap_bench_filter filter_bench.cpp)

@@ -19,6 +19,7 @@
 // however many scans are replayed (a season: 120 scans, extrapolated from the replay's slope). Then the run's profile: each stage's share of
 // the CPU time and the runtime's (combmap/run_profile.hpp, docs/performance.md).
 
+#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -103,17 +104,15 @@ int main(int argc, char** argv) {
   int scans = 11, initial = -1, opencv_threads = -1;
   fs::path out = fs::temp_directory_path() / "combmap-bench-map";
   std::vector<std::string> sets;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--scans")) scans = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--initial")) initial = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--opencv-threads")) opencv_threads = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--out")) out = argv[i + 1];
-    else if (!std::strcmp(argv[i], "--set")) sets.emplace_back(argv[i + 1]);
-    else {
-      std::cerr << "combmap_bench_map: unknown option '" << argv[i] << "'\n";
-      return 2;
-    }
-  }
+  CLI::App app{"A week-like pipeline's scans on the simulator: time, CPU and memory per scan and per stage"};
+  app.add_option("--scans", scans, "scans in all (initial + update)")->check(CLI::Range(2, 100000));
+  app.add_option("--initial", initial, "scans the initial map is built from (default: map.update's initial_scans)")
+      ->check(CLI::Range(1, 100000));
+  app.add_option("--opencv-threads", opencv_threads, "cv::setNumThreads for the run (0: OpenCV's default)")
+      ->check(CLI::Range(0, 1024));
+  app.add_option("--out", out, "output directory (emptied first)");
+  app.add_option("--set", sets, "a pipeline parameter NODE.PARAM=VALUE (repeatable)");
+  CLI11_PARSE(app, argc, argv);
   if (!std::getenv("COMBMAP_MODEL_PATH")) ::setenv("COMBMAP_MODEL_PATH", COMBMAP_SOURCE_DIR "/models", 1);
   fs::remove_all(out);
 
@@ -121,9 +120,8 @@ int main(int argc, char** argv) {
   auto spec = WeekPipeline(scans, initial, sets, &d);
   d.ThrowIfAny("bench pipeline");
   initial = IntParam(spec, "map", "initial_scans", 5);  // 5: map.update's default
-  if (scans <= initial || initial < 1 || opencv_threads > 1024) {
-    std::cerr << "usage: combmap_bench_map [--scans N] [--initial N < N] [--opencv-threads 0..1024] [--out DIR] "
-                 "[--set NODE.PARAM=VALUE ...]\n";
+  if (scans <= initial) {
+    std::cerr << "combmap_bench_map: --scans (" << scans << ") must exceed the initial scans (" << initial << ")\n";
     return 2;
   }
   if (opencv_threads >= 0) spec.opencv_threads = opencv_threads;

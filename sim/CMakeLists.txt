@@ -38,13 +38,13 @@ endif()
 
 if(COMBMAP_BUILD_BENCH)
   add_executable(combmap_bench_render bench/render_bench.cpp)
-  target_link_libraries(combmap_bench_render PRIVATE combmap::sim opencv_imgcodecs)
+  target_link_libraries(combmap_bench_render PRIVATE combmap::sim opencv_imgcodecs CLI11::CLI11)
   # Wall time of the small all-datasets export datasets_test checks.
   add_executable(combmap_bench_export bench/export_bench.cpp)
-  target_link_libraries(combmap_bench_export PRIVATE combmap::sim fmt::fmt)
+  target_link_libraries(combmap_bench_export PRIVATE combmap::sim fmt::fmt CLI11::CLI11)
   # Cells bees hide per tile with one frame and with a burst per stop: docs/simulator.md.
   add_executable(combmap_bench_burst bench/burst_bench.cpp)
-  target_link_libraries(combmap_bench_burst PRIVATE combmap::sim combmap::imaging opencv_imgproc fmt::fmt)
+  target_link_libraries(combmap_bench_burst PRIVATE combmap::sim combmap::imaging opencv_imgproc fmt::fmt CLI11::CLI11)
   # Renders a tile next to a downscaled real tile: docs/simulator-vs-real.png.
   add_executable(combmap_sim_compare bench/compare_figure.cpp)
   target_link_libraries(combmap_sim_compare PRIVATE combmap::sim opencv_imgproc opencv_imgcodecs)

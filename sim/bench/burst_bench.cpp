@@ -8,6 +8,7 @@
 // on average.
 //   combmap_bench_burst [--seed 7] [--tiles 30] [--frames 5] [--bee-coverage 0.35]
 
+#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
 #include <opencv2/imgproc.hpp>
@@ -63,14 +64,12 @@ int main(int argc, char** argv) {
   std::int64_t seed = 7;
   int tiles = 30, frames = 5;
   double coverage = 0.35;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i];
-    if (a == "--seed") seed = std::atoll(argv[i + 1]);
-    else if (a == "--tiles") tiles = std::atoi(argv[i + 1]);
-    else if (a == "--frames") frames = std::atoi(argv[i + 1]);
-    else if (a == "--bee-coverage") coverage = std::atof(argv[i + 1]);
-    else { fmt::print(stderr, "unknown argument {}\n", a); return 2; }
-  }
+  CLI::App app{"Cells a burst's fusions reveal under moving bees, against one frame"};
+  app.add_option("--seed", seed, "world seed");
+  app.add_option("--tiles", tiles, "tiles scored")->check(CLI::Range(1, 100000));
+  app.add_option("--frames", frames, "frames per stop")->check(CLI::Range(2, 100));
+  app.add_option("--bee-coverage", coverage, "share of the comb bees cover")->check(CLI::Range(0.0, 1.0));
+  CLI11_PARSE(app, argc, argv);
   sim::SimulatorOptions o;
   o.seed = seed;
   o.gantry.season_days = 1;

@@ -4,6 +4,7 @@
 // was a timed unit test: < 30 s).
 //   combmap_bench_export [--repeats N] [--out DIR]
 
+#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -18,15 +19,10 @@
 int main(int argc, char** argv) {
   int repeats = 3;
   std::filesystem::path out = std::filesystem::temp_directory_path() / "combmap_bench_export";
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i];
-    if (a == "--repeats") repeats = std::max(1, std::atoi(argv[i + 1]));
-    else if (a == "--out") out = argv[i + 1];
-    else {
-      fmt::print(stderr, "usage: combmap_bench_export [--repeats N] [--out DIR]\n");
-      return 2;
-    }
-  }
+  CLI::App app{"Dataset export speed on a small simulated world"};
+  app.add_option("--repeats", repeats, "exports timed")->check(CLI::Range(1, 1000));
+  app.add_option("--out", out, "scratch output directory");
+  CLI11_PARSE(app, argc, argv);
   combmap::sim::ExportOptions o;
   o.sim.seed = 3;
   o.sim.gantry.season_days = 5;

@@ -2,6 +2,7 @@
 // --threads N is given. --write DIR also saves the first tile of each scale as PNG.
 //   combmap_bench_render [--tiles N] [--threads N] [--write DIR]
 
+#include <CLI/CLI.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -15,13 +16,11 @@
 int main(int argc, char** argv) {
   int tiles = 20, threads = 1;
   std::string write_dir;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i];
-    if (a == "--tiles") tiles = std::atoi(argv[i + 1]);
-    else if (a == "--threads") threads = std::atoi(argv[i + 1]);
-    else if (a == "--write") write_dir = argv[i + 1];
-    else { std::fprintf(stderr, "unknown argument %s\n", a.c_str()); return 2; }
-  }
+  CLI::App app{"Rendered tiles per second at 67 and 25 um/px"};
+  app.add_option("--tiles", tiles, "tiles per scale")->check(CLI::Range(1, 100000));
+  app.add_option("--threads", threads, "OpenCV threads")->check(CLI::Range(1, 1024));
+  app.add_option("--write", write_dir, "save the first tile of each scale as PNG here");
+  CLI11_PARSE(app, argc, argv);
   cv::setNumThreads(threads);
   for (double scale : {0.067, 0.025}) {
     combmap::sim::SimulatorOptions o;
