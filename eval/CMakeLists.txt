@@ -15,5 +15,6 @@ endif()
 if(COMBMAP_BUILD_TESTS)
   # coco_eval_test.cpp checks COCO mode against coco_reference.py run by Debian's python (numpy).
   target_compile_definitions(combmap_test_eval PRIVATE COMBMAP_PYTHON="/usr/bin/python3"
-                             COMBMAP_EVAL_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests")
+                             COMBMAP_EVAL_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests"
+                             COMBMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()

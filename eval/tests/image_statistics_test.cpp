@@ -11,6 +11,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "combmap/diagnostics.hpp"
+#include "combmap/options_yaml.hpp"
 #include "combmap/sim/simulator.hpp"
 #include "combmap/sim/small_world.hpp"
 
@@ -142,6 +144,58 @@ TEST_CASE("the open interiors are darker than the walls and the cappings between
   CHECK(!s.bee_normalised);
   // A cell is under a bee when a body covers its centre: the shares agree roughly.
   CHECK(std::abs(*b.bee_cell_share - *b.bee_pixel_share) < 0.35 * *b.bee_pixel_share);
+}
+
+TEST_CASE("the look options move what they name: bees darker, no sheen, cappings shifted and spread") {
+  auto o = CleanCamera();
+  o.render.bee_coverage = 0.4;
+  const auto bees = Measure(o);
+  o.render.bee_level_shift = -40;
+  const auto dark_bees = Measure(o);
+  CAPTURE(bees.bee.median);
+  CAPTURE(dark_bees.bee.median);
+  // The shift moves the bodies; softening mixes in some comb and the wings keep their own grey.
+  CHECK(bees.bee.median - dark_bees.bee.median > 20);
+  CHECK(bees.bee.median - dark_bees.bee.median < 45);
+
+  o = CleanCamera();
+  const auto plain = Measure(o);
+  o.render.larva_level = 120, o.render.nectar_glints = false;
+  const auto matt = Measure(o);
+  REQUIRE(plain.sheen_share);
+  REQUIRE(matt.sheen_share);
+  CAPTURE(*plain.sheen_share);
+  CAPTURE(*matt.sheen_share);
+  CHECK(*plain.sheen_share > 0.01);  // the default's bright larvae
+  CHECK(*matt.sheen_share < 0.5 * *plain.sheen_share);
+
+  o = CleanCamera();
+  o.render.capping_level_shift = -30;
+  const auto darker_caps = Measure(o);
+  CAPTURE(plain.capping.median);
+  CAPTURE(darker_caps.capping.median);
+  CHECK(plain.capping.median - darker_caps.capping.median > 20);
+  CHECK(plain.capping.median - darker_caps.capping.median < 35);
+  REQUIRE(plain.capping_wall_ratio);
+  REQUIRE(darker_caps.capping_wall_ratio);
+  CHECK(*darker_caps.capping_wall_ratio < *plain.capping_wall_ratio - 0.1);
+  o = CleanCamera();
+  o.render.capping_level_jitter = 25;  // per cell: the spread between cells adds to the one within
+  const auto spread_caps = Measure(o);
+  CAPTURE(plain.capping.iqr);
+  CAPTURE(spread_caps.capping.iqr);
+  CAPTURE(spread_caps.capping.median);
+  CHECK(spread_caps.capping.iqr > plain.capping.iqr + 8);
+}
+
+TEST_CASE("the measured look's file is a valid set of simulator parameters") {
+  const std::string file = COMBMAP_SOURCE_DIR "/config/sim_look_scanning_bee.yaml";
+  sim::SimulatorOptions o;
+  combmap::Diagnostics d;
+  combmap::LoadOptions(YAML::LoadFile(file), file, "simulator", &o, &d);
+  CHECK_MESSAGE(d.empty(), d.ToString());
+  CHECK(o.render.bee_level_shift < 0);
+  CHECK(o.render.lens_distortion);
 }
 
 TEST_CASE("bad input is refused naming the file or the image") {

@@ -118,11 +118,16 @@ int Level(double x) { return std::clamp(static_cast<int>(std::lround(x)), 0, 255
 
 // One cell, drawn by its content. The look (orientation of an egg, glint positions, pollen
 // tone) is seeded by the cell id only, so a cell looks alike in every tile and scan.
-void DrawCell(Canvas& cv_, const Cell& cell, const CellState& st, std::uint64_t seed, const BiologyOptions& bio) {
+void DrawCell(Canvas& cv_, const Cell& cell, const CellState& st, std::uint64_t seed, const BiologyOptions& bio,
+              const RenderOptions& ro) {
   const View& v = cv_.v;
   Rng look(StreamSeed({seed, kTagCellLook, static_cast<std::uint64_t>(cell.id)}));
   const double jit = look.Normal(), ang = look.Uniform(0, 2 * kPi);
   const Eigen::Vector2d off(look.Normal(0, 0.12), look.Normal(0, 0.12));
+  // Drawn only when asked, after the draws above, so that the default look stays byte for byte.
+  auto capping_shift = [&] {
+    return static_cast<float>(ro.capping_level_shift + (ro.capping_level_jitter > 0 ? look.Normal(0, ro.capping_level_jitter) : 0));
+  };
   const double r = cell.radius_mm;
   const Eigen::Vector2d& c = cell.centre_mm;
   const double orient = cell.orientation_rad;
@@ -153,8 +158,8 @@ void DrawCell(Canvas& cv_, const Cell& cell, const CellState& st, std::uint64_t 
       const double g = std::min(1.0, (st.day_in_stage + 1) / std::max(1.0, days));
       const double rc = r * (0.16 + 0.34 * g), th = r * (0.16 + 0.5 * g);
       const cv::Size axes(v.FixLen(rc), v.FixLen(rc * 0.92));
-      cv::ellipse(cv_.L, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 0, 300, cv::Scalar(206), v.PxLen(th), kLine, kShift);
-      cv::ellipse(cv_.L, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 60, 180, cv::Scalar(220),
+      cv::ellipse(cv_.L, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 0, 300, cv::Scalar(ro.larva_level), v.PxLen(th), kLine, kShift);
+      cv::ellipse(cv_.L, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 60, 180, cv::Scalar(Level(ro.larva_level + 14)),
                   std::max(1, v.PxLen(th * 0.3)), kLine, kShift);  // glossy highlight
       cv::ellipse(cv_.A, v.Fix(c + 0.5 * off), axes, ang * 180 / kPi, 0, 300, cv::Scalar(10), v.PxLen(th), kLine, kShift);
       break;
@@ -175,7 +180,7 @@ void DrawCell(Canvas& cv_, const Cell& cell, const CellState& st, std::uint64_t 
       // Liquid surface: a meniscus rim and a few specular glints towards the light.
       cv::ellipse(cv_.L, v.Fix(c), cv::Size(v.FixLen(0.8 * r), v.FixLen(0.8 * r)), -120 + 20 * jit, -50, 50,
                   cv::Scalar(104), std::max(1, v.PxLen(0.05 * r)), kLine, kShift);
-      const int glints = 1 + look.UniformInt(3);
+      const int glints = ro.nectar_glints ? 1 + look.UniformInt(3) : 0;
       for (int k = 0; k < glints; ++k) {
         const double a = -2.1 + look.Normal(0, 0.6), d = look.Uniform(0.45, 0.85) * r;
         Circle(cv_.L, v, c + d * Eigen::Vector2d(std::cos(a), std::sin(a)), look.Uniform(0.04, 0.09) * r, 245);
@@ -183,19 +188,19 @@ void DrawCell(Canvas& cv_, const Cell& cell, const CellState& st, std::uint64_t 
       break;
     }
     case TrueCellContent::kHoney: {  // flat smooth caps fill the cell up to a thin seam
-      const float base = static_cast<float>(198 + 8 * jit);
+      const float base = static_cast<float>(198 + 8 * jit) + capping_shift();
       ShadeHex(cv_, c, 1.1 * r, orient, 0.2, 8, [=](float t, float, float) { return base - 30 * (1 - Smooth(t * 12)); });
       break;
     }
     case TrueCellContent::kWorkerCapped: {  // porous, slightly domed
-      const float base = static_cast<float>(8 * jit);
+      const float base = static_cast<float>(8 * jit) + capping_shift();
       ShadeHex(cv_, c, 1.1 * r, orient, 0.25, 30, [=](float t, float, float) {
         return 128 + base + 50 * Smooth(t * 5) + 16 * Smooth(t * 1.2f);
       });
       break;
     }
     case TrueCellContent::kDroneCapped: {  // larger and more domed
-      const float base = static_cast<float>(8 * jit);
+      const float base = static_cast<float>(8 * jit) + capping_shift();
       ShadeHex(cv_, c, 1.1 * r, orient, 0.3, 30, [=](float t, float, float) {
         return 130 + base + 46 * Smooth(t * 5) + 40 * Smooth(t * 1.1f);
       });
@@ -206,13 +211,13 @@ void DrawCell(Canvas& cv_, const Cell& cell, const CellState& st, std::uint64_t 
 
 // A worker bee seen from above: head, thorax, striped abdomen, folded translucent wings, legs
 // and antennae. Local frame: x towards the head, y to the bee's side; k scales a 13 mm bee.
-void DrawBee(Canvas& cv_, const Bee& bee) {
+void DrawBee(Canvas& cv_, const Bee& bee, double level_shift = 0) {
   const View& v = cv_.v;
   const double k = bee.length_mm / 13.0;
   const Eigen::Matrix2d R = Eigen::Rotation2Dd(bee.heading).toRotationMatrix();
   auto P = [&](double x, double y) -> Eigen::Vector2d { return bee.centre_mm + R * Eigen::Vector2d(x * k, y * k); };
   const double h = bee.heading;
-  const int tone = Level(8 * bee.tone);
+  const int tone = Level(8 * bee.tone) + static_cast<int>(std::lround(level_shift));
 
   // Legs and antennae first: the body hides their roots.
   const int leg_px = std::max(1, v.PxLen(0.15 * k));
@@ -231,7 +236,8 @@ void DrawBee(Canvas& cv_, const Bee& bee) {
   }
   // Body parts: into L, the texture amplitude (hairs) and the body mask; no wing over them.
   struct Part { double x, a, b; int level, amp; };
-  const std::array<Part, 3> parts = {{{-2.6, 3.9, 2.25, 160 + tone, 18}, {1.9, 1.9, 1.85, 124 + tone, 36}, {4.3, 1.05, 1.6, 82, 14}}};
+  const int head = static_cast<int>(std::lround(82 + level_shift));
+  const std::array<Part, 3> parts = {{{-2.6, 3.9, 2.25, 160 + tone, 18}, {1.9, 1.9, 1.85, 124 + tone, 36}, {4.3, 1.05, 1.6, head, 14}}};
   for (const auto& p : parts) {
     Ellipse(cv_.L, v, P(p.x, 0), p.a * k, p.b * k, h, Level(p.level));
     Ellipse(cv_.A, v, P(p.x, 0), p.a * k, p.b * k, h, p.amp);
@@ -254,7 +260,7 @@ void DrawBee(Canvas& cv_, const Bee& bee) {
     }
     FillPoly(cv_.L, pts, Level(122 + tone));  // soft bands: blurred with the body later
   }
-  Ellipse(cv_.L, v, P(-6.2, 0), 0.35 * k, 0.3 * k, h, 84);  // tip
+  Ellipse(cv_.L, v, P(-6.2, 0), 0.35 * k, 0.3 * k, h, Level(84 + level_shift));  // tip
   for (int sgn : {-1, 1}) Ellipse(cv_.L, v, P(4.25, sgn * 1.15), 0.75 * k, 0.42 * k, h, 54);  // eyes
   // Wings, folded over the abdomen (a little spread on some bees).
   for (int sgn : {-1, 1}) {
@@ -563,7 +569,7 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
     c.L.convertTo(c.L, CV_8U, 0.35, kWaxLevel - 0.35 * 128);
     c.A = cv::Mat(H, W, CV_8U, cv::Scalar(14));
     DrawFramesAndHousing(c, comb, view);
-    for (int i : cells) DrawCell(c, comb.cells[i], biology.At(day, i), seed, o_.biology);
+    for (int i : cells) DrawCell(c, comb.cells[i], biology.At(day, i), seed, o_.biology, ro);
   }
 
   // Bees touching the tile.
@@ -574,7 +580,7 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
     if (b.centre_mm.x() + reach < view.x0 || b.centre_mm.x() - reach > view.x1 || b.centre_mm.y() + reach < view.y0 ||
         b.centre_mm.y() - reach > view.y1)
       continue;
-    DrawBee(c, b);
+    DrawBee(c, b, ro.bee_level_shift);
     ++bees_drawn;
   }
   // Bees are hairy, move and stand above the focal plane: soften them (and only them) a little.
@@ -586,7 +592,7 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
       cv::blur(src, dst, cv::Size(w, w), cv::Point(-1, -1), cv::BORDER_REPLICATE);
       cv::blur(dst, dst, cv::Size(w, w), cv::Point(-1, -1), cv::BORDER_REPLICATE);
     };
-    const double sb = std::max(0.9, 0.06 / s);
+    const double sb = std::max(0.9, ro.bee_soften_mm / s);
     soften(c.L, L_soft, sb);
     soften(c.soft, soft_w, 1.5 * sb);
     soften(c.wing, c.wing, sb);
@@ -601,7 +607,6 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
   cv::Mat tex;
   Sample(fine_, top_left, s, &tex);
   cv::Mat img(H, W, CV_8U);
-  constexpr int kWingLevel = 205;
   for (int y = 0; y < H; ++y) {
     const std::uint8_t* l = c.L.ptr<std::uint8_t>(y);
     const std::uint8_t* a = c.A.ptr<std::uint8_t>(y);
@@ -614,7 +619,7 @@ void Renderer::Render(const Comb& comb, const Biology& biology, int day, std::in
       int base = l[x];
       if (ls) base += ((ls[x] - base) * std::min(256, 2 * sw[x])) >> 8;
       int v = base + (((t[x] - 128) * a[x]) >> 6);
-      v += ((kWingLevel + ((t[x] - 128) >> 2) - v) * w[x]) >> 8;
+      v += ((ro.wing_level + ((t[x] - 128) >> 2) - v) * w[x]) >> 8;
       out[x] = static_cast<std::uint8_t>(std::clamp(v, 0, 255));
     }
   }

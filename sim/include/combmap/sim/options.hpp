@@ -156,6 +156,16 @@ struct RenderOptions {
   double noise_sigma_spread = 0;      // the tile's noise sd uniform in noise_sigma +- this
   double contrast_jitter = 0;         // sd of the tile's contrast factor about its mean grey
   int jpeg_quality_min = 0;           // > 0: the tile's JPEG quality uniform in [this, jpeg_quality]
+  // The look of bees and cells, measured against real IR tiles (docs/simulator.md); the defaults
+  // are the look the shipped models were trained on, config/sim_look_scanning_bee.yaml the
+  // measured one.
+  double bee_level_shift = 0;         // added to the grey of bee bodies (negative: darker)
+  int wing_level = 205;               // grey of the folded wings before the comb shows through
+  double bee_soften_mm = 0.06;        // blur of the bees (hair, motion, above the focal plane)
+  int larva_level = 206;              // grey of a larva (its glossy rim 14 lighter)
+  bool nectar_glints = true;          // specular glints on open nectar
+  double capping_level_shift = 0;     // added to the grey of cappings, brood and honey
+  double capping_level_jitter = 0;    // sd of a per-cell shift of a capping's grey
   bool lens_distortion = false;       // apply the plumb-bob model below
   std::vector<double> camera_matrix = {2102.357666015625, 0, 1048.859375, 0, 2093.36474609375,
                                        554.166748046875, 0, 0, 1};
@@ -181,6 +191,13 @@ struct RenderOptions {
     v("noise_sigma_spread", noise_sigma_spread, Param().Unit("grey levels").Min(0).Max(50).Doc("per-tile noise sd uniform in noise_sigma +- this (0 = fixed)"));
     v("contrast_jitter", contrast_jitter, Param().Min(0).Max(0.5).Doc("sd of the per-tile contrast factor about the tile's mean grey (0 = off)"));
     v("jpeg_quality_min", jpeg_quality_min, Param().Min(0).Max(100).Doc("per-tile JPEG quality uniform in [this, jpeg_quality] (0 = fixed)"));
+    v("bee_level_shift", bee_level_shift, Param().Unit("grey levels").Min(-150).Max(50).Doc("added to the grey of bee bodies (negative: darker)"));
+    v("bee_soften_mm", bee_soften_mm, Param().Unit("mm").Min(0).Max(2).Doc("Gaussian sd of the blur of the bees (hair, motion, above the focal plane)"));
+    v("wing_level", wing_level, Param().Unit("grey levels").Min(0).Max(255).Doc("grey of the folded wings over the comb"));
+    v("larva_level", larva_level, Param().Unit("grey levels").Min(0).Max(240).Doc("grey of a larva; its glossy rim is 14 lighter"));
+    v("nectar_glints", nectar_glints, Param().Doc("specular glints on open nectar"));
+    v("capping_level_shift", capping_level_shift, Param().Unit("grey levels").Min(-120).Max(50).Doc("added to the grey of cappings (brood and honey)"));
+    v("capping_level_jitter", capping_level_jitter, Param().Unit("grey levels").Min(0).Max(50).Doc("sd of a per-cell shift of a capping's grey (0 = off)"));
     v("lens_distortion", lens_distortion, Param().Doc("distort with camera_matrix and distortion_coeffs"));
     v("camera_matrix", camera_matrix, Param().Unit("px").Size(9).Doc("K, row major, for the full image"));
     v("distortion_coeffs", distortion_coeffs, Param().Size(5).Min(-10).Max(10).Doc("plumb-bob k1 k2 p1 p2 k3"));
