@@ -22,4 +22,50 @@ rm -rf "$work/data/detection/annotations/test.json" "$work/data/detection/images
 test -s "$work/out/cell_yolo.onnx"
 test -s "$work/out/cell_yolo.pt"
 grep -q "selected on val" "$work/out/cell_yolo_train.log"  # chosen on the val split, never test
+
+# --real-marks: a marks file in the format `combmap eval real` reads (docs/coco.md), written here
+# from the first training tile's cells, the first two made cells under a bee (no box), read back
+# by the loader (boxes at the working scale, padded image) and trained on for one iteration.
+mkdir -p "$work/marks"
+/usr/bin/python3 - "$here" "$work" <<'PY'
+import json, sys
+from pathlib import Path
+import numpy as np
+here, work = sys.argv[1], Path(sys.argv[2])
+sys.path.insert(0, here)
+import train
+coco = json.loads((work / "data/detection/annotations/train.json").read_text())
+img = coco["images"][0]
+cells = [a["bbox"] for a in coco["annotations"] if a["image_id"] == img["id"]]
+assert len(cells) >= 4, "the smoke tile has too few cells"
+um_per_px = 1000 * img["scale_mm_per_px"]
+marks = {"images": [{"id": 7, "file_name": Path(img["file_name"]).name, "scale_um_per_px": um_per_px}],
+         "annotations": [{"id": k + 1, "image_id": 7, "bbox": b, "category_id": 3 if k < 2 else 1 + k % 2}
+                         for k, b in enumerate(cells)],
+         "categories": [{"id": 1, "name": "open_cell"}, {"id": 2, "name": "capped_cell"}, {"id": 3, "name": "cell_under_bee"}]}
+(work / "marks/marked_cells.json").write_text(json.dumps(marks))
+crop, jitter, working_mm = 96, 0.15, 0.1675
+min_side = int(np.ceil(crop / (1 - jitter))) + 1
+[(im, t, mask)] = train.load_real_marks(work / "marks/marked_cells.json", work / "data/detection" / Path(img["file_name"]).parent,
+                                        working_mm, min_side, print)
+f = um_per_px / 1000 / working_mm
+h, w = round(img["height"] * f), round(img["width"] * f)
+assert im.shape == (max(h, min_side), max(w, min_side)), (im.shape, h, w)  # padded to a crop's source window
+assert mask.min() == 255, "every cell is marked: the mask is the whole image"
+assert len(t) == len(cells) - 2, "cell_under_bee sites get no box"
+top, left = (im.shape[0] - h) // 2, (im.shape[1] - w) // 2
+centres = np.array([[b[0] + b[2] / 2, b[1] + b[3] / 2] for b in cells[2:]]) * f + [left, top]
+got = np.c_[(t[:, 1] + t[:, 3]) / 2, (t[:, 2] + t[:, 4]) / 2]
+whole = t[:, 0] == 0  # clipped boxes of border cells move their centre
+assert np.abs(got[whole] - centres[whole]).max() < 0.01, "box centres are the marks at the working scale"
+assert np.allclose(t[whole, 3] - t[whole, 1], 2 * 2.4 / working_mm, atol=0.01), "boxes are centre +- 2.4 mm"
+print(f"real marks loader: {len(t)} boxes ({int((t[:, 0] == 1).sum())} cut by the border), image {im.shape[1]}x{im.shape[0]}")
+PY
+/usr/bin/python3 "$here/train.py" --data "$work/data/detection" --out "$work/out-marks" --image-scale 0.5 \
+  --crop-px 96 --batch 4 --iterations 1 --export-size 128x160 --threads 1 --val-every 1 --save-checkpoints \
+  --real-marks "$work/marks/marked_cells.json" --real-images "$work/data/detection/$(dirname "$(/usr/bin/python3 -c \
+  'import json,sys; print(json.load(open(sys.argv[1]))["images"][0]["file_name"])' "$work/data/detection/annotations/train.json")")" \
+  --real-marks-share 0.5
+grep -q "real marks: .* under bees" "$work/out-marks/cell_yolo_train.log"
+test -s "$work/out-marks/checkpoints/cell_yolo_1.onnx"
 echo "smoke test passed"

@@ -20,6 +20,7 @@ read here: evaluate.py reports it once, on the selected model.
 """
 
 import argparse
+import copy
 import json
 import math
 import os
@@ -68,34 +69,122 @@ def load_split(dataset_dir, split, image_scale):
 
 WORKER_SPACING_MM = 5.3
 CELL_RADIUS_MM = 2.4  # the simulator's boxes: centre +- the opening's inner radius
+LETTERBOX_GREY = 114  # what the stage pads an image with (detect_yolo.onnx)
+
+
+def median_spacing_px(centres):
+    """Median nearest-neighbour distance of marked cell centres (N x 2 px): one lattice spacing."""
+    d2 = ((centres[:, None] - centres[None]) ** 2).sum(-1)
+    np.fill_diagonal(d2, np.inf)
+    return float(np.median(np.sqrt(d2.min(1))))
+
+
+def marked_training_image(im, centres, boxed, scale_mm, working_scale_mm, mask_spacing_px=0.0, min_side_px=0):
+    """A real image with marked cells as a training image at the working scale (what the stage
+    resamples to). `centres` (N x 2, image px) are every marked site; `boxed` (N bools) says which
+    get a box, centre +- 2.4 mm: a cell in view, 'fully visible' unless the image border cuts it
+    ('partially occluded', as the simulator labels cells the border cuts). With `mask_spacing_px`
+    > 0 only the marked region (a disc of 0.8 spacing around each site) is used, because the
+    image's other cells are unmarked; else every cell is marked and the mask is the whole image.
+    An image smaller than `min_side_px` at the working scale is padded with letterbox grey, as the
+    stage pads it, so crops keep the working scale. Returns (image, targets, mask, factor)."""
+    f = scale_mm / working_scale_mm
+    im = cv2.resize(im, None, fx=f, fy=f, interpolation=cv2.INTER_AREA if f < 1 else cv2.INTER_LINEAR)
+    c = centres[boxed] * f
+    r = CELL_RADIUS_MM / working_scale_mm
+    t = np.concatenate([np.zeros((len(c), 1), np.float32), c - r, c + r], axis=1).astype(np.float32)
+    h, w = im.shape
+    tolerance = 0.5
+    cut = (t[:, 1] < -tolerance) | (t[:, 2] < -tolerance) | (t[:, 3] > w + tolerance) | (t[:, 4] > h + tolerance)
+    t[cut, 0] = 1
+    t[:, [1, 3]] = np.clip(t[:, [1, 3]], 0, w)
+    t[:, [2, 4]] = np.clip(t[:, [2, 4]], 0, h)
+    if mask_spacing_px > 0:
+        mask = np.zeros(im.shape, np.uint8)
+        for x, y in centres * f:
+            cv2.circle(mask, (int(round(x)), int(round(y))), int(round(0.8 * mask_spacing_px * f)), 255, -1)
+    else:
+        mask = np.full(im.shape, 255, np.uint8)
+    pad_y, pad_x = max(0, min_side_px - h), max(0, min_side_px - w)
+    if pad_y or pad_x:
+        top, left = pad_y // 2, pad_x // 2
+        im = cv2.copyMakeBorder(im, top, pad_y - top, left, pad_x - left, cv2.BORDER_CONSTANT, value=LETTERBOX_GREY)
+        mask = cv2.copyMakeBorder(mask, top, pad_y - top, left, pad_x - left, cv2.BORDER_CONSTANT, value=255)
+        t[:, [1, 3]] += left
+        t[:, [2, 4]] += top
+    return im, t, mask, f
+
+
+def read_grey(path):
+    im = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if im is None:
+        raise SystemExit(f"error: {path}: cannot read the image")
+    return im
 
 
 def load_real(spec, working_scale_mm, log):
     """A real image with every cell marked (biorobotics format: IMAGE.png + IMAGE.json) as a
     training image at the working scale: its pixel size from the marked lattice (median
-    nearest-neighbour spacing = 5.3 mm), boxes centre +- 2.4 mm, all 'fully visible', and a mask of
-    the marked region (crops are drawn inside it; unmarked comb would teach 'no cell')."""
+    nearest-neighbour spacing = 5.3 mm), boxes centre +- 2.4 mm, and a mask of the marked region
+    (crops are drawn inside it; unmarked comb would teach 'no cell')."""
     image = Path(spec)
     marks = json.loads(image.with_suffix(".json").read_text())
-    im = cv2.imread(str(image), cv2.IMREAD_GRAYSCALE)
-    if im is None:
-        raise SystemExit(f"error: {image}: cannot read the image")
     centres = np.array([[c["center_x"], c["center_y"]] for c in marks], dtype=np.float32)
-    d2 = ((centres[:, None] - centres[None]) ** 2).sum(-1)
-    np.fill_diagonal(d2, np.inf)
-    spacing = float(np.median(np.sqrt(d2.min(1))))
+    spacing = median_spacing_px(centres)
     scale_mm = WORKER_SPACING_MM / spacing
-    f = scale_mm / working_scale_mm
-    im = cv2.resize(im, None, fx=f, fy=f, interpolation=cv2.INTER_AREA if f < 1 else cv2.INTER_LINEAR)
-    c = centres * f
-    r = CELL_RADIUS_MM / working_scale_mm
-    t = np.concatenate([np.zeros((len(c), 1), np.float32), c - r, c + r], axis=1)
-    mask = np.zeros(im.shape, np.uint8)
-    for x, y in c:
-        cv2.circle(mask, (int(round(x)), int(round(y))), int(round(0.8 * spacing * f)), 255, -1)
-    log(f"real: {image.name}: {len(c)} marked cells, spacing {spacing:.1f} px = {1000 * scale_mm:.1f} um/px, "
+    im, t, mask, f = marked_training_image(read_grey(image), centres, np.ones(len(centres), bool), scale_mm,
+                                           working_scale_mm, mask_spacing_px=spacing)
+    log(f"real: {image.name}: {len(centres)} marked cells, spacing {spacing:.1f} px = {1000 * scale_mm:.1f} um/px, "
         f"resampled x{f:.3f} to {im.shape[1]}x{im.shape[0]}")
     return im, t, mask
+
+
+MARK_IN_VIEW = {1: "open_cell", 2: "capped_cell"}  # boxed; 3 cell_under_bee: a site, no box
+MARK_UNDER_BEE = 3
+
+
+def load_real_marks(marks_file, images_dir, working_scale_mm, min_side_px, log):
+    """The images of a COCO-like marks file (`marked_cells.json`, docs/coco.md "Marked real images",
+    what `combmap eval real` reads) as training images: every open_cell / capped_cell mark a box,
+    no box on a cell_under_bee site (the net learns "no cell on a bee"); pixel size from the
+    image's scale_um_per_px, else from the marks' lattice; with every_cell_marked (the default) the
+    whole image is used, else only the marked region. `images_dir` is where the images are (the
+    marks file's folder when empty). Returns [(image, targets, mask)]."""
+    marks_file = Path(marks_file)
+    if not marks_file.exists():
+        raise SystemExit(f"error: --real-marks {marks_file}: no such file")
+    coco = json.loads(marks_file.read_text())
+    folder = Path(images_dir) if images_dir else marks_file.parent
+    if not folder.is_dir():
+        raise SystemExit(f"error: --real-images {folder}: no such folder")
+    sites = {img["id"]: [] for img in coco["images"]}
+    for a in coco["annotations"]:
+        if a["category_id"] not in MARK_IN_VIEW and a["category_id"] != MARK_UNDER_BEE:
+            raise SystemExit(f"error: {marks_file}: annotation {a.get('id')}: category_id {a['category_id']} "
+                             "is none of 1 open_cell, 2 capped_cell, 3 cell_under_bee")
+        if a["image_id"] not in sites:
+            raise SystemExit(f"error: {marks_file}: annotation {a.get('id')}: image_id {a['image_id']} is no image")
+        x, y, w, h = a["bbox"]
+        sites[a["image_id"]].append((x + w / 2, y + h / 2, a["category_id"] in MARK_IN_VIEW))
+    loaded = []
+    for img in coco["images"]:
+        marks = sites[img["id"]]
+        if len(marks) < 2:
+            raise SystemExit(f"error: {marks_file}: {img['file_name']}: fewer than 2 marks")
+        centres = np.array([m[:2] for m in marks], dtype=np.float32)
+        boxed = np.array([m[2] for m in marks], bool)
+        spacing = median_spacing_px(centres)
+        scale_mm = img["scale_um_per_px"] / 1000 if img.get("scale_um_per_px") else WORKER_SPACING_MM / spacing
+        every = img.get("every_cell_marked", True)
+        im, t, mask, f = marked_training_image(read_grey(folder / img["file_name"]), centres, boxed, scale_mm,
+                                               working_scale_mm, mask_spacing_px=0 if every else spacing,
+                                               min_side_px=min_side_px)
+        log(f"real marks: {img['file_name']}: {int(boxed.sum())} cells in view ({int((t[:, 0] == 1).sum())} cut by "
+            f"the border), {int((~boxed).sum())} under bees, {1000 * scale_mm:.1f} um/px, resampled x{f:.3f} "
+            f"to {im.shape[1]}x{im.shape[0]}{' (padded)' if min(im.shape) < min_side_px + 1 and min_side_px else ''}, "
+            f"{'every cell marked' if every else 'marked region only'}")
+        loaded.append((im, t, mask))
+    return loaded
 
 
 def augment(im, rng, randomise=False):
@@ -163,11 +252,22 @@ def sample(images, targets, crop, rng, jitter=0.15, partial_tolerance_px=0.5, ma
     return np.ascontiguousarray(patch), b
 
 
-def make_batch(images, targets, crop, batch, rng, real=None, real_share=0.0, randomise=False, jitter=0.15):
+def make_batch(images, targets, crop, batch, rng, pools=(), randomise=False, jitter=0.15):
+    """`batch` crops with their targets; each crop comes from the first of `pools` ((share,
+    (images, targets, masks)): real images, always domain-randomised) whose cumulative share the
+    draw falls below, else from the simulated images."""
     ims, rows = [], []
     for k in range(batch):
-        if real and rng.random() < real_share:
-            p, b = sample(real[0], real[1], crop, rng, jitter=jitter, masks=real[2], randomise=True)
+        pool = None
+        if pools:
+            u, acc = rng.random(), 0.0
+            for share, p in pools:
+                acc += share
+                if u < acc:
+                    pool = p
+                    break
+        if pool is not None:
+            p, b = sample(pool[0], pool[1], crop, rng, jitter=jitter, masks=pool[2], randomise=True)
         else:
             p, b = sample(images, targets, crop, rng, jitter=jitter, randomise=randomise)
         ims.append(p)
@@ -399,6 +499,18 @@ def main():
     ap.add_argument("--working-scale-mm", type=float, default=0.1675,
                     help="mm per px the model works at (the stage's working_scale_mm_per_px): real images are resampled to it")
     ap.add_argument("--real-share", type=float, default=0.25, help="share of the crops drawn from the --real images")
+    ap.add_argument("--real-marks", action="append", default=[],
+                    help="a COCO-like marks file (marked_cells.json, docs/coco.md 'Marked real images', what "
+                         "`combmap eval real` reads), repeatable: open_cell / capped_cell marks become boxes, "
+                         "cell_under_bee sites none; never one you report figures on")
+    ap.add_argument("--real-images", action="append", default=[],
+                    help="the folder of the --real-marks images: once for all, or once per --real-marks in order "
+                         "(default: the marks file's folder)")
+    ap.add_argument("--real-marks-share", type=float, default=0.2,
+                    help="share of the crops drawn from the --real-marks images (besides --real-share)")
+    ap.add_argument("--save-checkpoints", action="store_true",
+                    help="at every validation also write the EMA weights as checkpoints/<name>_<iteration>.pt/.onnx "
+                         "(for a selection outside train.py, e.g. on a real validation image)")
     ap.add_argument("--randomise", action="store_true",
                     help="domain randomisation on the simulated crops too (wider exposure, contrast, gamma, blur; noise, JPEG)")
     ap.add_argument("--scale-jitter", type=float, default=0.15, help="relative scale jitter of the crops")
@@ -431,10 +543,21 @@ def main():
         if not val_images:
             raise SystemExit(f"error: {args.data}: the val split has no images (export with a val share, or --val-every 0)")
         log(f"val: {len(val_images)} images, {sum(len(t) for t in val_targets)} boxes (selection only; test is not read)")
-    real = None
+    pools = []  # (share, (images, targets, masks)) of the real images
     if args.real:
-        loaded = [load_real(r, args.working_scale_mm, log) for r in args.real]
-        real = ([r[0] for r in loaded], [r[1] for r in loaded], [r[2] for r in loaded])
+        pools.append((args.real_share, [load_real(r, args.working_scale_mm, log) for r in args.real]))
+    if args.real_marks:
+        if len(args.real_images) not in (0, 1, len(args.real_marks)):
+            raise SystemExit(f"error: --real-images given {len(args.real_images)} times for {len(args.real_marks)} "
+                             "--real-marks: give it once, or once per --real-marks")
+        dirs = args.real_images if len(args.real_images) == len(args.real_marks) else \
+            args.real_images * len(args.real_marks) if args.real_images else [""] * len(args.real_marks)
+        min_side_px = math.ceil(args.crop_px / (1 - args.scale_jitter)) + 1  # the largest source window of a crop
+        pools.append((args.real_marks_share, [x for m, d in zip(args.real_marks, dirs)
+                                              for x in load_real_marks(m, d, args.working_scale_mm, min_side_px, log)]))
+    if sum(share for share, _ in pools) > 1:
+        raise SystemExit("error: --real-share + --real-marks-share exceed 1")
+    pools = [(share, tuple(list(x) for x in zip(*loaded))) for share, loaded in pools]
 
     if args.export_from:
         ck = torch.load(args.export_from, map_location="cpu")
@@ -485,16 +608,32 @@ def main():
             b_ema.copy_(b)
         return m
 
-    def check_val(iteration):
+    def check_val(iteration, candidate=True):
         nonlocal best
-        ap = validate(live_ema(), val_images, val_targets)
+        ap = validate(live_ema() if candidate else model, val_images, val_targets)
         mean = (ap.get(0, 0) + ap.get(1, 0)) / 2
         history.append({"iteration": prior + iteration, "ap50_fully_visible": ap.get(0, 0),
-                        "ap50_partially_occluded": ap.get(1, 0), "mean": mean})
+                        "ap50_partially_occluded": ap.get(1, 0), "mean": mean, **({} if candidate else {"start": True})})
+        better = candidate and (best is None or mean > best[0])
         log(f"val at {prior + iteration}: AP50 fully {ap.get(0, 0):.1f} partially {ap.get(1, 0):.1f} (mean {mean:.1f})"
-            + ("  best so far" if best is None or mean > best[0] else ""))
-        if best is None or mean > best[0]:
+            + ("  best so far" if better else "" if candidate else "  (the initial weights)"))
+        if better:
             best = (mean, iteration, {k: v.detach().clone() for k, v in live_ema().state_dict().items()})
+        if args.save_checkpoints and candidate:
+            save_checkpoint(copy.deepcopy(live_ema()), prior + iteration)
+
+    def save_checkpoint(weights, iteration):
+        folder = out / "checkpoints"
+        folder.mkdir(exist_ok=True)
+        stem = folder / f"{args.name}_{iteration}"
+        save_weights(weights, args, stem.with_suffix(".pt"), iteration)
+        h, w = (int(v) for v in args.export_size.lower().split("x"))
+        export_onnx(weights, stem.with_suffix(".onnx"), h, w)
+        write_sidecar(stem.with_suffix(".onnx"), h, w)
+        log(f"checkpoint {stem}.pt/.onnx")
+
+    if args.init and args.val_every > 0:
+        check_val(0, candidate=False)  # the start, for comparison; not a candidate
 
     for it in range(args.iterations):
         elapsed = time.time() - start
@@ -506,7 +645,7 @@ def main():
             break
         lr = set_lr(progress)
         model.train()
-        x, t = make_batch(images, targets, args.crop_px, args.batch, rng, real, args.real_share, args.randomise,
+        x, t = make_batch(images, targets, args.crop_px, args.batch, rng, pools, args.randomise,
                           args.scale_jitter)
         loss, parts = loss_fn(model(x), t)
         opt.zero_grad(set_to_none=True)
@@ -532,10 +671,14 @@ def main():
         selected = prior + best[1]
         log(f"selected on val: the weights of iteration {selected} (mean AP50 {best[0]:.1f})")
         (out / f"{args.name}_val.json").write_text(json.dumps({"selected_iteration": selected, "history": history}, indent=1))
-    torch.save({"state_dict": final.state_dict(), "width": args.width, "depth": args.depth, "nc": 2,
-                "iterations": selected, "seed": args.seed, "image_scale": args.image_scale, "real": args.real},
-               out / f"{args.name}.pt")
+    save_weights(final, args, out / f"{args.name}.pt", selected)
     export_and_check(final, args, out, images, log)
+
+
+def save_weights(model, args, path, iterations):
+    torch.save({"state_dict": model.state_dict(), "width": args.width, "depth": args.depth, "nc": 2,
+                "iterations": iterations, "seed": args.seed, "image_scale": args.image_scale, "real": args.real,
+                "real_marks": args.real_marks}, path)
 
 
 def export_and_check(final, args, out, images, log):
