@@ -1,6 +1,6 @@
 combmap_add_plugin(classify
-  SOURCES xresnet_stage.cpp truth_stage.cpp central_window.cpp plugin.cpp
-  LIBRARIES combmap::classifier fmt::fmt
+  SOURCES xresnet_stage.cpp truth_stage.cpp central_window.cpp crop_memory.cpp plugin.cpp
+  LIBRARIES combmap::classifier combmap::imaging fmt::fmt
   TESTS classify_test.cpp truth_stage_test.cpp
   TEST_LIBRARIES combmap::sim combmap::imaging)
 if(TARGET combmap_test_plugin_classify)

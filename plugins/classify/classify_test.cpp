@@ -1,7 +1,9 @@
 // classify.xresnet: the model checks (missing file, wrong input size, wrong class count, wrong
 // class order), crops identical to the dataset export's, one softmax per detection in order,
 // views: central (the central windows of a scan cover the comb once; outside its window a detection
-// is left unclassified), and both shipped models on cells of a held-out world.
+// is left unclassified), reuse_unchanged (an unchanged stop's cells answered from memory, a changed
+// cell, another stop or side, an old or unsure answer classified again, the stop bound), and both
+// shipped models on cells of a held-out world.
 #define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN
 #include <doctest/doctest.h>
 
@@ -13,6 +15,7 @@
 #include <thread>
 
 #include "central_window.hpp"
+#include "crop_memory.hpp"
 #include "combmap/classified.hpp"
 #include "combmap/classifier/cell_classifier.hpp"
 #include "combmap/imaging/cell_crop.hpp"
@@ -411,6 +414,147 @@ TEST_CASE("the shipped classifiers get the cells of a held-out world right at th
   }
 }
 
+namespace {
+// reuse_unchanged on the tiny net (its answers are not confident: the probability gate is opened
+// where a test is about the change test, the stop or the age).
+std::string ReuseParams(const std::string& extra = "") {
+  return "{model: '" + (kTestData / "tiny7.onnx").string() + "', reuse_unchanged: true" + extra + "}";
+}
+
+double MetricOf(combmap::testing::StageRunner& r, const std::string& name) {
+  const auto m = r.metrics().Snapshot();
+  return m.count(name) ? m.at(name).value : 0;
+}
+
+const std::vector<combmap::ClassProbabilities>& ProbabilitiesOf(const combmap::testing::Emitted& e) {
+  return e.Get<combmap::CellClasses>("classes")->probabilities;
+}
+
+combmap::testing::Emitted ProcessTile(combmap::testing::StageRunner& r, const combmap::Tile& tile, const combmap::Detections& d) {
+  return r.Process(tile.key(), {{"tile", combmap::Packet::Make(tile)}, {"detections", combmap::Packet::Make(d)}});
+}
+
+// The same stop at the next scan, half a day later, with the same pixels.
+combmap::Tile NextScan(combmap::Tile tile) {
+  tile.scan_id += 1;
+  tile.time_days += 0.5;
+  return tile;
+}
+}  // namespace
+
+TEST_CASE("reuse_unchanged: an unchanged tile at the next scan is answered from memory, no forward pass") {
+  const combmap::Tile tile = SimulatedTile(43);
+  const combmap::Detections d = TrueDetections(tile);
+  combmap::testing::StageRunner stage("classify.xresnet", ReuseParams(", reuse_min_probability: 0"));
+  const auto first = ProbabilitiesOf(ProcessTile(stage, tile, d));
+  CHECK(MetricOf(stage, "detections_forwarded") == d.cells.size());
+  CHECK(MetricOf(stage, "detections_reused") == 0);
+  // The same tile again in the same scan: memory is for later scans only.
+  ProcessTile(stage, tile, d);
+  CHECK(MetricOf(stage, "detections_forwarded") == 2 * d.cells.size());
+  // Next scan, the exposure 10 % up (the per-tile gain): the thumbnails are contrast-normalised.
+  combmap::Tile brighter = NextScan(tile);
+  brighter.image = tile.image.clone();
+  brighter.image.convertTo(brighter.image, -1, 1.1, 0);
+  const auto second = ProbabilitiesOf(ProcessTile(stage, brighter, d));
+  CHECK(MetricOf(stage, "detections_forwarded") == 2 * d.cells.size());  // none more
+  CHECK(MetricOf(stage, "detections_reused") == d.cells.size());
+  CHECK(second == first);
+  // The net on the brighter tile gives other numbers: the answers above are the remembered ones.
+  combmap::testing::StageRunner plain("classify.xresnet", "{model: '" + (kTestData / "tiny7.onnx").string() + "'}");
+  CHECK(ProbabilitiesOf(ProcessTile(plain, brighter, d)) != first);
+  stage.EndOfScan({});
+  CHECK(MetricOf(stage, "reuse_stops") == 1);
+  CHECK(MetricOf(stage, "reuse_memory_bytes") >= d.cells.size() * 24 * 24);
+  CHECK(MetricOf(stage, "reuse_memory_bytes") < d.cells.size() * 1024);
+}
+
+TEST_CASE("reuse_unchanged: a different stop or side never reuses another's memory; old or unsure answers are not reused") {
+  const combmap::Tile tile = SimulatedTile(43);
+  const combmap::Detections d = TrueDetections(tile, 30);
+  for (const std::string what : {"column", "side", "age", "probability"}) {
+    CAPTURE(what);
+    combmap::testing::StageRunner stage(
+        "classify.xresnet", ReuseParams(what == "probability" ? "" : ", reuse_min_probability: 0, reuse_max_age_days: 1"));
+    ProcessTile(stage, tile, d);
+    combmap::Tile next = NextScan(tile);
+    if (what == "column") next.grid_col += 1;  // the same pixels at another stop
+    if (what == "side") next.side = 1;
+    if (what == "age") next.time_days += 0.75;  // 1.25 days after the forward pass
+    ProcessTile(stage, next, d);
+    CHECK(MetricOf(stage, "detections_reused") == 0);
+    CHECK(MetricOf(stage, "detections_forwarded") == 2 * d.cells.size());
+  }
+}
+
+TEST_CASE("reuse_unchanged: a cell whose content changed is classified again, an unchanged one mostly not") {
+  // A bee-free comb rendered at one stop three days apart: brood develops (eggs hatch, larvae
+  // grow and are capped), stores fill. Every cell whose class changed must go through the net.
+  combmap::sim::SimulatorOptions o;
+  o.seed = 104;
+  o.gantry.season_days = 4;
+  o.render.bee_coverage = 0;
+  combmap::sim::HiveSimulator sim(o);
+  const auto plans = sim.PlanScans();
+  combmap::testing::StageRunner stage("classify.xresnet", ReuseParams(", reuse_min_probability: 0, reuse_max_age_days: 10"));
+  CellClassifier net(kTestData / "tiny7.onnx");
+  std::map<std::int64_t, std::pair<int, combmap::ClassProbabilities>> before;  // cell id: class, answer
+  int changed = 0, changed_forwarded = 0, unchanged = 0, unchanged_reused = 0;
+  std::size_t last = plans.size() - 1;
+  while (plans[last].side != 0) --last;  // the sides' scans alternate
+  for (const std::size_t scan : {std::size_t{0}, last}) {
+    const combmap::Tile tile = sim.RenderTile(plans.at(scan), 44);  // in the brood nest
+    std::vector<std::int64_t> ids;
+    const combmap::Detections d = combmap::testing::TrueDetections(tile, {.open_cells_only = false, .inside_image = true}, &ids);
+    std::map<std::int64_t, int> class_of;
+    for (const auto& c : tile.ground_truth->cells) class_of[c.cell_id] = static_cast<int>(c.observation());
+    const auto p = ProbabilitiesOf(ProcessTile(stage, tile, d));
+    const auto crops = net.CropDetections(tile.image, d.cells, tile.scale_mm_per_px, 10.6);
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      if (scan == 0) {
+        before[ids[i]] = {class_of.at(ids[i]), p[i]};
+        continue;
+      }
+      const auto it = before.find(ids[i]);
+      if (it == before.end()) continue;
+      if (it->second.first != class_of.at(ids[i])) {
+        ++changed;
+        changed_forwarded += p[i] == net.Classify({crops[i]}, 1).front();  // the net's answer on the new crop
+      } else {
+        ++unchanged;
+        unchanged_reused += p[i] == it->second.second;
+      }
+    }
+  }
+  MESSAGE(changed << " cells changed class (" << changed_forwarded << " classified again), " << unchanged
+                  << " did not (" << unchanged_reused << " answered from memory)");
+  REQUIRE(changed >= 20);
+  CHECK(changed_forwarded == changed);
+  CHECK(unchanged_reused > 0.5 * unchanged);
+}
+
+TEST_CASE("reuse_unchanged: the memory holds reuse_max_stops stops, the one seen longest ago forgotten first") {
+  combmap::testing::StageRunner stage("classify.xresnet", ReuseParams(", reuse_min_probability: 0, reuse_max_stops: 2"));
+  const combmap::Tile tile = SimulatedTile(43);
+  const combmap::Detections d = TrueDetections(tile, 10);
+  for (int col = 0; col < 3; ++col) {  // scans 0, 1, 2 at stops in columns 0, 1, 2
+    combmap::Tile t = tile;
+    t.scan_id = col;
+    t.grid_col = col;
+    ProcessTile(stage, t, d);
+  }
+  stage.EndOfScan({});
+  CHECK(MetricOf(stage, "reuse_stops") == 2);
+  combmap::Tile again = tile;  // column 0 was forgotten, column 2 is remembered
+  again.scan_id = 3;
+  again.grid_col = 0;
+  ProcessTile(stage, again, d);
+  CHECK(MetricOf(stage, "detections_reused") == 0);
+  again.grid_col = 2;
+  ProcessTile(stage, again, d);
+  CHECK(MetricOf(stage, "detections_reused") == d.cells.size());
+}
+
 TEST_CASE("classify.xresnet conforms") {
   combmap::testing::ConformanceSpec spec;
   spec.stage = "classify.xresnet";
@@ -419,7 +563,10 @@ TEST_CASE("classify.xresnet conforms") {
                      {"{crop_mm: 0}", "crop_mm"},
                      {"{views: middle}", "views"},
                      {"{views: central}", "grid_cols"},
-                     {"{views: central, grid_cols: 10, grid_rows: 9, tile_overlap: 1.5}", "tile_overlap"}};
+                     {"{views: central, grid_cols: 10, grid_rows: 9, tile_overlap: 1.5}", "tile_overlap"},
+                     {"{reuse_thumbnail_px: 2}", "reuse_thumbnail_px"},
+                     {"{reuse_min_probability: 1.5}", "reuse_min_probability"},
+                     {"{reuse_max_stops: 0}", "reuse_max_stops"}};
   spec.make_inputs = [](std::uint64_t seed) {
     const combmap::Tile tile = SimulatedTile(static_cast<int>(seed % 90));
     std::vector<combmap::testing::InputSet> in;
@@ -435,3 +582,4 @@ TEST_CASE("classify.xresnet conforms") {
   };
   COMBMAP_CHECK_CONFORMANCE(spec);
 }
+

@@ -13,13 +13,15 @@ StageInfo XResNetClassifier::Info() {
                           "stage: classify.xresnet\n"
                           "inputs: {tile: gantry/tile, detections: detect/detections}\n"
                           "params: {model: cell_classifier.onnx, crop_mm: 10.6, batch_size: 50,\n"
-                          "         views: central, tile_overlap: 0.73, grid_cols: 10, grid_rows: 9, central_margin_mm: 1}",
+                          "         views: central, tile_overlap: 0.73, grid_cols: 10, grid_rows: 9, central_margin_mm: 1,\n"
+                          "         reuse_unchanged: true, reuse_window_mm: 4.4, reuse_thumbnail_px: 24, reuse_max_difference: 0.8,\n"
+                          "         reuse_min_probability: 0.95, reuse_search_mm: 2, reuse_max_age_days: 2, reuse_max_stops: 4096}",
           .inputs = {kTile, kDetections},
           .outputs = {kClasses}};
 }
 
 XResNetClassifier::XResNetClassifier(const Options& options, const StageContext& context)
-    : options_(options), context_(context), classifier_(ResolveModelPath(context, options.model)) {}
+    : options_(options), context_(context), classifier_(ResolveModelPath(context, options.model)), memory_(options.reuse) {}
 
 std::vector<std::size_t> XResNetClassifier::Selected(const Tile& tile, const Detections& detections) const {
   std::vector<std::size_t> selected;
@@ -43,6 +45,11 @@ std::vector<std::size_t> XResNetClassifier::Selected(const Tile& tile, const Det
 void XResNetClassifier::EndOfScan(const ScanBoundary& scan, Outputs& out) {
   (void)scan;
   (void)out;
+  if (options_.reuse_unchanged && context_.metrics) {
+    context_.metrics->Set("reuse_memory_bytes", static_cast<double>(memory_.bytes()), "bytes",
+                          "reuse_unchanged: thumbnails and answers remembered");
+    context_.metrics->Set("reuse_stops", static_cast<double>(memory_.stops()), "count", "reuse_unchanged: gantry stops remembered");
+  }
   const int cols = last_col_seen_ + 1, rows = last_row_seen_ + 1;
   if (options_.views != "central" || cols == 0) return;
   if ((cols < options_.window.grid_cols || rows < options_.window.grid_rows) && !warned_small_grid_.exchange(true)) {
@@ -52,6 +59,37 @@ void XResNetClassifier::EndOfScan(const ScanBoundary& scan, Outputs& out) {
         "the last column or row are left unclassified; set grid_cols and grid_rows to the gantry's grid",
         cols, rows, options_.window.grid_cols, options_.window.grid_rows));
   }
+}
+
+std::vector<ClassProbabilities> XResNetClassifier::Answer(const Tile& tile, const std::vector<Detection>& cells,
+                                                          const std::vector<cv::Mat>& crops) {
+  if (!options_.reuse_unchanged) return classifier_.Classify(crops, options_.batch_size);
+  std::vector<Eigen::Vector2d> centres_px;
+  centres_px.reserve(cells.size());
+  for (const Detection& d : cells) centres_px.push_back(d.centre_px);
+  const CropMemory::Recall recall = memory_.Look(tile, centres_px);
+  std::vector<cv::Mat> changed;  // the crops the net has to see
+  for (std::size_t k = 0; k < crops.size(); ++k)
+    if (!recall.reuse[k]) changed.push_back(crops[k]);
+  const std::vector<ClassProbabilities> fresh = classifier_.Classify(changed, options_.batch_size);
+  // Each crop's answer, and what the stop remembers for the next scan.
+  std::vector<ClassProbabilities> answers(crops.size());
+  std::vector<RememberedCrop> remembered(crops.size());
+  for (std::size_t k = 0, next = 0; k < crops.size(); ++k) {
+    if (recall.reuse[k]) {
+      remembered[k] = *recall.nearest[k];
+    } else {
+      remembered[k] = {.centre_px = centres_px[k], .thumbnail = memory_.ThumbnailAt(tile, centres_px[k]),
+                       .probabilities = fresh[next++], .classified_days = tile.time_days};
+    }
+    answers[k] = remembered[k].probabilities;
+  }
+  memory_.Remember(tile, std::move(remembered));
+  if (context_.metrics) {
+    context_.metrics->Add("detections_reused", static_cast<double>(crops.size() - changed.size()));
+    context_.metrics->Add("detections_forwarded", static_cast<double>(changed.size()));
+  }
+  return answers;
 }
 
 void XResNetClassifier::Process(const Inputs& in, Outputs& out) {
@@ -68,8 +106,8 @@ void XResNetClassifier::Process(const Inputs& in, Outputs& out) {
     cells.reserve(selected.size());
     for (std::size_t i : selected) cells.push_back(detections.cells[i]);
   }
-  const auto probabilities = classifier_.Classify(
-      classifier_.CropDetections(tile.image, every_view ? detections.cells : cells, scale, options_.crop_mm), options_.batch_size);
+  const std::vector<Detection>& chosen = every_view ? detections.cells : cells;
+  const auto probabilities = Answer(tile, chosen, classifier_.CropDetections(tile.image, chosen, scale, options_.crop_mm));
   CellClasses classes;
   classes.key = detections.key;
   classes.probabilities.assign(detections.cells.size(), ClassProbabilities{});  // all zero: not classified here
