@@ -78,17 +78,17 @@ void ExportCsv(std::ostream& out, const CombMap& m, double epoch_unix_s) {
   out << "id,x_mm,y_mm,cov_xx_mm2,cov_xy_mm2,cov_yy_mm2,r_mm,class,confidence,entropy";
   for (const auto name : kObservationClassNames) out << ",p_" << name;
   out << ",last_observed_class,first_observed_days,first_observed_utc,last_seen_days,last_seen_utc,"
-         "last_seen_scan,observations,views,confirmed\n";
+         "last_seen_scan,observations,detector_observations,views,confirmed\n";
   for (const Cell& c : m.cells) {
     const auto& cov = c.position_covariance_mm2;
     out << fmt::format("{},{:.4f},{:.4f},{:.6g},{:.6g},{:.6g},{:.4f},{},{:.4f},{:.4f}", c.id, c.position_mm.x(),
                        c.position_mm.y(), cov(0, 0), cov(0, 1), cov(1, 1), c.radius_mm, ToString(c.summary.predicted_class),
                        c.summary.confidence, c.summary.entropy_nats);
     for (const float p : c.class_probabilities) out << fmt::format(",{:.6g}", p);
-    out << fmt::format(",{},{:.4f},{},{:.4f},{},{},{},{},{}\n", ToString(c.last_observed_class), c.first_observed_days,
+    out << fmt::format(",{},{:.4f},{},{:.4f},{},{},{},{},{},{}\n", ToString(c.last_observed_class), c.first_observed_days,
                        SeasonTimeUtc(c.first_observed_days, epoch_unix_s), c.last_observed_days,
-                       SeasonTimeUtc(c.last_observed_days, epoch_unix_s), c.last_seen_scan, c.observations, c.views,
-                       int(c.confirmed));
+                       SeasonTimeUtc(c.last_observed_days, epoch_unix_s), c.last_seen_scan, c.observations,
+                       c.detector_observations, c.views, int(c.confirmed));
   }
 }
 
@@ -121,6 +121,7 @@ void ExportJson(std::ostream& out, const CombMap& m, double epoch_unix_s) {
                           {"last_seen_utc", SeasonTimeUtc(c.last_observed_days, epoch_unix_s)},
                           {"last_seen_scan", c.last_seen_scan},
                           {"observations", c.observations},
+                          {"detector_observations", c.detector_observations},
                           {"views", c.views},
                           {"confirmed", c.confirmed}});
   }

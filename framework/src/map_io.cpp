@@ -43,6 +43,7 @@ void WriteCell(ByteWriter& w, const Cell& c) {
   w.Put<std::int64_t>(c.last_seen_scan);
   w.Put<std::uint8_t>(static_cast<std::uint8_t>(c.last_observed_class));
   w.Put<std::int32_t>(c.observations);
+  w.Put<std::int32_t>(c.detector_observations);
   w.Put<std::int32_t>(c.views);
   w.Put<std::uint8_t>(c.confirmed ? 1 : 0);
   w.Put<std::int32_t>(c.matched_distances);
@@ -85,6 +86,9 @@ Cell ReadCell(ByteReader& r) {
   c.last_seen_scan = r.Get<std::int64_t>("last seen scan");
   c.last_observed_class = ClassFrom(r, "last observed class");
   c.observations = r.Get<std::int32_t>("observations");
+  c.detector_observations = r.Get<std::int32_t>("detector observations");
+  if (c.detector_observations < 0 || c.detector_observations > c.observations)
+    r.Fail(fmt::format("detector observations = {} is not within 0..observations ({})", c.detector_observations, c.observations));
   c.views = r.Get<std::int32_t>("views");
   c.confirmed = r.Get<std::uint8_t>("confirmed") != 0;
   c.matched_distances = r.Get<std::int32_t>("matched distances");

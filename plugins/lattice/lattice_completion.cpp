@@ -200,6 +200,7 @@ Detection ProposedCell(const Eigen::Vector2d& centre, double radius, bool seen, 
   d.box_px = cv::Rect2d(centre.x() - radius, centre.y() - radius, 2 * radius, 2 * radius);
   d.detection_class = seen ? DetectionClass::kFullyVisible : DetectionClass::kPartiallyOccluded;
   d.score = score;
+  d.source = DetectionSource::kLattice;
   return d;
 }
 

@@ -135,6 +135,10 @@ TEST_CASE("in a capped patch the detector missed, >= 97 % of proposals are true 
   CHECK(right >= 0.97 * static_cast<double>(proposed.size()));
   CHECK(capped_found >= 0.8 * capped);
   for (std::size_t i = 0; i < open.size(); ++i) CHECK(completed[i].centre_px == open[i].centre_px);  // the detections come first
+  // The map tells the detector's finds from the lattice's (map.update's lattice_min_detection_rate).
+  REQUIRE(completed.size() > open.size());
+  for (std::size_t i = 0; i < completed.size(); ++i)
+    CHECK(completed[i].source == (i < open.size() ? combmap::DetectionSource::kDetector : combmap::DetectionSource::kLattice));
 }
 
 // Issue 14 wants no phantom at all; measured (10 dislocations, every fourth true cell withheld,
@@ -401,6 +405,7 @@ TEST_CASE("a weak detection on a site the lattice proposes is lifted to the prop
   }
   MESSAGE(fmt::format("{} weak detections on capped cells, {} lifted; {} cells out", weak, lifted, completion.cells.size()));
   CHECK(lifted >= 0.75 * weak);
+  for (std::size_t i = 0; i < given.size(); ++i) CHECK(completion.cells[i].source == combmap::DetectionSource::kDetector);  // lifted, still the detector's
   // No cell is added on top of a detection: every pair is at least most of a spacing apart.
   int doubled = 0;
   for (std::size_t i = 0; i < completion.cells.size(); ++i)

@@ -211,7 +211,8 @@ MapBuilder::Member MapBuilder::MemberOf(const TileCells& tile, std::size_t i, co
           tile.descriptors.empty() ? nullptr : &tile.descriptors[i],
           tile.probabilities.empty() ? nullptr : &tile.probabilities[i],
           tile.time_days,
-          tile.key.scan};
+          tile.key.scan,
+          tile.by_detector.empty() || tile.by_detector[i]};
 }
 
 std::vector<std::size_t> MapBuilder::EraseOverlapping(std::vector<Cell>& cells, const std::vector<std::size_t>& candidates) {
@@ -270,6 +271,7 @@ Cell MapBuilder::CellFromMembers(std::vector<Member> members) {
   c.position_mm = mean;
   c.position_covariance_mm2 = n > 1 ? Eigen::Matrix2d(m2 / (n - 1)) : Eigen::Matrix2d::Zero();
   c.observations = n;
+  c.detector_observations = static_cast<int>(std::count_if(members.begin(), members.end(), [](const Member& m) { return m.by_detector; }));
   if (has_descriptor) {
     Normalise(descriptor);
     c.descriptor = descriptor;
@@ -300,6 +302,7 @@ void MapBuilder::Summarise(Cell& c) const {
 
 void MapBuilder::MergeMeasurement(Cell& c, const TileCells& tile, std::size_t i, const Eigen::Vector2d& position_mm) {
   const int n = ++c.observations;
+  if (tile.by_detector.empty() || tile.by_detector[i]) ++c.detector_observations;
   const Eigen::Matrix2d m2_old = c.position_covariance_mm2 * std::max(0, n - 2);
   const Eigen::Vector2d delta = position_mm - c.position_mm;
   c.position_mm += delta / n;
@@ -333,10 +336,11 @@ TileOutcome MapBuilder::AddTile(const TileCells& tile) {
   out.position_mm = tile.odometry_position_mm;
   out.buffered = true;
   if (tile.radii_mm.size() != tile.size() || (!tile.descriptors.empty() && tile.descriptors.size() != tile.size()) ||
-      (!tile.probabilities.empty() && tile.probabilities.size() != tile.size()))
-    throw std::invalid_argument(fmt::format("tile {}: {} detections but {} radii, {} descriptors, {} class vectors",
+      (!tile.probabilities.empty() && tile.probabilities.size() != tile.size()) ||
+      (!tile.by_detector.empty() && tile.by_detector.size() != tile.size()))
+    throw std::invalid_argument(fmt::format("tile {}: {} detections but {} radii, {} descriptors, {} class vectors, {} sources",
                                             tile.key.ToString(), tile.size(), tile.radii_mm.size(),
-                                            tile.descriptors.size(), tile.probabilities.size()));
+                                            tile.descriptors.size(), tile.probabilities.size(), tile.by_detector.size()));
   if (initialised_) {
     if (update_registration_.criterion != RegistrationCriterion::kSpatial && tile.descriptors.empty() && tile.size() > 0)
       throw std::invalid_argument(fmt::format(
@@ -544,15 +548,26 @@ void MapBuilder::CountViews(std::vector<Cell>& cells, const Eigen::Vector2d& pos
   }
 }
 
+// The detector's own finds confirm a cell at min_detection_rate; a cell that needs
+// lattice.complete's proposals to get there must reach lattice_min_detection_rate with them.
+bool MapBuilder::IsCell(const Cell& c) const {
+  if (c.detector_observations >= options_.min_detection_rate * c.views) return true;
+  const double rate = std::max(options_.min_detection_rate, options_.lattice_min_detection_rate);
+  return c.observations >= rate * c.views;
+}
+
 void MapBuilder::RemoveUnconfirmed() {
   if (options_.confirm_views <= 0) return;
   std::vector<std::size_t> remove;
   for (std::size_t i = 0; i < map_.cells.size(); ++i) {
     Cell& c = map_.cells[i];
     // Judged after confirm_views views, or as many detections (a cell on the edge of every view
-    // that sees it, counted as a view by none, is still a cell when it is detected that often).
-    if (c.confirmed || (c.views < options_.confirm_views && c.observations < options_.confirm_views)) continue;
-    if (c.observations >= options_.min_detection_rate * c.views)
+    // that sees it, counted as a view by none, is still a cell when it is detected that often);
+    // with recheck_confirmed again after every scan.
+    if (c.confirmed ? !options_.recheck_confirmed
+                    : c.views < options_.confirm_views && c.observations < options_.confirm_views)
+      continue;
+    if (IsCell(c))
       c.confirmed = true;
     else
       remove.push_back(i);

@@ -42,6 +42,9 @@ struct TileCells {
   // Empty: no classifier (beliefs only predicted); an all-zero entry: that detection was not
   // classified in this view (combmap/classified.hpp) and updates no belief.
   std::vector<ClassProbabilities> probabilities;
+  // Per detection: found by the detector itself (DetectionSource::kDetector), else proposed by
+  // lattice.complete. Empty: every detection is the detector's.
+  std::vector<bool> by_detector;
   // The tile's image shrunk to MapOptions::scan_offset_image_mm_per_px (8-bit grey); empty: the
   // scan offset comes from the detections' votes alone.
   cv::Mat thumbnail;
@@ -66,7 +69,7 @@ struct MapDiagnostics {
   std::int64_t detections_matched = 0;     // of the registered ones, those that matched a cell
   std::int64_t cells_created = 0;
   std::int64_t cells_excluded = 0;         // removed by NMS
-  std::int64_t cells_unconfirmed = 0;      // removed: detected in too few of their first views
+  std::int64_t cells_unconfirmed = 0;      // removed: detected in too few of their views
   // Initial map: image pairs of one tile index across the initial scans, and tile maps merged.
   std::int64_t initial_pairs = 0;
   std::int64_t initial_pairs_rejected = 0;
@@ -139,6 +142,7 @@ class MapBuilder {
     const ClassProbabilities* probabilities;
     double time_days;
     std::int64_t scan_id;
+    bool by_detector;
   };
   // The initial map M_0 and its steps (map_builder.cpp says the order).
   using TilesByIndex = std::map<int, std::vector<const TileCells*>>;
@@ -205,6 +209,7 @@ class MapBuilder {
   void CountViews(std::vector<Cell>& cells, const Eigen::Vector2d& position_mm, const Eigen::Vector2d& footprint_mm) const;
   // Removes the cells judged false detections (MapOptions::confirm_views).
   void RemoveUnconfirmed();
+  bool IsCell(const Cell& c) const;  // a judged cell found in enough of its views to stay
   void RefreshEdges();
   void Summarise(Cell& c) const;
 

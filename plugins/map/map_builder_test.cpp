@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <memory>
+#include <random>
 #include <set>
 
 #include "combmap/map_io.hpp"
@@ -131,6 +132,7 @@ TEST_CASE("an unmatched detection becomes a new cell; overlapping cells are merg
   const Eigen::Vector2d offset = t.odometry_position_mm - w.tile_centres_mm[4];
   t.centres_mm.push_back(Eigen::Vector2d(60.0 + 2.68, 40.0 + 1.55) + offset);
   t.radii_mm.push_back(1.0);
+  t.by_detector.push_back(true);
   t.descriptors.push_back(w.RandomUnit());
   t.probabilities.push_back(combmap::ClassProbabilities{0, 0, 0, 0, 0, 0, 1});
   for (const auto& tile : tiles) b.AddTile(tile);
@@ -142,6 +144,7 @@ TEST_CASE("an unmatched detection becomes a new cell; overlapping cells are merg
   auto& u = tiles2[4];
   u.centres_mm.push_back(u.centres_mm.front() + Eigen::Vector2d(0.3, 0));
   u.radii_mm.push_back(u.radii_mm.front());
+  u.by_detector.push_back(true);
   u.descriptors.push_back(w.RandomUnit());
   u.probabilities.push_back(u.probabilities.front());
   for (const auto& tile : tiles2) b.AddTile(tile);
@@ -325,6 +328,7 @@ TEST_CASE("a detection that later views do not repeat leaves the map; confirmed 
   const Eigen::Vector2d ghost(61.755, 38.75);  // the centre of a triangle of cells, 3.1 mm from each
   tiles[4].centres_mm.push_back(ghost + offset);
   tiles[4].radii_mm.push_back(1.2);
+  tiles[4].by_detector.push_back(true);
   tiles[4].descriptors.push_back(w.RandomUnit());
   tiles[4].probabilities.push_back(combmap::ClassProbabilities{0, 0, 0, 0, 0, 0, 1});
   for (const auto& t : tiles) b.AddTile(t);
@@ -345,6 +349,106 @@ TEST_CASE("a detection that later views do not repeat leaves the map; confirmed 
   CHECK(b.diagnostics().cells_unconfirmed >= 1);
   const auto m = MatchToTruth(w, b.map());
   CHECK(m.map_cell_of_true[capped] >= 0);
+}
+
+// Issue 14's week (docs/map.md, "Confirming cells"): phantoms one cell spacing from true cells, on
+// the simulator's unbuilt wax (one-cell-wide strips along its dislocations). lattice.complete
+// proposes such a site now and then (the strip's sides are its neighbours' walls), and the detector
+// fires on some in their first views; a capped patch whose faint walls show is proposed in most
+// views. Before session 12 a proposal counted as a detection and a cell judged once stayed for
+// good, so the strips' sites that noise let through in 30 % of their first views stayed.
+TEST_CASE("strips of unbuilt wax that noise lets through now and then leave the map; a capped patch the lattice finds in most views stays") {
+  constexpr double kLatticeStripRate = 0.25;  // strip A: proposed by the lattice in a quarter of its views
+  constexpr double kEarlyDetectorRate = 0.5;  // strip B: the detector fires in half its views of scans 0-5, never after
+  constexpr double kCappedRate = 0.85;        // the capped patch: proposed by the lattice in most views
+  struct Result {
+    int lattice_strip = 0, detector_strip = 0;  // confirmed map cells on a site of strip A, B
+    int capped = 0, capped_mapped = 0;          // capped cells, those mapped and confirmed
+  };
+  auto run = [&](double lattice_min_detection_rate, bool recheck_confirmed) {
+    World w;
+    w.odometry_error_mm = 1.0;
+    // Two rows of sites with no cell, across the middle and the bottom row of tiles.
+    const double row_mm = 5.37 * std::sqrt(3.0) / 2;
+    auto in_row = [&](const Eigen::Vector2d& c, int row, double x0, double x1) {
+      return std::abs(c.y() - row * row_mm) < 0.1 && c.x() > x0 && c.x() < x1;
+    };
+    struct Site {
+      Eigen::Vector2d centre_mm;
+      bool lattice;  // strip A (else B)
+      combmap::Descriptor descriptor;
+    };
+    std::vector<Site> strips;
+    std::vector<combmap::map::testing::TrueCell> built;
+    for (const auto& c : w.cells) {
+      if (in_row(c.centre_mm, 8, 30, 90) || in_row(c.centre_mm, 12, 20, 70))
+        strips.push_back({c.centre_mm, in_row(c.centre_mm, 8, 30, 90), w.RandomUnit()});
+      else
+        built.push_back(c);
+    }
+    w.cells = built;
+    Result r;
+    for (auto& c : w.cells)
+      if ((c.centre_mm - Eigen::Vector2d(95, 62)).norm() < 9) {
+        c.lattice_only_rate = kCappedRate;
+        c.content = ObservationClass::kCappedBrood;
+        ++r.capped;
+      }
+    MapOptions o = TestOptions();
+    o.lattice_min_detection_rate = lattice_min_detection_rate;
+    o.recheck_confirmed = recheck_confirmed;
+    MapBuilder b(o);
+    std::mt19937_64 noise(11);
+    std::uniform_real_distribution<double> unit(0, 1);
+    for (int s = 0; s < 20; ++s) {
+      auto tiles = w.Scan(s, s * 0.5);
+      for (std::size_t j = 0; j < tiles.size(); ++j) {
+        auto& t = tiles[j];
+        const Eigen::Vector2d error = t.odometry_position_mm - w.tile_centres_mm[j];
+        for (const Site& site : strips) {
+          const Eigen::Vector2d d = (site.centre_mm - w.tile_centres_mm[j]).cwiseAbs();
+          if (d.x() > t.footprint_mm.x() / 2 - 2.4 || d.y() > t.footprint_mm.y() / 2 - 2.4) continue;
+          const double rate = site.lattice ? kLatticeStripRate : (s < 6 ? kEarlyDetectorRate : 0);
+          if (unit(noise) >= rate) continue;
+          t.centres_mm.push_back(site.centre_mm + error);
+          t.radii_mm.push_back(2.4);
+          t.by_detector.push_back(!site.lattice);
+          t.descriptors.push_back(site.descriptor);
+          t.probabilities.push_back(combmap::ClassProbabilities{0, 0, 0, 1, 0, 0, 0});
+        }
+        b.AddTile(t);
+      }
+      b.EndScan(s, s * 0.5);
+    }
+    const auto m = MatchToTruth(w, b.map());
+    for (const auto& c : b.map().cells)
+      for (const Site& site : strips)
+        if (c.confirmed && (c.position_mm - m.offset_mm - site.centre_mm).norm() < 1.3) ++(site.lattice ? r.lattice_strip : r.detector_strip);
+    for (std::size_t t = 0; t < w.cells.size(); ++t)
+      r.capped_mapped += w.cells[t].lattice_only_rate > 0 && m.map_cell_of_true[t] >= 0 &&
+                         b.map().cells[m.map_cell_of_true[t]].confirmed;
+    return r;
+  };
+  const Result before = run(0, false);
+  const Result lattice_bar = run(0.7, false);
+  const Result both = run(0.7, true);
+  MESSAGE("confirmed on strip A (lattice) / B (detector early): before ", before.lattice_strip, " / ", before.detector_strip,
+          "; lattice_min_detection_rate 0.7: ", lattice_bar.lattice_strip, " / ", lattice_bar.detector_strip,
+          "; and recheck_confirmed: ", both.lattice_strip, " / ", both.detector_strip, "; capped cells mapped ", both.capped_mapped,
+          " of ", both.capped, " (before: ", before.capped_mapped, ")");
+  REQUIRE(both.capped >= 10);
+  CHECK(before.lattice_strip >= 3);   // what the rules are for
+  CHECK(before.detector_strip >= 3);
+  CHECK(lattice_bar.lattice_strip == 0);
+  CHECK(lattice_bar.detector_strip >= 3);  // found by the detector in 30 % of their first views
+  CHECK(both.lattice_strip == 0);
+  CHECK(both.detector_strip == 0);
+  CHECK(lattice_bar.capped_mapped == lattice_bar.capped);
+  CHECK(before.capped_mapped == before.capped);
+  // Measured: 9 of 10. Judged again after every scan, a cell the lattice alone finds in 85 % of its
+  // views can dip below 70 % while it has few views; it leaves and comes back as a new cell, still
+  // tentative at the end here (1-2 views a scan; ~9 in the week). The price of recheck_confirmed.
+  CHECK(both.capped_mapped >= 0.9 * both.capped);
 }
 
 TEST_CASE("with tile images, scan offsets come from the images and scans off by more than a cell land on their cells") {

@@ -32,6 +32,16 @@ struct MapOptions {
   // confirmed and stays (capped cells are never detected again: their state comes from the filter).
   int confirm_views = 10;
   double min_detection_rate = 0.3;
+  // A cell the detector itself found in fewer than min_detection_rate of its views is confirmed
+  // only if, with lattice.complete's proposals counted, it was found in this share of them (the
+  // higher of the two applies). A real capping's walls show in most views; a lattice site on
+  // unbuilt wax passes the image evidence on noise now and then (docs/map.md, "Confirming cells").
+  double lattice_min_detection_rate = 0;
+  // Judge confirmed cells again at the end of every scan, on all their views: one that has fallen
+  // below the bar leaves the map. A phantom that passed on the noise of its first views falls
+  // as views come; a real cell stays found by a detector of every cell (open or capped). Not for
+  // a detector of open cells only: a cell capped later is never detected again.
+  bool recheck_confirmed = false;
   std::string history_dir = "map";       // snapshots, relative to the run's output directory
   int forecast_days = 5;                 // the `forecast` output: prediction only, this far ahead
   // Corrections made in `combmap review` (review/corrections.jsonl), taken in as observations of
@@ -68,6 +78,13 @@ struct MapOptions {
       Param().Min(0).Max(100000).Doc("a cell is confirmed or removed once this many registered tiles had it in view (0: never removed)"));
     v("min_detection_rate", min_detection_rate,
       Param().Min(0).Max(1).Doc("share of those views in which a cell must have been detected to stay in the map"));
+    v("lattice_min_detection_rate", lattice_min_detection_rate,
+      Param().Min(0).Max(1).Doc(
+          "a cell the detector itself found in fewer than min_detection_rate of its views stays only if found in this "
+          "share of them with lattice.complete's proposals counted (at or below min_detection_rate: no stricter bar)"));
+    v("recheck_confirmed", recheck_confirmed,
+      Param().Doc("judge confirmed cells again after every scan on all their views; those below the bar leave the map "
+                  "(for a detector of every cell: one of open cells never detects a cell capped later)"));
     v("history_dir", history_dir, Param().Doc("map snapshots, relative to the run's output directory"));
     v("forecast_days", forecast_days,
       Param().Unit("days").Min(0).Max(365).Doc("the forecast output predicts the map this far ahead; 0: no forecast"));

@@ -22,6 +22,9 @@ struct TrueCell {
   Descriptor descriptor{};
   ObservationClass content = ObservationClass::kOther;
   bool hidden = false;  // under a bee: never detected
+  // > 0: the detector never finds it, lattice.complete proposes it in this share of the views
+  // (TileCells::by_detector false): a capping with faint walls.
+  double lattice_only_rate = 0;
 };
 
 struct World {
@@ -115,7 +118,9 @@ struct World {
       for (const TrueCell& c : cells) {
         const Eigen::Vector2d d = (c.centre_mm - tile_centres_mm[j]).cwiseAbs();
         if (d.x() > footprint_mm.x() / 2 - c.radius_mm || d.y() > footprint_mm.y() / 2 - c.radius_mm) continue;
-        if (unit(rng) < miss_rate || c.hidden) continue;
+        const double u = unit(rng);
+        if (c.hidden || (c.lattice_only_rate > 0 ? u >= c.lattice_only_rate : u < miss_rate)) continue;
+        t.by_detector.push_back(c.lattice_only_rate == 0);
         // Where the detection lands in the hive frame when the tile is placed by odometry.
         t.centres_mm.push_back(c.centre_mm + error + Eigen::Vector2d(jitter(rng), jitter(rng)));
         t.radii_mm.push_back(c.radius_mm + jitter(rng));

@@ -146,6 +146,7 @@ void MapUpdate::Process(const Inputs& in, Outputs& out) {
     cells.radii_mm.push_back(r_mm);
     if (descriptors) cells.descriptors.push_back(descriptors->descriptors[i]);
     if (classes) cells.probabilities.push_back(classes->probabilities[i]);
+    cells.by_detector.push_back(d.source == DetectionSource::kDetector);
   }
   if (ignored) context_.metrics->Add("detections_ignored", static_cast<double>(ignored), "count");
   if (options_.scan_offset_search_mm > 0 && !tile->image.empty()) {

@@ -36,6 +36,7 @@ CombMap SampleMap(int cells, double time_days = 3.5) {
     c.last_seen_scan = 12;
     c.last_observed_class = combmap::ObservationClass::kEgg;
     c.observations = i + 1;
+    c.detector_observations = i / 2;
     c.matched_distances = 2;
     c.matched_distance_mean = 0.12;
     c.matched_distance_m2 = 0.003;
@@ -71,6 +72,7 @@ TEST_CASE("a map file reads back exactly what was written") {
     CHECK(a.summary.predicted_class == b.summary.predicted_class);
     CHECK(a.class_probabilities == b.class_probabilities);
     CHECK(a.last_observed_class == b.last_observed_class);
+    CHECK(a.detector_observations == b.detector_observations);
     CHECK(a.measured_positions_mm == b.measured_positions_mm);
     CHECK(a.matched_distance_m2 == b.matched_distance_m2);
   }
@@ -93,6 +95,11 @@ TEST_CASE("foreign, truncated and newer files are refused with the path and the 
   write(newer);
   CHECK_THROWS_WITH_AS(combmap::ReadMapFile(file), doctest::Contains("version 99 is not supported"), MapFileError);
   CHECK_THROWS_WITH_AS(combmap::ReadMapFile(dir.path() / "none.cmap"), doctest::Contains("none.cmap"), MapFileError);
+  auto more_of_the_detector = SampleMap(5);
+  more_of_the_detector.cells[2].detector_observations = more_of_the_detector.cells[2].observations + 1;
+  combmap::WriteMapFile(file, more_of_the_detector);
+  CHECK_THROWS_WITH_AS(combmap::ReadMapFile(file), doctest::Contains("detector observations = 4 is not within 0..observations (3)"),
+                       MapFileError);
 }
 
 TEST_CASE("rewriting a map replaces it whole; the history finds the map of a given day") {

@@ -28,6 +28,9 @@ struct Cell {
   double last_observed_days = 0;
   ObservationClass last_observed_class = ObservationClass::kOther;
   int observations = 0;
+  // Of the observations, those the detector itself made (DetectionSource::kDetector), not
+  // lattice.complete's proposals: map.update's confirmation weighs the two apart.
+  int detector_observations = 0;
   int views = 0;  // registered tiles that had the cell well inside their view (detected or not)
   // false while map.update has not judged the cell yet (tentative: too few views to tell a cell
   // from a false detection); readers that report the map (eval, counts) skip tentative cells.

@@ -12,7 +12,8 @@
 
 namespace combmap {
 
-inline constexpr int kMapFileVersion = 3;  // 2: Cell::views; 3: CRC-32 per section, finite values
+// 2: Cell::views; 3: CRC-32 per section, finite values; 4: Cell::detector_observations
+inline constexpr int kMapFileVersion = 4;
 
 class COMBMAP_API MapFileError : public std::runtime_error {
  public:
