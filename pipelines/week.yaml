@@ -79,6 +79,13 @@ variants:
     # the filter's and the map's figures show what a perfect classifier would give them.
     true_class: {stage: classify.truth, params: {}}
   map:
+    # A detector of open cells never detects a cell capped later: confirmed cells stay for good.
+    open_only: {params: {initial_scans: 5, update_criterion: weighted_visual,
+                         confusion_matrix_path: cell_classifier_w16_confusion.csv, recheck_confirmed: false}}
+    cht: {params: {initial_scans: 5, update_criterion: weighted_visual,
+                   confusion_matrix_path: cell_classifier_w16_confusion.csv, recheck_confirmed: false}}
+    frcnn: {params: {initial_scans: 5, update_criterion: weighted_visual,
+                     confusion_matrix_path: cell_classifier_w16_confusion.csv, recheck_confirmed: false}}
     spatial: {params: {initial_criterion: spatial, update_criterion: spatial,
                        confusion_matrix_path: cell_classifier_w16_confusion.csv}}
     visual: {params: {update_criterion: visual, confusion_matrix_path: cell_classifier_w16_confusion.csv}}

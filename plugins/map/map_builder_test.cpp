@@ -319,6 +319,7 @@ TEST_CASE("a detection that later views do not repeat leaves the map; confirmed 
   MapOptions o = TestOptions();
   o.confirm_views = 3;  // the ghost lies in one tile a scan
   o.min_detection_rate = 0.5;
+  o.recheck_confirmed = false;  // a detector of open cells: the capped cell below is never detected again
   MapBuilder b(o);
   RunScans(b, w, 0, 3);
   for (const auto& c : b.map().cells) CHECK((c.confirmed || c.views < 3));

@@ -29,19 +29,20 @@ struct MapOptions {
   // A cell is judged once `confirm_views` registered tiles have had it in view (or it has been
   // detected that often): detected in fewer than min_detection_rate of its views, it was a false
   // detection (a bee's edge, the frame, half a cell) and leaves the map; otherwise it is
-  // confirmed and stays (capped cells are never detected again: their state comes from the filter).
+  // confirmed (with recheck_confirmed false it stays for good: a detector of open cells never
+  // detects a cell capped later, its state comes from the filter).
   int confirm_views = 10;
   double min_detection_rate = 0.3;
   // A cell the detector itself found in fewer than min_detection_rate of its views is confirmed
   // only if, with lattice.complete's proposals counted, it was found in this share of them (the
   // higher of the two applies). A real capping's walls show in most views; a lattice site on
   // unbuilt wax passes the image evidence on noise now and then (docs/map.md, "Confirming cells").
-  double lattice_min_detection_rate = 0;
+  double lattice_min_detection_rate = 0.7;
   // Judge confirmed cells again at the end of every scan, on all their views: one that has fallen
   // below the bar leaves the map. A phantom that passed on the noise of its first views falls
   // as views come; a real cell stays found by a detector of every cell (open or capped). Not for
   // a detector of open cells only: a cell capped later is never detected again.
-  bool recheck_confirmed = false;
+  bool recheck_confirmed = true;
   std::string history_dir = "map";       // snapshots, relative to the run's output directory
   int forecast_days = 5;                 // the `forecast` output: prediction only, this far ahead
   // Corrections made in `combmap review` (review/corrections.jsonl), taken in as observations of

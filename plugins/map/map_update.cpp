@@ -98,7 +98,8 @@ StageInfo MapUpdate::Info() {
   inputs: {tile: gantry/tile, detections: detect/detections,
            descriptors: describe/descriptors, classes: classify/classes}
   params: {initial_scans: 5, update_criterion: weighted_visual,
-           confusion_matrix_path: cell_classifier_confusion.csv})",
+           confusion_matrix_path: cell_classifier_confusion.csv,
+           confirm_views: 10, min_detection_rate: 0.3, lattice_min_detection_rate: 0.7, recheck_confirmed: true})",
           .inputs = {kTile, kDetections, kDescriptors, kClasses},
           .outputs = {kMap, kForecast, kPositions, kRegistration},
           .scan_ordered = true};
