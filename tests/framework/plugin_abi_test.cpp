@@ -28,6 +28,7 @@ struct RecordedAbi {
 constexpr RecordedAbi kAbiHistory[] = {
     {2, 0x26d5d527e7c509aULL},
     {3, 0xa77ab350e08ba142ULL},
+    {4, 0xf7db977cd3b6832fULL},
 };
 
 // The headers whose types a plugin shares with the runtime.

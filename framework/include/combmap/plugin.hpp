@@ -30,7 +30,8 @@ namespace combmap {
 // hashes the declarations of those headers and fails when they change while this stays.
 // 2: StageBase/Source virtual functions, Cell fields, StageContext::log, the fingerprint.
 // 3: StageContext::season_epoch_unix_s.
-inline constexpr std::uint32_t kPluginAbiVersion = 3;
+// 4: Detection::source, Cell::detector_observations.
+inline constexpr std::uint32_t kPluginAbiVersion = 4;
 inline constexpr const char* kPluginDescriptorSymbol = "combmap_plugin_descriptor";
 
 // Parameters of a node, in the order they apply: the pipeline file's, then `--set` overrides.
