@@ -41,6 +41,14 @@ eval::ImageStatistics Measure(const sim::SimulatorOptions& o, int tile_index = 1
   return eval::MeasureImageStatistics(eval::CalibrationImageOf(tile, extras.bee_mask, "test tile"));
 }
 
+// `after` is darker than `before` by more than `at_least` and less than `at_most` grey levels.
+void CheckDarkerBy(double before, double after, double at_least, double at_most) {
+  CAPTURE(before);
+  CAPTURE(after);
+  CHECK(before - after > at_least);
+  CHECK(before - after < at_most);
+}
+
 struct TempDir {
   std::filesystem::path path;
   TempDir() : path(std::filesystem::temp_directory_path() / ("combmap_image_statistics_test_" + std::to_string(::getpid()))) {
@@ -152,11 +160,8 @@ TEST_CASE("the look options move what they name: bees darker, no sheen, cappings
   const auto bees = Measure(o);
   o.render.bee_level_shift = -40;
   const auto dark_bees = Measure(o);
-  CAPTURE(bees.bee.median);
-  CAPTURE(dark_bees.bee.median);
   // The shift moves the bodies; softening mixes in some comb and the wings keep their own grey.
-  CHECK(bees.bee.median - dark_bees.bee.median > 20);
-  CHECK(bees.bee.median - dark_bees.bee.median < 45);
+  CheckDarkerBy(bees.bee.median, dark_bees.bee.median, 20, 45);
 
   o = CleanCamera();
   const auto plain = Measure(o);
@@ -172,10 +177,7 @@ TEST_CASE("the look options move what they name: bees darker, no sheen, cappings
   o = CleanCamera();
   o.render.capping_level_shift = -30;
   const auto darker_caps = Measure(o);
-  CAPTURE(plain.capping.median);
-  CAPTURE(darker_caps.capping.median);
-  CHECK(plain.capping.median - darker_caps.capping.median > 20);
-  CHECK(plain.capping.median - darker_caps.capping.median < 35);
+  CheckDarkerBy(plain.capping.median, darker_caps.capping.median, 20, 35);
   REQUIRE(plain.capping_wall_ratio);
   REQUIRE(darker_caps.capping_wall_ratio);
   CHECK(*darker_caps.capping_wall_ratio < *plain.capping_wall_ratio - 0.1);
