@@ -48,8 +48,12 @@ nodes:
     stage: map.update
     inputs: {tile: gantry/tile, detections: lattice/detections,
              descriptors: describe/descriptors, classes: classify/classes}
+    # The phantom rule (docs/map.md, "Phantoms by source") is off on this 5-day patch: measured
+    # 2026-12-25 it costs 97.6 -> 92.9 % of all cells mapped for 9 -> 6 spurious cells here (few
+    # views per cell); the week (week.yaml) keeps it on. Variant phantom_rule turns it on.
     params: {initial_scans: 5, update_criterion: weighted_visual,
-             confusion_matrix_path: cell_classifier_w16_confusion.csv}
+             confusion_matrix_path: cell_classifier_w16_confusion.csv,
+             lattice_min_detection_rate: 0, recheck_confirmed: false}
   - id: counts
     stage: map.counts
     inputs: {map: map/map, forecast: map/forecast}
@@ -86,11 +90,16 @@ variants:
                    confusion_matrix_path: cell_classifier_w16_confusion.csv, recheck_confirmed: false}}
     frcnn: {params: {initial_scans: 5, update_criterion: weighted_visual,
                      confusion_matrix_path: cell_classifier_w16_confusion.csv, recheck_confirmed: false}}
+    phantom_rule: {params: {initial_scans: 5, update_criterion: weighted_visual,
+                            confusion_matrix_path: cell_classifier_w16_confusion.csv}}
     spatial: {params: {initial_criterion: spatial, update_criterion: spatial,
-                       confusion_matrix_path: cell_classifier_w16_confusion.csv}}
-    visual: {params: {update_criterion: visual, confusion_matrix_path: cell_classifier_w16_confusion.csv}}
+                       confusion_matrix_path: cell_classifier_w16_confusion.csv,
+                       lattice_min_detection_rate: 0, recheck_confirmed: false}}
+    visual: {params: {update_criterion: visual, confusion_matrix_path: cell_classifier_w16_confusion.csv,
+                      lattice_min_detection_rate: 0, recheck_confirmed: false}}
     # The thesis's temporal filter (fixed stage lengths, slow stores, sensor noise 0.1) instead of
     # the variable model (docs/filter.md).
     thesis_filter: {params: {initial_scans: 5, update_criterion: weighted_visual,
                              confusion_matrix_path: cell_classifier_w16_confusion.csv,
-                             model: thesis, sensor_noise: 0.1}}
+                             model: thesis, sensor_noise: 0.1, lattice_min_detection_rate: 0,
+                             recheck_confirmed: false}}
