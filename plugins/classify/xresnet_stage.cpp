@@ -62,20 +62,24 @@ void XResNetClassifier::EndOfScan(const ScanBoundary& scan, Outputs& out) {
 }
 
 std::vector<ClassProbabilities> XResNetClassifier::Answer(const Tile& tile, const std::vector<Detection>& cells,
-                                                          const std::vector<cv::Mat>& crops) {
-  if (!options_.reuse_unchanged) return classifier_.Classify(crops, options_.batch_size);
+                                                          double scale_mm_per_px) {
+  auto classify = [&](const std::vector<Detection>& these) {
+    return classifier_.Classify(classifier_.CropDetections(tile.image, these, scale_mm_per_px, options_.crop_mm),
+                                options_.batch_size);
+  };
+  if (!options_.reuse_unchanged) return classify(cells);
   std::vector<Eigen::Vector2d> centres_px;
   centres_px.reserve(cells.size());
   for (const Detection& d : cells) centres_px.push_back(d.centre_px);
   const CropMemory::Recall recall = memory_.Look(tile, centres_px);
-  std::vector<cv::Mat> changed;  // the crops the net has to see
-  for (std::size_t k = 0; k < crops.size(); ++k)
-    if (!recall.reuse[k]) changed.push_back(crops[k]);
-  const std::vector<ClassProbabilities> fresh = classifier_.Classify(changed, options_.batch_size);
-  // Each crop's answer, and what the stop remembers for the next scan.
-  std::vector<ClassProbabilities> answers(crops.size());
-  std::vector<RememberedCrop> remembered(crops.size());
-  for (std::size_t k = 0, next = 0; k < crops.size(); ++k) {
+  std::vector<Detection> changed;  // the cells the net has to see
+  for (std::size_t k = 0; k < cells.size(); ++k)
+    if (!recall.reuse[k]) changed.push_back(cells[k]);
+  const std::vector<ClassProbabilities> fresh = classify(changed);
+  // Each cell's answer, and what the stop remembers for the next scan.
+  std::vector<ClassProbabilities> answers(cells.size());
+  std::vector<RememberedCrop> remembered(cells.size());
+  for (std::size_t k = 0, next = 0; k < cells.size(); ++k) {
     if (recall.reuse[k]) {
       remembered[k] = *recall.nearest[k];
     } else {
@@ -86,7 +90,7 @@ std::vector<ClassProbabilities> XResNetClassifier::Answer(const Tile& tile, cons
   }
   memory_.Remember(tile, std::move(remembered));
   if (context_.metrics) {
-    context_.metrics->Add("detections_reused", static_cast<double>(crops.size() - changed.size()));
+    context_.metrics->Add("detections_reused", static_cast<double>(cells.size() - changed.size()));
     context_.metrics->Add("detections_forwarded", static_cast<double>(changed.size()));
   }
   return answers;
@@ -107,7 +111,7 @@ void XResNetClassifier::Process(const Inputs& in, Outputs& out) {
     for (std::size_t i : selected) cells.push_back(detections.cells[i]);
   }
   const std::vector<Detection>& chosen = every_view ? detections.cells : cells;
-  const auto probabilities = Answer(tile, chosen, classifier_.CropDetections(tile.image, chosen, scale, options_.crop_mm));
+  const auto probabilities = Answer(tile, chosen, scale);
   CellClasses classes;
   classes.key = detections.key;
   classes.probabilities.assign(detections.cells.size(), ClassProbabilities{});  // all zero: not classified here

@@ -106,9 +106,9 @@ class XResNetClassifier final : public Stage {
  private:
   // The detections to classify: all, or those in the tile's central window (their indices).
   std::vector<std::size_t> Selected(const Tile& tile, const Detections& detections) const;
-  // The selected crops' probabilities: remembered where unchanged (reuse_unchanged), the net's otherwise.
-  std::vector<ClassProbabilities> Answer(const Tile& tile, const std::vector<Detection>& cells,
-                                         const std::vector<cv::Mat>& crops);
+  // The cells' probabilities: remembered where unchanged (reuse_unchanged), the net's otherwise
+  // (only those cells are cropped).
+  std::vector<ClassProbabilities> Answer(const Tile& tile, const std::vector<Detection>& cells, double scale_mm_per_px);
 
   Options options_;
   StageContext context_;

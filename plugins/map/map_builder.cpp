@@ -212,7 +212,7 @@ MapBuilder::Member MapBuilder::MemberOf(const TileCells& tile, std::size_t i, co
           tile.probabilities.empty() ? nullptr : &tile.probabilities[i],
           tile.time_days,
           tile.key.scan,
-          tile.by_detector.empty() || tile.by_detector[i]};
+          tile.ByDetector(i)};
 }
 
 std::vector<std::size_t> MapBuilder::EraseOverlapping(std::vector<Cell>& cells, const std::vector<std::size_t>& candidates) {
@@ -302,7 +302,7 @@ void MapBuilder::Summarise(Cell& c) const {
 
 void MapBuilder::MergeMeasurement(Cell& c, const TileCells& tile, std::size_t i, const Eigen::Vector2d& position_mm) {
   const int n = ++c.observations;
-  if (tile.by_detector.empty() || tile.by_detector[i]) ++c.detector_observations;
+  if (tile.ByDetector(i)) ++c.detector_observations;
   const Eigen::Matrix2d m2_old = c.position_covariance_mm2 * std::max(0, n - 2);
   const Eigen::Vector2d delta = position_mm - c.position_mm;
   c.position_mm += delta / n;

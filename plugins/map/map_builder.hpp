@@ -45,6 +45,7 @@ struct TileCells {
   // Per detection: found by the detector itself (DetectionSource::kDetector), else proposed by
   // lattice.complete. Empty: every detection is the detector's.
   std::vector<bool> by_detector;
+  bool ByDetector(std::size_t i) const { return by_detector.empty() || by_detector[i]; }
   // The tile's image shrunk to MapOptions::scan_offset_image_mm_per_px (8-bit grey); empty: the
   // scan offset comes from the detections' votes alone.
   cv::Mat thumbnail;

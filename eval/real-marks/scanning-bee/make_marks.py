@@ -224,23 +224,33 @@ def centre_on_walls(image, lat, in_view, placed, threshold=0.25):
         q.update(xu=float(m[0]), yu=float(m[1]), x=float(rr[0]), y=float(rr[1]), wall_fit=float(f), centred=bool(u))
 
 
+LATTICE_SYNTAX = "spacing PX [angles FROM,TO,STEP] [seeds I,J,...], or vectors AX,AY,BX,BY"
+
+
+def lattice_options(words):
+    """Name / value words ('spacing 172 angles -30,30,1', as a label file's lattice: line or the
+    sites command's --options give them) as keyword arguments of lattice_sites; None if malformed."""
+    args = dict(zip(words[0::2], words[1::2]))
+    if args.keys() == {"vectors"} and len(args["vectors"].split(",")) == 4:
+        return dict(vectors=[float(t) for t in args["vectors"].split(",")])
+    if len(words) % 2 or "spacing" not in args or set(args) - {"spacing", "angles", "seeds"}:
+        return None
+    return dict(spacing=float(args["spacing"]),
+                angles_deg=np.arange(*map(float, args["angles"].split(","))) if "angles" in args else None,
+                seed_ids=[int(t) for t in args["seeds"].split(",")] if "seeds" in args else None)
+
+
 def read_lattice_line(path):
-    """The label file's 'lattice: spacing PX [angles F,T,S] [seeds I,J,...]' or 'lattice: vectors
-    AX,AY,BX,BY' line as keyword arguments of lattice_sites (none: the autocorrelation's lattice)."""
+    """The label file's 'lattice: ...' line (LATTICE_SYNTAX) as keyword arguments of lattice_sites
+    (none: the autocorrelation's lattice)."""
     for n, line in enumerate(Path(path).read_text().splitlines(), 1):
         name, _, rest = line.split("#")[0].strip().partition(":")
         if name.strip() != "lattice":
             continue
-        words = rest.split()
-        args = dict(zip(words[0::2], words[1::2]))
-        if args.keys() == {"vectors"} and len(args["vectors"].split(",")) == 4:
-            return dict(vectors=[float(t) for t in args["vectors"].split(",")])
-        if len(words) % 2 or "spacing" not in args or set(args) - {"spacing", "angles", "seeds"}:
-            raise SystemExit(f"{path}:{n}: expected 'lattice: spacing PX [angles FROM,TO,STEP] [seeds I,J,...]' "
-                             "or 'lattice: vectors AX,AY,BX,BY'")
-        return dict(spacing=float(args["spacing"]),
-                    angles_deg=np.arange(*map(float, args["angles"].split(","))) if "angles" in args else None,
-                    seed_ids=[int(t) for t in args["seeds"].split(",")] if "seeds" in args else None)
+        options = lattice_options(rest.split())
+        if options is None:
+            raise SystemExit(f"{path}:{n}: expected 'lattice: {LATTICE_SYNTAX}'")
+        return options
     return {}
 
 
@@ -322,14 +332,11 @@ def crops(image_path, sites_json, prefix):
 
 def main(argv):
     if len(argv) >= 3 and argv[0] == "sites":
-        options = dict(zip(argv[3::2], argv[4::2]))
-        if len(argv[3:]) % 2 or set(options) - {"--spacing", "--angles", "--seeds", "--vectors"}:
-            raise SystemExit(__doc__)
-        lat = lattice_sites(
-            argv[1], float(options["--spacing"]) if "--spacing" in options else None,
-            np.arange(*map(float, options["--angles"].split(","))) if "--angles" in options else None,
-            [int(t) for t in options["--seeds"].split(",")] if "--seeds" in options else None,
-            [float(t) for t in options["--vectors"].split(",")] if "--vectors" in options else None)
+        words = [w[2:] if i % 2 == 0 and w.startswith("--") else w for i, w in enumerate(argv[3:])]
+        options = lattice_options(words) if words else {}
+        if options is None or any(not w.startswith("--") for w in argv[3::2]):
+            raise SystemExit("sites options: --spacing PX [--angles FROM,TO,STEP] [--seeds I,J,...] | --vectors AX,AY,BX,BY")
+        lat = lattice_sites(argv[1], **options)
         Path(argv[2]).write_text(json.dumps(lat, indent=1))
         # A wrong period or angle is not an error the fit sees: look at the crops before labelling.
         print(f"{len(lat['sites'])} sites, undistorted spacing {lat['spacing_und_px']:.1f} px, "
