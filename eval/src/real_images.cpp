@@ -444,13 +444,17 @@ cv::Mat DrawRealOverlay(const cv::Mat& grey, const MarkedImage& marks, const std
       {"false positive", red},
       {"on a bee (a cell under it, or nearest one)", orange},
       {"missed mark", blue},
-      {"cell under a bee: located (filled) / not (ring)", magenta}};
+      {"cell under a bee: located (filled) / not (ring)", magenta},
+      {"the lattice's cell on geometry alone: located, not seen (thin ring)", magenta}};
   const int line_h = cvRound(30 * s), pad = cvRound(10 * s);
   cv::rectangle(out, cv::Rect(0, 0, cvRound(1050 * s), line_h * static_cast<int>(lines.size()) + 2 * pad), cv::Scalar(255, 255, 255),
                 cv::FILLED);
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const cv::Point at(pad + (i >= 3 ? cvRound(30 * s) : 0), pad + line_h * static_cast<int>(i + 1) - cvRound(8 * s));
-    if (i >= 3) cv::circle(out, at + cv::Point(-cvRound(16 * s), -cvRound(8 * s)), cvRound(9 * s), lines[i].second, cv::FILLED);
+    const bool thin_ring = i + 1 == lines.size();  // drawn as the geometry-only cells are, so it reads as their key
+    if (i >= 3)
+      cv::circle(out, at + cv::Point(-cvRound(16 * s), -cvRound(8 * s)), cvRound(9 * s), lines[i].second, thin_ring ? 1 : cv::FILLED,
+                 cv::LINE_AA);
     cv::putText(out, lines[i].first, at, cv::FONT_HERSHEY_SIMPLEX, 0.7 * s, cv::Scalar(20, 20, 20), std::max(1, cvRound(1.5 * s)),
                 cv::LINE_AA);
   }
