@@ -16,6 +16,7 @@ namespace {
 
 struct FromRealArgs {
   std::string folder;
+  std::string images;  // where marked_cells.json's images are, when not beside it
   std::string out;
   std::vector<double> split = {0.8, 0.2, 0.0};
   eval::RealCropOptions options;
@@ -24,7 +25,7 @@ struct FromRealArgs {
 int FromReal(FromRealArgs args) {
   if (args.split.size() != 3) throw std::invalid_argument("--split: give three shares, e.g. 0.8,0.2,0");
   args.options.split = {args.split[0], args.split[1], args.split[2]};
-  const auto summary = eval::WriteRealCrops(eval::ReadMarkedFolder(args.folder), args.out, args.options);
+  const auto summary = eval::WriteRealCrops(eval::ReadMarkedFolder(args.folder, args.images), args.out, args.options);
   std::cout << fmt::format("{}\nwritten to {}/{{train,val,test}}/labels.csv\n", summary.text(), args.out);
   return kExitOk;
 }
@@ -36,6 +37,9 @@ void AddDatasetFromRealCommand(CLI::App* dataset, Command* run) {
   auto args = std::make_shared<FromRealArgs>();
   auto* cmd = dataset->add_subcommand("from-real", "capped-vs-open classification crops of real images with marked cells");
   cmd->add_option("folder", args->folder, "folder of images with their marks (the formats `combmap eval real` reads)")->required();
+  cmd->add_option("--images", args->images,
+                 "folder of the images that FOLDER/marked_cells.json names (FOLDER then holds only the marks; "
+                 "e.g. the shared real-image set, which is never committed)");
   cmd->add_option("--out", args->out, "output directory (train/, val/, test/ go into it)")->required();
   cmd->add_option("--split", args->split, "train,val,test shares of the marks, by comb square")->delimiter(',')->capture_default_str();
   cmd->add_option("--split-region-mm", args->options.split_region_mm, "side of the comb squares that decide a mark's split")

@@ -32,6 +32,9 @@ open agreement) and on up to --eval-sim-crops simulated val crops; the weights e
 of the checkpoint with the highest min(capped agreement, open agreement) on real val among those
 whose simulated val accuracy is at most --max-sim-drop points below the starting net's (the last
 checkpoint if none is). The real test split, if any, is scored once at the end and only reported.
+--real may be given more than once (e.g. two cameras' looks): the train splits are pooled, and each
+folder's val split is scored on its own, the min then running over every folder's capped and open
+agreement (a folder without val crops, e.g. one cut with --split 1,0,0, only trains).
 
 Fine-tuning (--init MODEL.onnx, e.g. models/cell_classifier_w16.onnx on `combmap dataset
 from-review` crops): only ONNX files are shipped, and their export folded every BatchNorm into the
@@ -378,18 +381,20 @@ def write_confusion_csv(path, cm):
 
 # ---------------------------------------------------------------- real crops and checkpoints
 class RealCrops:
-    """The real crops of --real: train (sampled half capped, half open), val (checkpoints), test (reported)."""
+    """The real crops of one or more --real folders: train pooled (sampled half capped, half open),
+    val per folder (checkpoints), test per folder (reported)."""
 
-    def __init__(self, root):
-        self.root = root
-        self.train = load_real_split(root, "train")[:2]
+    def __init__(self, roots):
+        self.roots = roots
+        train = [load_real_split(r, "train")[:2] for r in roots]
+        self.train = (np.concatenate([t[0] for t in train]), np.concatenate([t[1] for t in train]))
         # val and test at the true scale only (scale_factor 1): the crops `combmap eval real` classifies
-        self.val = self.true_scale(load_real_split(root, "val"))
-        self.test = self.true_scale(load_real_split(root, "test"))
+        self.val = {r: self.true_scale(load_real_split(r, "val")) for r in roots}
+        self.test = {r: self.true_scale(load_real_split(r, "test")) for r in roots}
         cap = self.train[1] > 0.5
         self.capped_idx, self.open_idx = np.flatnonzero(cap), np.flatnonzero(~cap)
         if not len(self.capped_idx) or not len(self.open_idx):
-            sys.exit(f"error: --real {root}: the train split needs capped and open crops "
+            sys.exit(f"error: --real {', '.join(roots)}: the train splits need capped and open crops "
                      f"({len(self.capped_idx)} capped, {len(self.open_idx)} open)")
 
     @staticmethod
@@ -398,25 +403,39 @@ class RealCrops:
         keep = np.array([abs(float(r["scale_factor"]) - 1.0) < 1e-6 for r in rows], bool)
         return images[keep], capped[keep]
 
+    @staticmethod
+    def pooled(sets):
+        return (np.concatenate([x for x, _ in sets.values()]), np.concatenate([c for _, c in sets.values()]))
+
+    def val_crops(self):
+        return sum(len(c) for _, c in self.val.values())
+
     def batch(self, n, rng):
         half = n // 2
         idx = np.concatenate([rng.choice(self.capped_idx, n - half), rng.choice(self.open_idx, half)])
         return torch.from_numpy(self.train[0][idx]).float().unsqueeze(1) / 255.0, torch.from_numpy(self.train[1][idx])
 
     def report(self, model, mean, std, args):
-        out = {"folder": self.root, "real_batch": args.real_batch, "real_weight": args.real_weight}
-        for name, (x, c) in (("train", self.train), ("val", self.val), ("test", self.test)):
-            cc, oo = capped_agreement(model, x, c, mean, std)
-            out[name] = {"crops": int(len(c)), "capped": int((c > 0.5).sum()), "capped_called_capped": cc, "open_called_open": oo}
+        """Agreement on train, val and test pooled over the folders, and per folder for val and test."""
+        out = {"folders": self.roots, "real_batch": args.real_batch, "real_weight": args.real_weight}
+        for name, sets in (("train", {"all": self.train}), ("val", self.val), ("test", self.test)):
+            for key, (x, c) in [("", self.pooled(sets))] + ([(r, xc) for r, xc in sets.items()] if name != "train" else []):
+                cc, oo = capped_agreement(model, x, c, mean, std)
+                entry = {"crops": int(len(c)), "capped": int((c > 0.5).sum()), "capped_called_capped": cc, "open_called_open": oo}
+                if key:
+                    out.setdefault(name + "_per_folder", {})[key] = entry
+                else:
+                    out[name] = entry
         print("real crops (argmax capped_brood/honey):", json.dumps({k: out[k] for k in ("train", "val", "test")}), flush=True)
         return out
 
 
 def load_real(args):
     real = RealCrops(args.real)
-    print(f"real crops from {args.real}: train {len(real.train[1])} ({len(real.capped_idx)} capped), "
-          f"val {len(real.val[1])}, test {len(real.test[1])}", flush=True)
-    if not len(real.val[1]):
+    print(f"real crops from {', '.join(args.real)}: train {len(real.train[1])} ({len(real.capped_idx)} capped), "
+          f"val {real.val_crops()} ({', '.join(str(len(c)) for _, c in real.val.values())}), "
+          f"test {sum(len(c) for _, c in real.test.values())}", flush=True)
+    if not real.val_crops():
         print("warning: --real has no val crops: no checkpoint can be told from another; the last is exported", flush=True)
     return real
 
@@ -431,16 +450,22 @@ class CheckpointTracker:
         self.history, self.best_iter, self.best_key, self.best_state, self.start_sim = [], None, None, None, None
 
     def score(self, model, it):
-        cc, oo = capped_agreement(model, *self.real.val, self.mean, self.std)
+        # Each val folder's capped and open agreement: the checkpoint's real score is the lowest of
+        # them, so that no folder's look (nor class) is bought with another's.
+        per_folder = {r: capped_agreement(model, x, c, self.mean, self.std) for r, (x, c) in self.real.val.items() if len(c)}
+        agreements = [v for pair in per_folder.values() for v in pair if v is not None]
+        cc, oo = capped_agreement(model, *self.real.pooled(self.real.val), self.mean, self.std)
         sim = float((predict(model, self.sim_x, self.mean, self.std).argmax(1) == self.sim_y).mean() * 100) if len(self.sim_y) else None
         if self.start_sim is None:
             self.start_sim = sim
         eligible = sim is None or self.start_sim is None or sim >= self.start_sim - self.max_drop
-        real_score = min(v for v in (cc, oo) if v is not None) if (cc is not None or oo is not None) else 0.0
+        real_score = min(agreements) if agreements else 0.0
         self.history.append({"iter": it, "real_val_capped_called_capped": cc, "real_val_open_called_open": oo,
+                             "real_val_per_folder": {r: {"capped_called_capped": a, "open_called_open": b} for r, (a, b) in per_folder.items()},
                              "sim_val_accuracy": sim, "eligible": eligible})
         fmt_pct = lambda v: "-" if v is None else f"{100 * v:.1f}"
-        print(f"checkpoint {it}: real val capped->capped {fmt_pct(cc)} open->open {fmt_pct(oo)}; "
+        folders = "; ".join(f"{os.path.basename(os.path.normpath(r))} {fmt_pct(a)} / {fmt_pct(b)}" for r, (a, b) in per_folder.items())
+        print(f"checkpoint {it}: real val capped->capped {fmt_pct(cc)} open->open {fmt_pct(oo)} ({folders}); "
               f"sim val {'-' if sim is None else f'{sim:.2f}'} % ({len(self.sim_y)} crops){'' if eligible else ' (not eligible)'}",
               flush=True)
         key = (eligible, real_score, it)  # eligible first, then the real score, then the later
@@ -469,7 +494,9 @@ def main():
     ap.add_argument("--width", type=int, default=0, help="stem and first-stage width (32, the default: the ~2.8 M-parameter net; 16: a quarter of the compute); with --init, that model's")
     ap.add_argument("--init", default="", help="fine-tune from this ONNX file this script wrote (e.g. models/cell_classifier_w16.onnx), "
                                                "with its .yaml sidecar's normalisation (see above)")
-    ap.add_argument("--real", default="", help="a `combmap dataset from-real` folder: real crops labelled capped/open (see above)")
+    ap.add_argument("--real", action="append", default=[],
+                    help="a `combmap dataset from-real` folder: real crops labelled capped/open (see above); "
+                         "give it again for more folders (train pooled, val and test per folder)")
     ap.add_argument("--real-batch", type=int, default=16, help="real crops per iteration (half capped, half open)")
     ap.add_argument("--real-weight", type=float, default=1.0, help="weight of the real crops' capped-vs-open loss")
     ap.add_argument("--eval-every", type=int, default=100, help="with --real: iterations between checkpoints")
