@@ -68,4 +68,19 @@ PY
   --real-marks-share 0.5
 grep -q "real marks: .* under bees" "$work/out-marks/cell_yolo_train.log"
 test -s "$work/out-marks/checkpoints/cell_yolo_1.onnx"
+
+# --data twice (two simulator looks, docs/simulator.md "A measured look"): the train splits are
+# pooled, the val split is the first folder's only (the second has more val tiles, so the count tells).
+"$combmap" dataset export --kind detection --out "$work/data-look" --seed 4 --split 0.4,0.6,0 --params "$here/../../config/sim_look_scanning_bee.yaml" \
+  --set season_days=1 --set days=1 --set image_width_px=320 --set image_height_px=240 --set tile_overlap=0.2 \
+  --set 'scan_region_side0_mm=[150,80,230,130]' --set max_tiles_per_scan=6
+/usr/bin/python3 "$here/train.py" --data "$work/data/detection" --data "$work/data-look/detection" --out "$work/out-two" \
+  --image-scale 0.5 --crop-px 96 --batch 4 --iterations 1 --export-size 128x160 --threads 1 --val-every 1
+count() { /usr/bin/python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["images"]))' "$1"; }
+train_a=$(count "$work/data/detection/annotations/train.json")
+train_b=$(count "$work/data-look/detection/annotations/train.json")
+val_a=$(count "$work/data/detection/annotations/val.json")
+grep -q "train: $((train_a + train_b)) images, .* from 2 folders" "$work/out-two/cell_yolo_train.log"
+grep -q "val: $val_a images" "$work/out-two/cell_yolo_train.log"
+test -s "$work/out-two/cell_yolo.onnx"
 echo "smoke test passed"

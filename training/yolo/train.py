@@ -471,7 +471,10 @@ def check_opencv(model, onnx_path, height_px, width_px, images, log):
 # ------------------------------------------------------------------------------------- main
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--data", required=True, help="the detection/ folder of a dataset export")
+    ap.add_argument("--data", action="append", required=True,
+                    help="the detection/ folder of a dataset export, repeatable (e.g. two simulator looks): the "
+                         "train splits are pooled, the val split is the first folder's (the others' val and test "
+                         "are never read)")
     ap.add_argument("--out", required=True, help="where the ONNX, the weights and the log go")
     ap.add_argument("--name", default="cell_yolo")
     ap.add_argument("--image-scale", type=float, default=0.4, help="resample the dataset images by this factor")
@@ -532,16 +535,25 @@ def main():
         log_file.flush()
 
     log(f"args: {vars(args)}")
-    images, targets = load_split(args.data, "train", args.image_scale)
-    log(f"train: {len(images)} images {images[0].shape[1]}x{images[0].shape[0]}, "
-        f"{sum(len(t) for t in targets)} boxes")
+    images, targets = [], []
+    for data in args.data:
+        more_images, more_targets = load_split(data, "train", args.image_scale)
+        log(f"train: {data}: {len(more_images)} images {more_images[0].shape[1]}x{more_images[0].shape[0]}, "
+            f"{sum(len(t) for t in more_targets)} boxes" if more_images else f"train: {data}: no images")
+        images += more_images
+        targets += more_targets
+    if not images:
+        raise SystemExit(f"error: {', '.join(args.data)}: no train split has images")
+    if len(args.data) > 1:
+        log(f"train: {len(images)} images, {sum(len(t) for t in targets)} boxes from {len(args.data)} folders")
     val_images, val_targets = [], []
     if args.val_every > 0:
-        val_images, val_targets = load_split(args.data, "val", args.image_scale)
+        # One val set whatever --data adds, so the val AP50 of runs with and without more folders compare.
+        val_images, val_targets = load_split(args.data[0], "val", args.image_scale)
         if args.val_images:
             val_images, val_targets = val_images[:args.val_images], val_targets[:args.val_images]
         if not val_images:
-            raise SystemExit(f"error: {args.data}: the val split has no images (export with a val share, or --val-every 0)")
+            raise SystemExit(f"error: {args.data[0]}: the val split has no images (export with a val share, or --val-every 0)")
         log(f"val: {len(val_images)} images, {sum(len(t) for t in val_targets)} boxes (selection only; test is not read)")
     pools = []  # (share, (images, targets, masks)) of the real images
     if args.real:
