@@ -480,7 +480,8 @@ StageInfo LatticeCompletion::Info() {
           .outputs = {kCompleted, kProposed}};
 }
 
-LatticeCompletion::LatticeCompletion(const Options& options, const StageContext& context) : options_(options) { (void)context; }
+LatticeCompletion::LatticeCompletion(const Options& options, const StageContext& context)
+    : options_(options), context_(context) {}
 
 void LatticeCompletion::Process(const Inputs& in, Outputs& out) {
   const Tile& tile = *in.Get(kTile);
@@ -491,6 +492,13 @@ void LatticeCompletion::Process(const Inputs& in, Outputs& out) {
   cells.scale_mm_per_px = proposed.scale_mm_per_px = found.scale_mm_per_px;
   cells.cells = std::move(completion.cells);
   proposed.cells = std::move(completion.proposed);
+  // What the stages after it pay for: every detection out is described (and may be classified).
+  if (context_.metrics) {
+    const auto added = std::count_if(cells.cells.begin(), cells.cells.end(),
+                                     [](const Detection& d) { return d.source == DetectionSource::kLattice; });
+    context_.metrics->Add("detections_in", static_cast<double>(found.cells.size()));
+    context_.metrics->Add("detections_added", static_cast<double>(added));
+  }
   out.Emit(kCompleted, std::move(cells));
   out.Emit(kProposed, std::move(proposed));
 }

@@ -141,6 +141,7 @@ class LatticeCompletion final : public Stage {
 
  private:
   Options options_;
+  StageContext context_;
 };
 
 }  // namespace combmap::lattice

@@ -426,6 +426,25 @@ TEST_CASE("enabled: false passes the detections on unchanged") {
   CHECK(completion.proposed.empty());
 }
 
+TEST_CASE("the stage counts the detector's detections in and the lattice's cells it added") {
+  const World w = TileAt({210, 125});
+  combmap::Detections open;
+  open.key = w.tile.key();
+  open.scale_mm_per_px = w.tile.scale_mm_per_px;
+  for (const auto& c : w.tile.ground_truth->cells)
+    if (combmap::OpenInView(c)) open.cells.push_back(AsDetection(c));
+  combmap::testing::StageRunner runner("lattice.complete");
+  const auto out = runner.Process(w.tile.key(), {{"tile", combmap::Packet::Make(w.tile)}, {"detections", combmap::Packet::Make(open)}});
+  const auto& cells = out.Get<combmap::Detections>("detections")->cells;
+  const auto added = std::count_if(cells.begin(), cells.end(),
+                                   [](const Detection& d) { return d.source == combmap::DetectionSource::kLattice; });
+  CHECK(added > 0);  // the tile's capped cells, which no open-cell detection covers
+  const auto m = runner.metrics().Snapshot();
+  CHECK(m.at("detections_in").value == static_cast<double>(open.cells.size()));
+  CHECK(m.at("detections_added").value == static_cast<double>(added));
+  CHECK(cells.size() == open.cells.size() + static_cast<std::size_t>(added));
+}
+
 TEST_CASE("lattice.complete conforms") {
   combmap::testing::ConformanceSpec spec;
   spec.stage = "lattice.complete";
