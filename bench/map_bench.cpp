@@ -3,6 +3,14 @@
 // process's resident memory when it ends. Prints figures; asserts nothing.
 //
 //   combmap_bench_map [--scans N] [--initial N] [--opencv-threads N] [--out DIR] [--set NODE.PARAM=VALUE ...]
+//   combmap_bench_map --record DIR [--record-format png|jpg] [--scans N] [--set gantry.PARAM=VALUE ...]
+//   combmap_bench_map --replay DIR [--initial N] [--opencv-threads N] [--out DIR] [--set NODE.PARAM=VALUE ...]
+//
+// --record writes the simulator's tiles of those scans to DIR (manifest.csv and an image a tile,
+// gantry.record_folder) and stops; --replay runs the same pipeline with gantry.folder reading
+// them back (decoding included, no renderer: what re-processing a camera archive costs). PNG is
+// lossless, so a replay of a PNG recording gives the simulated run's maps byte for byte; the
+// simulator's figures and the replay's are two rows to report side by side.
 //
 // It runs pipelines/week.yaml itself — the same world (held-out seed 101, docs/datasets.md),
 // detector threshold, models and map settings as the figures of docs/map.md — without its
@@ -41,6 +49,7 @@
 #include "combmap/registry.hpp"
 #include "combmap/run_profile.hpp"
 #include "combmap/runtime.hpp"
+#include "map_bench_pipeline.hpp"
 
 namespace {
 
@@ -79,17 +88,6 @@ double PeakResidentMiB() {
   return static_cast<double>(ru.ru_maxrss) / 1024.0;
 }
 
-// pipelines/week.yaml without its output sinks, stopped after `scans` scans; `initial` < 0
-// keeps the pipeline's initial_scans.
-combmap::PipelineSpec WeekPipeline(int scans, int initial, const std::vector<std::string>& sets, combmap::Diagnostics* d) {
-  auto spec = combmap::ParsePipelineFile(COMBMAP_SOURCE_DIR "/pipelines/week.yaml", d);
-  std::erase_if(spec.nodes, [](const combmap::NodeSpec& n) { return n.id == "pictures" || n.id == "rviz" || n.id == "score"; });
-  combmap::ApplyOverride(&spec, fmt::format("gantry.max_scans={}", scans), d);
-  if (initial >= 0) combmap::ApplyOverride(&spec, fmt::format("map.initial_scans={}", initial), d);
-  for (const auto& s : sets) combmap::ApplyOverride(&spec, s, d);
-  return spec;
-}
-
 // A node's parameter as the run uses it (the pipeline's, unless overridden), or `fallback`.
 int IntParam(const combmap::PipelineSpec& spec, const std::string& node, const std::string& name, int fallback) {
   int value = fallback;
@@ -100,32 +98,84 @@ int IntParam(const combmap::PipelineSpec& spec, const std::string& node, const s
 
 }  // namespace
 
+namespace {
+
+// --record: the simulator's tiles of `scans` scans into `folder`; prints what it took.
+int Record(const combmap::PipelineSpec& week, const combmap::PluginRegistry& registry, const fs::path& folder,
+           const std::string& format, combmap::Diagnostics* d) {
+  fs::remove_all(folder);
+  const auto spec = combmap::bench::RecordPipeline(week, format);
+  combmap::ValidatePipeline(spec, registry, d);
+  d->ThrowIfAny("bench record pipeline");
+  combmap::RunOptions o;
+  o.quiet = true;
+  o.output_dir = folder;
+  const double cpu0 = ProcessCpuSeconds();
+  const auto summary = combmap::RunPipeline(spec, registry, o);
+  if (summary.status != "ok") {
+    std::cerr << "bench record run failed: " << summary.status << "\n";
+    return 1;
+  }
+  fmt::print("recorded {} scans ({} tiles, {}) of world seed {} into {} in {:.1f} s, {:.1f} s CPU (rendering and encoding)\n",
+             combmap::bench::RecordedScans(folder), summary.messages_done, format, IntParam(week, "gantry", "seed", 0),
+             folder.string(), summary.wall_seconds, ProcessCpuSeconds() - cpu0);
+  return 0;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   int scans = 11, initial = -1, opencv_threads = -1;
   fs::path out = fs::temp_directory_path() / "combmap-bench-map";
+  fs::path record, replay;
+  std::string record_format = "png";
   std::vector<std::string> sets;
   CLI::App app{"A week-like pipeline's scans on the simulator: time, CPU and memory per scan and per stage"};
-  app.add_option("--scans", scans, "scans in all (initial + update)")->check(CLI::Range(2, 100000));
+  auto* scans_option = app.add_option("--scans", scans, "scans in all (initial + update)")->check(CLI::Range(2, 100000));
   app.add_option("--initial", initial, "scans the initial map is built from (default: map.update's initial_scans)")
       ->check(CLI::Range(1, 100000));
   app.add_option("--opencv-threads", opencv_threads, "cv::setNumThreads for the run (0: OpenCV's default)")
       ->check(CLI::Range(0, 1024));
   app.add_option("--out", out, "output directory (emptied first)");
   app.add_option("--set", sets, "a pipeline parameter NODE.PARAM=VALUE (repeatable)");
+  auto* record_option = app.add_option("--record", record, "write the simulator's tiles of --scans scans to this folder (emptied first: the run's outputs, the tiles in recording/) and stop");
+  app.add_option("--record-format", record_format, "the recorded images' format (png: lossless)")
+      ->check(CLI::IsMember({"png", "jpg"}));
+  app.add_option("--replay", replay, "read the tiles from this --record folder (gantry.folder) instead of rendering them")
+      ->excludes(record_option)
+      ->check(CLI::ExistingDirectory);
   CLI11_PARSE(app, argc, argv);
   if (!std::getenv("COMBMAP_MODEL_PATH")) ::setenv("COMBMAP_MODEL_PATH", COMBMAP_SOURCE_DIR "/models", 1);
   fs::remove_all(out);
 
   combmap::Diagnostics d;
-  auto spec = WeekPipeline(scans, initial, sets, &d);
+  if (!replay.empty()) {
+    // The recording fixed the world and the scans: a simulator setting would silently not apply.
+    for (const auto& s : sets)
+      if (s.rfind("gantry.", 0) == 0) {
+        std::cerr << "combmap_bench_map: --set " << s << " sets the simulator, which --replay does not run (record with it)\n";
+        return 2;
+      }
+    const int recorded = combmap::bench::RecordedScans(replay);
+    if (scans_option->count() > 0 && scans != recorded) {
+      std::cerr << "combmap_bench_map: --scans " << scans << " but " << replay.string() << " holds " << recorded << " scans\n";
+      return 2;
+    }
+    scans = recorded;
+  }
+  auto spec = combmap::bench::WeekPipeline(COMBMAP_SOURCE_DIR "/pipelines/week.yaml", scans, initial, sets, &d);
   d.ThrowIfAny("bench pipeline");
+  combmap::PluginRegistry registry(combmap::PluginRegistry::DefaultSearchPath());
+  if (!record.empty()) return Record(spec, registry, record, record_format, &d);
+  // A replay's world is the recording's (its log says which); the simulator's seed otherwise.
+  const std::string world = replay.empty() ? fmt::format("world seed {}", IntParam(spec, "gantry", "seed", 0)) : "the recorded world: its effective_pipeline.yaml";
+  if (!replay.empty()) spec = combmap::bench::ReplayPipeline(spec, replay);
   initial = IntParam(spec, "map", "initial_scans", 5);  // 5: map.update's default
   if (scans <= initial) {
     std::cerr << "combmap_bench_map: --scans (" << scans << ") must exceed the initial scans (" << initial << ")\n";
     return 2;
   }
   if (opencv_threads >= 0) spec.opencv_threads = opencv_threads;
-  combmap::PluginRegistry registry(combmap::PluginRegistry::DefaultSearchPath());
   combmap::ValidatePipeline(spec, registry, &d);
   d.ThrowIfAny("bench pipeline");
 
@@ -163,10 +213,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::sort(ends.begin(), ends.end(), [](const ScanEnd& a, const ScanEnd& b) { return a.file < b.file; });
-  fmt::print("map benchmark: pipelines/week.yaml (side 0, 90 tiles a scan, world seed {}), {} scans, initial map from {}, "
-             "{} threads available, opencv_threads {}\n",
-             IntParam(spec, "gantry", "seed", 0), scans, initial,
-             std::thread::hardware_concurrency(), spec.opencv_threads);
+  fmt::print("map benchmark: pipelines/week.yaml (side 0, 90 tiles a scan, {}), {} scans, initial map from {}, "
+             "{} threads available, opencv_threads {}, tiles {}\n",
+             world, scans, initial, std::thread::hardware_concurrency(), spec.opencv_threads,
+             replay.empty() ? std::string("rendered by gantry.sim") : "replayed from " + replay.string() + " (gantry.folder)");
   for (const auto& s : sets) fmt::print("  --set {}\n", s);
   fmt::print("{:<22} {:>10} {:>10} {:>12}\n", "snapshot", "s/scan", "CPU s/scan", "resident MiB");
   std::vector<double> per_scan, cpu_per_scan, scan_number, resident;
