@@ -15,7 +15,8 @@ add_executable(combmap_test_framework
   framework/shipped_pipelines_test.cpp
   framework/batch_test.cpp
   framework/coco_cli_test.cpp
-  framework/map_export_test.cpp)
+  framework/map_export_test.cpp
+  framework/nms_test.cpp)
 target_link_libraries(combmap_test_framework PRIVATE combmap::testkit fmt::fmt opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)
 target_compile_definitions(combmap_test_framework PRIVATE
   COMBMAP_FIXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
