@@ -78,6 +78,12 @@ variants:
     # The classifier's ceiling: the simulator's true class of every detected cell (one-hot), so
     # the filter's and the map's figures show what a perfect classifier would give them.
     true_class: {stage: classify.truth, params: {}}
+    # docs/method.md's ~2.8 M net at a season's pace: each cell classified in the one view nearest
+    # its tile's centre (the gantry's 10 x 9 grid, 73 % overlap), crops that look unchanged answered
+    # from memory. A 90-tile update scan replayed from recorded tiles: 16.2 s on 2 idle cores
+    # (docs/performance.md, "The quiet window and the season").
+    method_net_central: {params: {model: cell_classifier.onnx, views: central, grid_cols: 10, grid_rows: 9,
+                                  tile_overlap: 0.73, central_margin_mm: 1, reuse_unchanged: true}}
   map:
     # A detector of open cells never detects a cell capped later: confirmed cells stay for good.
     open_only: {params: {initial_scans: 5, update_criterion: weighted_visual,
@@ -89,6 +95,9 @@ variants:
     spatial: {params: {initial_criterion: spatial, update_criterion: spatial,
                        confusion_matrix_path: cell_classifier_w16_confusion.csv}}
     visual: {params: {update_criterion: visual, confusion_matrix_path: cell_classifier_w16_confusion.csv}}
+    # The map of the classify variant of the same name: the ~2.8 M net's confusion matrix.
+    method_net_central: {params: {initial_scans: 5, update_criterion: weighted_visual,
+                                  confusion_matrix_path: cell_classifier_confusion.csv}}
     # The thesis's temporal filter (fixed stage lengths, slow stores, sensor noise 0.1) instead of
     # the variable model (docs/filter.md).
     thesis_filter: {params: {initial_scans: 5, update_criterion: weighted_visual,
