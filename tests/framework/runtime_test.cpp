@@ -117,11 +117,17 @@ nodes:
   CHECK(s.error->key == "scan 1 tile 3");
   CHECK(s.error->reason == "deliberate failure for the test");
   CHECK(s.error->ToString() == "stage 'delay' (testing.delay) failed on scan 1 tile 3: deliberate failure for the test");
-  // Everything the sink got before the failure is on disk: all of scan 0, tiles 0-2 of scan 1.
+  // Everything the sink got before the failure is on disk, in key order. With two tiles in
+  // flight, tiles 0-1 of scan 1 had left the pipeline before tile 3 entered it; tile 2 may or may
+  // not have reached the sink when the run stopped (which, depends on the threads' timing).
   const auto lines = Lines(dir.path() / "keys.txt");
-  REQUIRE(lines.size() >= 14);
-  CHECK(lines[10] == "0 end");
-  CHECK(lines[13] == "1 2");
+  std::vector<std::string> expected;
+  for (int tile = 0; tile < 10; ++tile) expected.push_back(fmt::format("0 {}", tile));
+  expected.insert(expected.end(), {"0 end", "1 0", "1 1", "1 2"});
+  REQUIRE(lines.size() >= 13);
+  REQUIRE(lines.size() <= expected.size());
+  CHECK(std::equal(lines.begin(), lines.end(), expected.begin()));
+  CHECK(Metric(s, "record", "messages") == static_cast<double>(lines.size()) - 1);  // "0 end" is no message
   CHECK(s.messages_done < 50);
   // The summary records the failure.
   const std::string summary = SummaryText(dir.path());
