@@ -86,6 +86,8 @@ add_subdirectory(imaging)
 add_subdirectory(classifier)
 # Pictures of a map: the viewer plugin's sinks and `combmap render`.
 add_subdirectory(viewer)
+# The folder recording's manifest: the gantry plugin's recorders and source, and the map benchmark.
+add_subdirectory(recording)
 file(GLOB combmap_plugin_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/plugins/*)
 # A build may take only some plugins (folder names); empty means every plugin in plugins/.
 set(COMBMAP_PLUGINS "" CACHE STRING "plugins to build, ;-separated folder names (empty: all)")

@@ -1,13 +1,14 @@
 #include "map_bench_pipeline.hpp"
 
+#include <algorithm>
+#include <cstdint>
+#include <set>
+#include <stdexcept>
+
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
-#include <algorithm>
-#include <fstream>
-#include <set>
-#include <sstream>
-#include <stdexcept>
+#include "combmap/recording/manifest.hpp"
 
 namespace combmap::bench {
 
@@ -54,24 +55,11 @@ PipelineSpec ReplayPipeline(PipelineSpec week, const fs::path& recording) {
 }
 
 int RecordedScans(const fs::path& recording) {
-  const fs::path file = RecordedManifest(recording);
-  std::ifstream in(file);
-  std::string line;
-  if (!in || !std::getline(in, line)) throw std::runtime_error(fmt::format("cannot read the recording's manifest {}", file.string()));
-  const auto split = [](const std::string& text) {
-    std::vector<std::string> fields;
-    std::stringstream s(text);
-    for (std::string f; std::getline(s, f, ',');) fields.push_back(f);
-    return fields;
-  };
-  const auto header = split(line);
-  const auto column = std::find(header.begin(), header.end(), "scan");
-  if (column == header.end()) throw std::runtime_error(fmt::format("{}:1: the header has no scan column", file.string()));
-  const auto index = static_cast<std::size_t>(column - header.begin());
-  std::set<std::string> scans;
-  while (std::getline(in, line)) {
-    const auto fields = split(line);
-    if (fields.size() > index) scans.insert(fields[index]);
+  std::set<std::int64_t> scans;
+  for (const auto& line : recording::ReadManifest(RecordedManifest(recording))) {
+    // A row the replay could not read would fail it (strict) after minutes: refuse it now.
+    if (!line.row) throw std::runtime_error(fmt::format("{}:{}: {}", RecordedManifest(recording).string(), line.line, line.error));
+    scans.insert(line.row->scan_id);
   }
   return static_cast<int>(scans.size());
 }

@@ -38,7 +38,7 @@ PipelineSpec RecordPipeline(PipelineSpec week, const std::string& image_format);
 PipelineSpec ReplayPipeline(PipelineSpec week, const std::filesystem::path& recording);
 
 // The distinct scans of RecordedManifest(recording). Throws std::runtime_error naming the file
-// when it cannot be read or its header has no scan column.
+// (and line) when it cannot be read, its header lacks a column or a row does not parse.
 int RecordedScans(const std::filesystem::path& recording);
 
 }  // namespace combmap::bench

@@ -3,11 +3,15 @@
 // run's map snapshots byte for byte (the replay times the same work, minus the renderer).
 #include <doctest/doctest.h>
 
+#include <cstdint>
 #include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <string>
 
+#include <fmt/format.h>
+
+#include "combmap/recording/manifest.hpp"
 #include "combmap/registry.hpp"
 #include "combmap/runtime.hpp"
 #include "combmap/testing/stage_runner.hpp"
@@ -71,13 +75,25 @@ TEST_CASE("the record pipeline is the simulator alone writing a folder; the repl
   }
 }
 
-TEST_CASE("a recording's scans are counted from its manifest; a manifest without a scan column is an error naming it") {
+TEST_CASE("a recording's scans are counted from its manifest; a header without a column or a broken row is an error naming it") {
   combmap::testing::TempDir dir;
   fs::create_directories(dir.path() / "recording");
-  std::ofstream(dir.path() / "recording" / "manifest.csv") << "scan,side,tile,path\n0,0,0,a.png\n0,0,1,b.png\n\n3,0,0,c.png\n";
+  const fs::path manifest = dir.path() / "recording" / "manifest.csv";
+  const auto row = [](std::int64_t scan, int tile) {
+    combmap::recording::ManifestRow r;
+    r.scan_id = scan;
+    r.tile_index = tile;
+    r.scale_mm_per_px = 0.067;
+    r.path = fmt::format("scan_{}/tile_{}.png", scan, tile);
+    return combmap::recording::ManifestRowLine(r, 0);
+  };
+  const std::string header = combmap::recording::ManifestHeaderLine();
+  std::ofstream(manifest) << header << row(0, 0) << row(0, 1) << "\n" << row(3, 0);
   CHECK(RecordedScans(dir.path()) == 2);
-  std::ofstream(dir.path() / "recording" / "manifest.csv") << "side,tile,path\n0,0,a.png\n";
-  CHECK_THROWS_WITH(RecordedScans(dir.path()), doctest::Contains("recording/manifest.csv:1: the header has no scan column"));
+  std::ofstream(manifest) << header.substr(header.find(',') + 1) << "0,0,0,0,0,0,0,0.067,a.png\n";  // no scan column
+  CHECK_THROWS_WITH(RecordedScans(dir.path()), doctest::Contains("recording/manifest.csv:1: the header has no column 'scan'"));
+  std::ofstream(manifest) << header << row(0, 0) << "0,0,zero\n";
+  CHECK_THROWS_WITH(RecordedScans(dir.path()), doctest::Contains("recording/manifest.csv:3: 3 fields"));
   CHECK_THROWS_WITH(RecordedScans(dir.path() / "none"), doctest::Contains("none/recording/manifest.csv"));
 }
 

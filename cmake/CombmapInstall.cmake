@@ -24,7 +24,7 @@ set_target_properties(combmap_framework PROPERTIES EXPORT_NAME framework INSTALL
 install(TARGETS combmap_framework EXPORT combmapTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/framework/include/combmap DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 foreach(lib combmap_eval combmap_sim combmap_registration combmap_filter combmap_viewer combmap_review combmap_detection
-            combmap_imaging combmap_classifier)
+            combmap_imaging combmap_classifier combmap_recording)
   if(TARGET ${lib})
     set_target_properties(${lib} PROPERTIES INSTALL_RPATH "$ORIGIN")
     install(TARGETS ${lib} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -4,7 +4,7 @@ file(GLOB gantry_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 list(REMOVE_ITEM gantry_sources ${gantry_tests})
 # A roscore and rosbag play: its own executable, since roscpp allows one master per process.
 list(REMOVE_ITEM gantry_tests ${CMAKE_CURRENT_SOURCE_DIR}/ros_live_test.cpp)
-set(gantry_libraries combmap::sim combmap::imaging opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d)
+set(gantry_libraries combmap::sim combmap::imaging combmap::recording opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d)
 if(COMBMAP_HAVE_ROS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros/CMakeLists.txt)
   add_subdirectory(ros)
   list(APPEND gantry_libraries combmap_gantry_ros)

@@ -5,7 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 
-#include "recording_manifest.hpp"
+#include "combmap/recording/manifest.hpp"
 
 namespace combmap::gantry {
 
@@ -36,10 +36,10 @@ FolderRecorder::FolderRecorder(const Options& options, const StageContext& conte
 void FolderRecorder::OpenManifest() {
   if (manifest_.is_open()) return;
   fs::create_directories(folder_);
-  const fs::path file = folder_ / kManifestFileName;
+  const fs::path file = folder_ / recording::kManifestFileName;
   manifest_.open(file, std::ios::trunc);
   if (!manifest_) throw std::runtime_error("cannot write " + file.string());
-  manifest_ << ManifestHeaderLine() << std::flush;
+  manifest_ << recording::ManifestHeaderLine() << std::flush;
 }
 
 void FolderRecorder::Process(const Inputs& in, Outputs&) {
@@ -59,8 +59,8 @@ void FolderRecorder::Process(const Inputs& in, Outputs&) {
                                          tile.image.rows, tile.image.type()));
   }
   fs::rename(temp_path, final_path);
-  manifest_ << ManifestRowLine(ManifestRow::Of(tile, dir + "/" + name), context_.season_epoch_unix_s) << std::flush;
-  if (!manifest_) throw std::runtime_error("cannot append to " + (folder_ / kManifestFileName).string());
+  manifest_ << recording::ManifestRowLine(recording::ManifestRow::Of(tile, dir + "/" + name), context_.season_epoch_unix_s) << std::flush;
+  if (!manifest_) throw std::runtime_error("cannot append to " + (folder_ / recording::kManifestFileName).string());
   context_.metrics->Add("tiles_written", 1);
 }
 

@@ -29,7 +29,7 @@ StageInfo FolderSource::Info() {
 
 FolderSource::FolderSource(const Options& options, const StageContext& context)
     : options_(options), context_(context), manifest_(context.Resolve(options.manifest)) {
-  lines_ = ReadManifest(manifest_);
+  lines_ = recording::ReadManifest(manifest_);
   if (options_.burst.grouped()) {
     for (std::size_t k = 0; k < lines_.size();) {
       const std::size_t end = lines_[k].row ? StopEnd(k) : k + 1;
@@ -70,7 +70,7 @@ bool FolderSource::ShortStop(std::size_t first, std::size_t end) const {
 
 std::size_t FolderSource::StopEnd(std::size_t first) const {
   if (!options_.burst.grouped()) return first + 1;
-  const ManifestRow& r0 = *lines_[first].row;
+  const recording::ManifestRow& r0 = *lines_[first].row;
   const Eigen::Vector2d p0(r0.x_mm, r0.y_mm);
   std::size_t end = first + 1;
   // Malformed lines inside a burst are its frames (reported as skipped frames).
@@ -83,8 +83,8 @@ std::size_t FolderSource::StopEnd(std::size_t first) const {
   return end;
 }
 
-bool FolderSource::AcceptTile(const ManifestLine& ml, std::size_t frames) {
-  const ManifestRow& row = *ml.row;
+bool FolderSource::AcceptTile(const recording::ManifestLine& ml, std::size_t frames) {
+  const recording::ManifestRow& row = *ml.row;
   const std::string others = frames > 1 ? fmt::format(" (with the {} other frames of its stop)", frames - 1) : "";
   if (ended_scans_.count(row.scan_id)) {
     Skip(ml.line, "skipped_malformed_row",
@@ -114,8 +114,8 @@ bool FolderSource::AcceptTile(const ManifestLine& ml, std::size_t frames) {
   return true;
 }
 
-cv::Mat FolderSource::ReadFrame(const ManifestLine& ml, bool whole_tile) {
-  const ManifestRow& row = *ml.row;
+cv::Mat FolderSource::ReadFrame(const recording::ManifestLine& ml, bool whole_tile) {
+  const recording::ManifestRow& row = *ml.row;
   const std::filesystem::path image_path = manifest_.parent_path() / row.path;
   std::error_code ec;
   if (!std::filesystem::is_regular_file(image_path, ec)) {
@@ -136,7 +136,7 @@ cv::Mat FolderSource::ReadFrame(const ManifestLine& ml, bool whole_tile) {
   return image;
 }
 
-void FolderSource::SkipShortStop(const ManifestLine& ml, std::size_t frames) {
+void FolderSource::SkipShortStop(const recording::ManifestLine& ml, std::size_t frames) {
   context_.Warn(fmt::format("{}:{}: a stop of {} frame{}, fewer than burst_min_frames = {} (taken while moving?); skipped",
                             manifest_.string(), ml.line, frames, frames == 1 ? "" : "s", options_.burst.burst_min_frames));
   context_.metrics->Add("skipped_short_burst", static_cast<double>(frames));
@@ -147,7 +147,7 @@ StopBurst FolderSource::ReadStopFrames(std::size_t first, std::size_t end) {
   const bool burst = options_.burst.grouped();
   StopBurst frames;
   for (std::size_t k = first; k < end; ++k) {
-    const ManifestLine& f = lines_[k];
+    const recording::ManifestLine& f = lines_[k];
     if (!f.row) {
       Skip(f.line, "skipped_malformed_row", "malformed row: " + f.error, false);
       continue;
@@ -160,7 +160,7 @@ StopBurst FolderSource::ReadStopFrames(std::size_t first, std::size_t end) {
 
 bool FolderSource::Next(SourceOutputs& out) {
   while (next_ < lines_.size()) {
-    const ManifestLine& ml = lines_[next_];
+    const recording::ManifestLine& ml = lines_[next_];
     if (!ml.row) {
       ++next_;
       Skip(ml.line, "skipped_malformed_row", "malformed row: " + ml.error);

@@ -18,7 +18,7 @@
 #include "burst_grouping.hpp"
 #include "combmap/stage.hpp"
 #include "recording_camera.hpp"
-#include "recording_manifest.hpp"
+#include "combmap/recording/manifest.hpp"
 
 namespace combmap::gantry {
 
@@ -53,18 +53,18 @@ class FolderSource final : public Source {
   // Whether the stop [first, end) has fewer than burst_min_frames lines.
   bool ShortStop(std::size_t first, std::size_t end) const;
   // Whether the stop's first row may start a tile (scan order, side, tile index, scale); reports it if not.
-  bool AcceptTile(const ManifestLine& ml, std::size_t frames);
+  bool AcceptTile(const recording::ManifestLine& ml, std::size_t frames);
   // The image of a row; empty (reported) when missing, corrupt or of a bad size.
-  cv::Mat ReadFrame(const ManifestLine& ml, bool whole_tile);
+  cv::Mat ReadFrame(const recording::ManifestLine& ml, bool whole_tile);
   // The usable frames of the stop [first, end); the others reported.
   StopBurst ReadStopFrames(std::size_t first, std::size_t end);
   // Reports and counts a stop of fewer than burst_min_frames frames.
-  void SkipShortStop(const ManifestLine& ml, std::size_t frames);
+  void SkipShortStop(const recording::ManifestLine& ml, std::size_t frames);
 
   Options options_;
   StageContext context_;
   std::filesystem::path manifest_;
-  std::vector<ManifestLine> lines_;
+  std::vector<recording::ManifestLine> lines_;
   std::size_t next_ = 0;
   std::optional<Undistorter> undistorter_;
   std::int64_t expected_ = 0;

@@ -333,12 +333,12 @@ TEST_CASE("gantry.folder reads a burst recorded at each stop back as one tile pe
   // A frame taken while the gantry moved is a stop of one frame: burst_min_frames drops it.
   {
     REQUIRE(cv::imwrite((dir.path() / "burst" / "transit.png").string(), BurstFrame(0, 2)));
-    combmap::gantry::ManifestRow transit;
+    combmap::recording::ManifestRow transit;
     transit.tile_index = 6;
     transit.x_mm = 60;
     transit.scale_mm_per_px = 0.067;
     transit.path = "transit.png";
-    std::ofstream(manifest, std::ios::app) << combmap::gantry::ManifestRowLine(transit, 0);
+    std::ofstream(manifest, std::ios::app) << combmap::recording::ManifestRowLine(transit, 0);
   }
   CHECK(Drain("gantry.folder", FolderParams(manifest, "burst_group_by: position")).tiles.size() == 3);
   std::map<std::string, double> short_metrics;

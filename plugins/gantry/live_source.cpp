@@ -11,7 +11,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "recording_manifest.hpp"
+#include "combmap/recording/manifest.hpp"
 
 namespace combmap::gantry {
 namespace {
@@ -131,9 +131,9 @@ LiveGantry::LiveGantry(const Options& options, const StageContext& context)
 }
 
 std::int64_t LiveGantry::ScanAfterRecording() const {
-  if (record_dir_.empty() || !fs::exists(record_dir_ / kManifestFileName)) return 0;
+  if (record_dir_.empty() || !fs::exists(record_dir_ / recording::kManifestFileName)) return 0;
   std::int64_t next = 0;
-  for (const ManifestLine& line : ReadManifest(record_dir_ / kManifestFileName))
+  for (const recording::ManifestLine& line : recording::ReadManifest(record_dir_ / recording::kManifestFileName))
     if (line.row) next = std::max(next, line.row->scan_id + 1);
   return next;
 }
@@ -262,12 +262,12 @@ cv::Mat LiveGantry::Grab(int tile_index) {
 void LiveGantry::Record(const Tile& tile) {
   if (!manifest_.is_open()) {
     fs::create_directories(record_dir_);
-    const fs::path path = record_dir_ / kManifestFileName;
+    const fs::path path = record_dir_ / recording::kManifestFileName;
     // Appending keeps one manifest for a series of runs (first_scan_id continues the ids).
     const bool fresh = !fs::exists(path) || fs::file_size(path) == 0;
     manifest_.open(path, std::ios::app);
     if (!manifest_) throw std::runtime_error(fmt::format("gantry.live: cannot write '{}'", path.string()));
-    if (fresh) manifest_ << ManifestHeaderLine();
+    if (fresh) manifest_ << recording::ManifestHeaderLine();
   }
   // The layout of gantry.record_folder, so that gantry.folder replays either recording.
   const std::string dir = fmt::format("scan_{:06d}", tile.scan_id);
@@ -277,10 +277,10 @@ void LiveGantry::Record(const Tile& tile) {
   if (!cv::imwrite(png.string(), tile.image)) {
     throw std::runtime_error(fmt::format("gantry.live: cannot write frame '{}'", png.string()));
   }
-  manifest_ << ManifestRowLine(ManifestRow::Of(tile, dir + "/" + name), context_.season_epoch_unix_s);
+  manifest_ << recording::ManifestRowLine(recording::ManifestRow::Of(tile, dir + "/" + name), context_.season_epoch_unix_s);
   // Per tile: a run that dies mid-scan leaves a manifest row for every frame on disk.
   manifest_.flush();
-  if (!manifest_) throw std::runtime_error(fmt::format("gantry.live: cannot append to '{}'", (record_dir_ / kManifestFileName).string()));
+  if (!manifest_) throw std::runtime_error(fmt::format("gantry.live: cannot append to '{}'", (record_dir_ / recording::kManifestFileName).string()));
 }
 
 bool LiveGantry::Next(SourceOutputs& out) {

@@ -22,7 +22,7 @@
 #include "combmap/sim/simulator.hpp"
 #include "combmap/testing/conformance.hpp"
 #include "live_source.hpp"
-#include "recording_manifest.hpp"
+#include "combmap/recording/manifest.hpp"
 #include "xy_table_link.hpp"
 #include "xy_table_protocol.hpp"
 
@@ -285,7 +285,7 @@ TEST_CASE("gantry.live scans the snake path, emits tiles at the reported positio
   gantry.Close();
 
   // The manifest gantry.folder reads: a row per tile, images beside it.
-  const auto rows = combmap::gantry::ReadManifest(record_dir / "manifest.csv");
+  const auto rows = combmap::recording::ReadManifest(record_dir / "manifest.csv");
   REQUIRE(rows.size() == 8);
   std::vector<std::string> manifest_lines;
   std::ifstream manifest(record_dir / "manifest.csv");
@@ -399,7 +399,7 @@ TEST_CASE("gantry.live continues the scan ids of the recording it appends to and
     CheckScan(second.Drain(), 0, 1, 0);
   }
   std::set<std::int64_t> recorded;
-  for (const auto& line : combmap::gantry::ReadManifest(record_dir / "manifest.csv")) recorded.insert(line.row->scan_id);
+  for (const auto& line : combmap::recording::ReadManifest(record_dir / "manifest.csv")) recorded.insert(line.row->scan_id);
   CHECK(recorded == std::set<std::int64_t>{0, 1});
   // A run resumed on a map that holds scans up to 7 (the runtime says so through
   // SkipThroughScan) takes scan 8 next, whatever the recording holds.

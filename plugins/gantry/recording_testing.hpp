@@ -15,7 +15,7 @@
 
 #include "combmap/runtime.hpp"
 #include "combmap/testing/conformance.hpp"
-#include "recording_manifest.hpp"
+#include "combmap/recording/manifest.hpp"
 
 namespace combmap::gantry::testing {
 
@@ -169,13 +169,13 @@ inline cv::Mat BurstFrame(int stop, int frame) {
 inline std::filesystem::path WriteBurstFolder(const std::filesystem::path& folder, int stops, int frames,
                                               bool tile_per_frame) {
   std::filesystem::create_directories(folder);
-  std::ofstream manifest(folder / kManifestFileName);
-  manifest << ManifestHeaderLine();
+  std::ofstream manifest(folder / recording::kManifestFileName);
+  manifest << recording::ManifestHeaderLine();
   for (int s = 0; s < stops; ++s) {
     for (int f = 0; f < frames; ++f) {
       const std::string name = "stop_" + std::to_string(s) + "_frame_" + std::to_string(f) + ".png";
       REQUIRE(cv::imwrite((folder / name).string(), BurstFrame(s, f)));
-      ManifestRow row;
+      recording::ManifestRow row;
       row.time_days = 1 + (10.0 * s + 1.07 * f) / 86400;
       row.tile_index = tile_per_frame ? s * frames + f : s;
       row.grid_col = s;
@@ -183,10 +183,10 @@ inline std::filesystem::path WriteBurstFolder(const std::filesystem::path& folde
       row.y_mm = 20;
       row.scale_mm_per_px = 0.067;
       row.path = name;
-      manifest << ManifestRowLine(row, 0);  // the Unix epoch: time_utc is not read back
+      manifest << recording::ManifestRowLine(row, 0);  // the Unix epoch: time_utc is not read back
     }
   }
-  return folder / kManifestFileName;
+  return folder / recording::kManifestFileName;
 }
 
 // A small tile for sink conformance: noise from the seed.

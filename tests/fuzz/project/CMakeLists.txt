@@ -18,8 +18,8 @@ find_package(JPEG REQUIRED)
 
 set(sanitize -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 file(GLOB framework_sources ${COMBMAP_SOURCE_DIR}/framework/src/*.cpp)
-add_library(fuzzed_code STATIC ${framework_sources} ${COMBMAP_SOURCE_DIR}/plugins/gantry/recording_manifest.cpp)
-target_include_directories(fuzzed_code PUBLIC ${COMBMAP_SOURCE_DIR}/framework/include ${COMBMAP_SOURCE_DIR}/plugins/gantry)
+add_library(fuzzed_code STATIC ${framework_sources} ${COMBMAP_SOURCE_DIR}/recording/src/manifest.cpp)
+target_include_directories(fuzzed_code PUBLIC ${COMBMAP_SOURCE_DIR}/framework/include ${COMBMAP_SOURCE_DIR}/recording/include)
 target_compile_options(fuzzed_code PUBLIC ${sanitize} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_libraries(fuzzed_code PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs yaml-cpp fmt::fmt
   Boost::headers Boost::filesystem TBB::tbb nlohmann_json::nlohmann_json ZLIB::ZLIB JPEG::JPEG ${CMAKE_DL_LIBS})

@@ -5,13 +5,13 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "recording_manifest.hpp"
+#include "combmap/recording/manifest.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
   try {
-    for (const auto& line : combmap::gantry::ReadManifest(in, "fuzz.csv")) {
-      if (line.row) (void)combmap::gantry::ManifestRowLine(*line.row, 0);  // time_utc of any time_days
+    for (const auto& line : combmap::recording::ReadManifest(in, "fuzz.csv")) {
+      if (line.row) (void)combmap::recording::ManifestRowLine(*line.row, 0);  // time_utc of any time_days
     }
   } catch (const std::runtime_error&) {
   }

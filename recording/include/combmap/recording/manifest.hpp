@@ -1,6 +1,7 @@
 #pragma once
-// The folder recording format shared by gantry.folder and gantry.record_folder
-// (docs/recordings.md): tile images beside a manifest CSV with one row per tile,
+// The folder recording format (docs/recordings.md) that gantry.record_folder and gantry.live write
+// and gantry.folder and combmap_bench_map --replay read: tile images beside a manifest CSV with
+// one row per tile,
 //
 //   scan,side,time_days,tile,grid_row,grid_col,x_mm,y_mm,scale_mm_per_px,path,time_utc
 //   0,0,0.3750347222222222,0,0,0,12.5,8.25,0.067,scan_000000/tile_0000.png,2026-05-01T09:00:03.000Z
@@ -18,7 +19,7 @@
 
 #include "combmap/tile.hpp"
 
-namespace combmap::gantry {
+namespace combmap::recording {
 
 inline constexpr const char* kManifestFileName = "manifest.csv";
 
@@ -58,4 +59,4 @@ std::string ManifestHeaderLine();
 // `epoch_unix_s`: the season epoch time_days counts from (StageContext::season_epoch_unix_s).
 std::string ManifestRowLine(const ManifestRow& row, double epoch_unix_s);
 
-}  // namespace combmap::gantry
+}  // namespace combmap::recording

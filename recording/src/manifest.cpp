@@ -1,4 +1,4 @@
-#include "recording_manifest.hpp"
+#include "combmap/recording/manifest.hpp"
 
 #include <fmt/format.h>
 
@@ -12,7 +12,7 @@
 #include "combmap/csv.hpp"
 #include "combmap/season_time.hpp"
 
-namespace combmap::gantry {
+namespace combmap::recording {
 
 namespace {
 
@@ -134,4 +134,4 @@ std::string ManifestRowLine(const ManifestRow& r, double epoch_unix_s) {
                      SeasonTimeUtc(r.time_days, epoch_unix_s));
 }
 
-}  // namespace combmap::gantry
+}  // namespace combmap::recording
