@@ -73,7 +73,8 @@ int EvalReal(const EvalRealArgs& args) {
   std::ofstream csv(fs::path(args.out) / "real_metrics.csv");
   csv << "image,format,scale_um_per_px,marked,marked_open,marked_capped,detections,outside_region,matched,false_positives,"
          "precision,recall_all,recall_open,recall_capped,capped_called_capped,open_called_open,"
-         "marked_hidden,on_bee,located,located_matched,located_matched_hidden,recall_located,recall_hidden_located,precision_located\n";
+         "marked_hidden,on_bee,located,located_matched,located_matched_hidden,recall_located,recall_hidden_located,precision_located,"
+         "marked_unclear,matched_unclear,unclear_called_capped\n";
   for (std::size_t i = 0; i < images.size(); ++i) {
     auto& marks = images[i];
     Tile tile;
@@ -100,13 +101,14 @@ int EvalReal(const EvalRealArgs& args) {
     scores.push_back(score);
     const fs::path overlay = fs::path(args.out) / (marks.image_file.stem().string() + "_real_eval.png");
     cv::imwrite(overlay.string(), eval::DrawRealOverlay(tile.image, marks, detections, called_capped, match, score, proposed, &located_match));
-    csv << fmt::format("{},{},{:.2f},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", score.image, marks.format,
+    csv << fmt::format("{},{},{:.2f},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", score.image, marks.format,
                        1000 * score.scale_mm_per_px, score.marked, score.marked_open, score.marked_capped, score.detections,
                        score.outside_region, score.matched, score.false_positives, CsvValue(score.precision()),
                        CsvValue(score.recall_all()), CsvValue(score.recall_open()), CsvValue(score.recall_capped()),
                        CsvValue(score.capped_agreement()), CsvValue(score.open_agreement()), score.marked_hidden, score.on_bee,
                        score.located, score.located_matched, score.located_matched_hidden, CsvValue(score.recall_located()),
-                       CsvValue(score.recall_hidden_located()), CsvValue(score.precision_located()));
+                       CsvValue(score.recall_hidden_located()), CsvValue(score.precision_located()), score.marked_unclear,
+                       score.matched_unclear, score.unclear_called_capped);
     std::cout << fmt::format("{}: {} marks ({}, {:.1f} um/px), {} detections at score >= {} -> {}\n", marks.image_file.string(),
                              score.marked, marks.format, 1000 * score.scale_mm_per_px, score.detections, args.score, overlay.string());
   }

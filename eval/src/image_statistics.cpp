@@ -414,6 +414,7 @@ CalibrationImage CalibrationImageOf(MarkedImage marks) {
   // which cells are under bees; the brood-counter marks do not say.
   im.bees_marked = marks.every_cell_marked;
   for (const auto& c : marks.cells) {
+    if (c.unclear) continue;  // neither open nor capped told: its statistics would blur both kinds
     const auto kind = c.hidden ? CalibrationCellKind::kUnderBee : c.capped ? CalibrationCellKind::kCapped : CalibrationCellKind::kOpen;
     im.cells.push_back({c.centre_px, kind});
   }

@@ -89,7 +89,7 @@ RealCropSummary WriteRealCrops(std::vector<MarkedImage> images, const fs::path& 
     const std::string stem = marks.image_file.stem().string();
     for (std::size_t i = 0; i < marks.cells.size(); ++i) {
       const MarkedCell& c = marks.cells[i];
-      if (c.hidden) continue;  // under a bee: neither open nor capped in view
+      if (c.hidden || c.unclear) continue;  // under a bee, or its content not told: no label to learn
       (c.capped ? summary.capped : summary.open)[split[i]]++;
       for (std::size_t k = 0; k < o.scale_factors.size(); ++k) {
         // The classifier's cut (CellClassifier::CropDetections) with the scale taken as factor x true.

@@ -93,15 +93,16 @@ bool ReadCocoLike(const fs::path& file, const fs::path& image, MarkedImage* m) {
     const auto& b = a.at("bbox");
     if (!b.is_array() || b.size() != 4) throw std::runtime_error(fmt::format("{}: annotation bbox must be [x, y, w, h]", file.string()));
     const int category = a.value("category_id", 0);
-    if (category < 1 || category > 3)
-      throw std::runtime_error(
-          fmt::format("{}: category_id {} (1 = open_cell, 2 = capped_cell, 3 = cell_under_bee)", file.string(), category));
+    if (category < 1 || category > 4)
+      throw std::runtime_error(fmt::format("{}: category_id {} (1 = open_cell, 2 = capped_cell, 3 = cell_under_bee, 4 = unclear_cell)",
+                                           file.string(), category));
     MarkedCell cell;
     const double x = b[0].get<double>(), y = b[1].get<double>(), w = b[2].get<double>(), h = b[3].get<double>();
     cell.centre_px = {x + w / 2, y + h / 2};
     cell.radius_px = std::max(w, h) / 2;
     cell.capped = category == 2;
     cell.hidden = category == 3;
+    cell.unclear = category == 4;
     m->cells.push_back(cell);
   }
   m->format = kCocoLikeFile;
@@ -349,7 +350,7 @@ RealImageScore ScoreRealImage(const MarkedImage& marks, const std::vector<Detect
       ++s.marked_hidden;
     } else {
       ++s.marked;
-      (c.capped ? s.marked_capped : s.marked_open)++;
+      (c.unclear ? s.marked_unclear : c.capped ? s.marked_capped : s.marked_open)++;
     }
   }
   std::vector<registration::CellPoint> points(marks.cells.size());
@@ -367,9 +368,12 @@ RealImageScore ScoreRealImage(const MarkedImage& marks, const std::vector<Detect
         continue;
       }
       ++s.matched;
-      (cell.capped ? s.matched_capped : s.matched_open)++;
+      (cell.unclear ? s.matched_unclear : cell.capped ? s.matched_capped : s.matched_open)++;
       if (i < called_capped.size()) {
-        if (cell.capped) {
+        if (cell.unclear) {  // no truth to agree with: counted apart
+          ++s.classified_unclear;
+          s.unclear_called_capped += called_capped[i];
+        } else if (cell.capped) {
           ++s.classified_capped;
           s.capped_called_capped += called_capped[i];
         } else {
@@ -410,7 +414,8 @@ cv::Mat DrawRealOverlay(const cv::Mat& grey, const MarkedImage& marks, const std
     if (match.on_bee[i]) {
       colour = orange;
     } else if (match.mark_of_detection[i] >= 0) {
-      const bool agree = i >= called_capped.size() || called_capped[i] == marks.cells[match.mark_of_detection[i]].capped;
+      const MarkedCell& cell = marks.cells[match.mark_of_detection[i]];
+      const bool agree = i >= called_capped.size() || cell.unclear || called_capped[i] == cell.capped;
       colour = agree ? green : yellow;
     } else if (!match.outside[i] && marks.every_cell_marked) {
       colour = red;
@@ -428,12 +433,13 @@ cv::Mat DrawRealOverlay(const cv::Mat& grey, const MarkedImage& marks, const std
     } else if (match.detection_of_mark[k] < 0) {
       cv::drawMarker(out, p, blue, cv::MARKER_TILTED_CROSS, 4 * r, thick + 1, cv::LINE_AA);
     } else {
-      cv::circle(out, p, r, c.capped ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0), cv::FILLED, cv::LINE_AA);
+      const cv::Scalar dot = c.unclear ? cv::Scalar(128, 128, 128) : c.capped ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0);
+      cv::circle(out, p, r, dot, cv::FILLED, cv::LINE_AA);
     }
   }
   // Legend.
   const double s = std::max(0.5, out.cols / 1800.0);
-  const std::vector<std::pair<std::string, cv::Scalar>> lines = {
+  std::vector<std::pair<std::string, cv::Scalar>> lines = {
       {fmt::format("{}  ({:.0f} um/px)", score.image, 1000 * score.scale_mm_per_px), {}},
       {fmt::format("precision {}  recall all {}  open {}  capped {}", Pct(score.precision()), Pct(score.recall_all()),
                    Pct(score.recall_open()), Pct(score.recall_capped())), {}},
@@ -446,6 +452,8 @@ cv::Mat DrawRealOverlay(const cv::Mat& grey, const MarkedImage& marks, const std
       {"missed mark", blue},
       {"cell under a bee: located (filled) / not (ring)", magenta},
       {"the lattice's cell on geometry alone: located, not seen (thin ring)", magenta}};
+  if (score.marked_unclear > 0)  // before the thin-ring line, which stays last
+    lines.insert(lines.end() - 1, {"unclear mark, detected (grey dot): no open-vs-capped truth", cv::Scalar(128, 128, 128)});
   const int line_h = cvRound(30 * s), pad = cvRound(10 * s);
   cv::rectangle(out, cv::Rect(0, 0, cvRound(1050 * s), line_h * static_cast<int>(lines.size()) + 2 * pad), cv::Scalar(255, 255, 255),
                 cv::FILLED);
@@ -474,7 +482,9 @@ RealImageScore Pooled(const std::vector<RealImageScore>& scores) {
                        &RealImageScore::classified_capped, &RealImageScore::capped_called_capped,
                        &RealImageScore::classified_open, &RealImageScore::open_called_open, &RealImageScore::marked_hidden,
                        &RealImageScore::matched_hidden, &RealImageScore::on_bee, &RealImageScore::located,
-                       &RealImageScore::located_matched, &RealImageScore::located_matched_hidden, &RealImageScore::located_false})
+                       &RealImageScore::located_matched, &RealImageScore::located_matched_hidden, &RealImageScore::located_false,
+                       &RealImageScore::marked_unclear, &RealImageScore::matched_unclear, &RealImageScore::classified_unclear,
+                       &RealImageScore::unclear_called_capped})
       all.*field += s.*field;
     all.every_cell_marked = all.every_cell_marked && s.every_cell_marked;
   }
@@ -505,6 +515,12 @@ std::string FormatRealScores(const std::vector<RealImageScore>& scores) {
        "bee: detections on a cell under a bee or nearest one; loc: cells located (the detections and the lattice's\n"
        "geometry-only proposals) / every marked cell, hidden ones included; hloc: the same of the cells under bees;\n"
        "lprc: located on a mark / all located in the marked region.\n";
+  for (const auto& s : scores)  // marks whose content was not told: detected, but no open-vs-capped truth
+    if (s.marked_unclear > 0)
+      t += fmt::format("{}: {} unclear marks (in marked and rec, not in open, capd, c->c, o->o): {} detected{}\n", s.image,
+                       s.marked_unclear, s.matched_unclear,
+                       s.classified_unclear ? fmt::format(", the classifier calls {} of them capped_brood or honey", s.unclear_called_capped)
+                                            : "");
   return t;
 }
 

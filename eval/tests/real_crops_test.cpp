@@ -115,3 +115,17 @@ TEST_CASE("the marks as detections: one per mark, at its centre and radius") {
   CHECK(d[3].radius_px == doctest::Approx(27));
   CHECK(d[3].box_px.width == doctest::Approx(54));
 }
+
+TEST_CASE("real crops: a mark whose content is unclear gives no crop (no label to learn)") {
+  combmap::testing::TempDir dir;
+  auto marks = combmap::eval::ReadMarkedImage(WriteComb(dir.path() / "images"));
+  for (int i : {0, 1, 2, 4, 5}) marks.cells[i].unclear = true;  // the first row: three open cells, two capped
+  combmap::eval::RealCropOptions o;
+  o.scale_factors = {1.0};
+  o.split = {1, 0, 0};
+  const auto summary = combmap::eval::WriteRealCrops({marks}, dir.path() / "out", o);
+  CHECK(summary.crops == 48 - 5);
+  CHECK(summary.open[0] == 24 - 3);
+  CHECK(summary.capped[0] == 24 - 2);
+  for (const auto& r : ReadCsv(dir.path() / "out" / "train" / "labels.csv")) CHECK(r.at("mark") != "4");
+}

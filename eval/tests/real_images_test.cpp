@@ -133,11 +133,58 @@ TEST_CASE("marks kept apart from their images: read from marked_cells.json, imag
       CHECK(std::string(e.what()).find("images folder '" + (dir.path / "nowhere").string() + "' not found") != std::string::npos);
     }
   }
-  SUBCASE("a category beyond cell_under_bee is refused, naming the file") {
+  SUBCASE("a category beyond unclear_cell is refused, naming the file") {
     std::ofstream(marks / "marked_cells.json") << R"({"images": [{"id": 1, "file_name": "tile.png"}],
-      "annotations": [{"image_id": 1, "bbox": [0, 0, 9, 9], "category_id": 4}], "categories": []})";
+      "annotations": [{"image_id": 1, "bbox": [0, 0, 9, 9], "category_id": 5}], "categories": []})";
     cv::imwrite((images / "tile.png").string(), cv::Mat(30, 30, CV_8UC1, cv::Scalar(128)));
     CHECK_THROWS_WITH_AS(combmap::eval::ReadMarkedFolder(marks, images),
-                         doctest::Contains("category_id 4 (1 = open_cell, 2 = capped_cell, 3 = cell_under_bee)"), std::runtime_error);
+                         doctest::Contains("marked_cells.json: category_id 5 (1 = open_cell, 2 = capped_cell, 3 = cell_under_bee, "
+                                           "4 = unclear_cell)"),
+                         std::runtime_error);
   }
+}
+
+TEST_CASE("an unclear mark is a cell for detection, but out of the open and capped figures and the classifier's agreement") {
+  TempDir dir;
+  const auto marks = dir.path / "marks", images = dir.path / "images";
+  std::filesystem::create_directories(marks);
+  std::filesystem::create_directories(images);
+  cv::imwrite((images / "tile.png").string(), cv::Mat(300, 500, CV_8UC1, cv::Scalar(128)));
+  // A row of four cells 100 px apart: open, capped, unclear, unclear.
+  std::ofstream(marks / "marked_cells.json") << R"({"images": [{"id": 1, "file_name": "tile.png", "scale_um_per_px": 53}],
+    "annotations": [{"image_id": 1, "bbox": [60, 60, 80, 80], "category_id": 1},
+                    {"image_id": 1, "bbox": [160, 60, 80, 80], "category_id": 2},
+                    {"image_id": 1, "bbox": [260, 60, 80, 80], "category_id": 4},
+                    {"image_id": 1, "bbox": [360, 60, 80, 80], "category_id": 4}],
+    "categories": [{"id": 1, "name": "open_cell"}, {"id": 2, "name": "capped_cell"}, {"id": 4, "name": "unclear_cell"}]})";
+  const auto read = combmap::eval::ReadMarkedFolder(marks, images);
+  REQUIRE(read.size() == 1);
+  REQUIRE(read[0].cells.size() == 4);
+  CHECK(read[0].cells[2].unclear);
+  CHECK(!read[0].cells[2].hidden);
+  CHECK(!read[0].cells[1].unclear);
+  // Detections on the open, the capped and the first unclear cell; one between the unclear ones.
+  // The classifier calls the open cell open, the capped cell capped, the unclear cell capped.
+  const auto s = combmap::eval::ScoreRealImage(read[0], {At(100, 100), At(200, 100), At(300, 100), At(350, 140)},
+                                               {false, true, true, false}, {});
+  CHECK(s.marked == 4);  // cells in view, the unclear ones included
+  CHECK(s.marked_open == 1);
+  CHECK(s.marked_capped == 1);
+  CHECK(s.marked_unclear == 2);
+  CHECK(s.matched == 3);
+  CHECK(s.matched_unclear == 1);
+  CHECK(s.false_positives == 1);
+  CHECK(*s.precision() == doctest::Approx(3.0 / 4));
+  CHECK(*s.recall_all() == doctest::Approx(3.0 / 4));  // the undetected unclear cell is a miss
+  CHECK(*s.recall_open() == doctest::Approx(1.0));
+  CHECK(*s.recall_capped() == doctest::Approx(1.0));
+  CHECK(s.classified_capped == 1);
+  CHECK(s.classified_open == 1);
+  CHECK(*s.capped_agreement() == doctest::Approx(1.0));  // the unclear cell called capped neither helps nor hurts
+  CHECK(*s.open_agreement() == doctest::Approx(1.0));
+  CHECK(s.classified_unclear == 1);
+  CHECK(s.unclear_called_capped == 1);
+  const std::string table = combmap::eval::FormatRealScores({s});
+  CHECK(table.find("tile.png: 2 unclear marks") != std::string::npos);
+  CHECK(table.find("1 detected, the classifier calls 1 of them capped_brood or honey") != std::string::npos);
 }

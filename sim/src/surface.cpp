@@ -41,6 +41,9 @@ eval::MarkedImage ReadMarks(const std::string& file, const cv::Mat& grey) {
     if (marks.cells[i].hidden)
       Refuse(file, fmt::format("{}: cell {} is marked under a bee; the comb's surface must be a bee-free photo",
                                marks.marks_file.string(), i));
+    if (marks.cells[i].unclear)
+      Refuse(file, fmt::format("{}: cell {} is marked unclear (unclear_cell); the comb's truth needs every cell open or capped",
+                               marks.marks_file.string(), i));
     const Eigen::Vector2d& p = marks.cells[i].centre_px;
     if (!(p.x() >= 0 && p.y() >= 0 && p.x() < grey.cols && p.y() < grey.rows))
       Refuse(file, fmt::format("{}: cell {} at ({}, {}) px lies outside the {} x {} px image", marks.marks_file.string(), i,

@@ -236,6 +236,10 @@ TEST_CASE("a missing or corrupt photo or marks file is refused with its path") {
   std::ofstream(bee_dir / "marked_cells.json") << coco.dump();
   o.comb.surface_image = (bee_dir / "comb.png").string();
   check(o, (bee_dir / "marked_cells.json").string(), "under a bee");
+  // Category 4 = a cell whose content was not told: the comb's truth needs open or capped.
+  coco["annotations"][1]["category_id"] = 4;
+  std::ofstream(bee_dir / "marked_cells.json") << coco.dump();
+  check(o, (bee_dir / "marked_cells.json").string(), "cell 1 is marked unclear");
 
   o = PhotoOptions(png);
   o.gantry.num_sides = 2;

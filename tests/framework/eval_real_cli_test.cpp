@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <fstream>
+#include <functional>
 #include <map>
 #include <sstream>
 
@@ -87,6 +88,24 @@ TEST_CASE("combmap eval real refuses an image without its marked-cells file, nam
 
 namespace {
 
+// The comb of WriteMarkedComb, every cell a dark open disc, drawn on `image`; the marks' COCO-like
+// annotations (image 1), each cell's category_id from `category(row, col)`, counted in `counts`.
+std::string DrawOpenComb(cv::Mat* image, const std::function<int(int, int)>& category, std::map<int, int>* counts) {
+  std::string annotations;
+  for (int row = 0; row < 6; ++row) {
+    for (int col = 0; col < 9; ++col) {
+      const double x = 80 + 80 * col + (row % 2 ? 40 : 0), y = 60 + 69.28 * row;
+      if (x > 760) continue;
+      const int id = category(row, col);
+      cv::circle(*image, cv::Point(cvRound(x), cvRound(y)), 35, cv::Scalar(60), cv::FILLED, cv::LINE_AA);
+      ++(*counts)[id];
+      annotations += fmt::format("{}{{\"image_id\": 1, \"bbox\": [{:.1f}, {:.1f}, 70, 70], \"category_id\": {}}}",
+                                 annotations.empty() ? "" : ", ", x - 35, y - 35, id);
+    }
+  }
+  return annotations;
+}
+
 // The comb of WriteMarkedComb, all open, with a striped bee-sized block over two neighbouring cells
 // of the third row; marks in marked_cells.json under `marks` (category 3 for the two cells under the
 // "bee"), the image in `images`. Returns the numbers of cells in view and hidden. (A plain ellipse
@@ -95,19 +114,9 @@ namespace {
 // takes those edges for walls and calls the cells seen.)
 std::pair<int, int> WriteCombWithBee(const std::filesystem::path& marks, const std::filesystem::path& images) {
   cv::Mat image(560, 800, CV_8UC1, cv::Scalar(170));
-  std::string annotations;
-  int seen = 0, hidden = 0;
-  for (int row = 0; row < 6; ++row) {
-    for (int col = 0; col < 9; ++col) {
-      const double x = 80 + 80 * col + (row % 2 ? 40 : 0), y = 60 + 69.28 * row;
-      if (x > 760) continue;
-      const bool under_bee = row == 2 && (col == 3 || col == 4);
-      cv::circle(image, cv::Point(cvRound(x), cvRound(y)), 35, cv::Scalar(60), cv::FILLED, cv::LINE_AA);
-      (under_bee ? hidden : seen)++;
-      annotations += fmt::format("{}{{\"image_id\": 1, \"bbox\": [{:.1f}, {:.1f}, 70, 70], \"category_id\": {}}}",
-                                 annotations.empty() ? "" : ", ", x - 35, y - 35, under_bee ? 3 : 1);
-    }
-  }
+  std::map<int, int> counts;
+  const std::string annotations =
+      DrawOpenComb(&image, [](int row, int col) { return row == 2 && (col == 3 || col == 4) ? 3 : 1; }, &counts);
   for (int x = 360 - 82; x < 360 + 82; ++x)  // 7 px stripes across 164 x 90 px: the hidden cells and their walls
     image(cv::Rect(x, 199 - 45, 1, 90)).setTo(cv::Scalar((x / 7) % 2 == 0 ? 235 : 130));
   cv::imwrite((images / "bee_tile.png").string(), image);
@@ -115,7 +124,7 @@ std::pair<int, int> WriteCombWithBee(const std::filesystem::path& marks, const s
       << "{\"images\": [{\"id\": 1, \"file_name\": \"bee_tile.png\", \"width\": 800, \"height\": 560}],\n \"annotations\": ["
       << annotations << "],\n \"categories\": [{\"id\": 1, \"name\": \"open_cell\"}, {\"id\": 2, \"name\": \"capped_cell\"}, "
       << "{\"id\": 3, \"name\": \"cell_under_bee\"}]}\n";
-  return {seen, hidden};
+  return {counts[1], counts[3]};
 }
 
 std::map<std::string, std::string> CsvRow(const std::filesystem::path& csv_file) {
@@ -196,4 +205,36 @@ TEST_CASE("combmap eval real --marks-as-detections scores the classifier on ever
   const auto bad = RunCli(fmt::format("eval real {} --marks-as-detections --lattice --out {}", images.string(), out.string()));
   CHECK(bad.exit_code != 0);
   CHECK(bad.output.find("--marks-as-detections: no --lattice") != std::string::npos);
+}
+
+TEST_CASE("combmap eval real: unclear marks count for detection, not for open or capped") {
+  // The comb of WriteMarkedComb, all open (dark discs), with the first row's cells marked unclear
+  // (category 4): the circle detector finds them all; recall of open cells is over the open marks only.
+  combmap::testing::TempDir dir;
+  const auto marks = dir.path() / "marks", images = dir.path() / "images";
+  std::filesystem::create_directories(marks);
+  std::filesystem::create_directories(images);
+  cv::Mat image(560, 800, CV_8UC1, cv::Scalar(170));
+  std::map<int, int> counts;
+  const std::string annotations = DrawOpenComb(&image, [](int row, int) { return row == 0 ? 4 : 1; }, &counts);
+  const int open = counts[1], unclear = counts[4];
+  cv::imwrite((images / "comb.png").string(), image);
+  std::ofstream(marks / "marked_cells.json") << "{\"images\": [{\"id\": 1, \"file_name\": \"comb.png\"}], \"annotations\": ["
+                                             << annotations << "], \"categories\": []}\n";
+  const auto out = dir.path() / "out";
+  const auto r = RunCli(fmt::format("eval real {} --images {} --detector cht --no-classifier --out {}", marks.string(), images.string(),
+                                    out.string()));
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  const auto row = CsvRow(out / "real_metrics.csv");
+  CHECK(std::stoi(row.at("marked")) == open + unclear);
+  CHECK(std::stoi(row.at("marked_open")) == open);
+  CHECK(std::stoi(row.at("marked_capped")) == 0);
+  CHECK(std::stoi(row.at("marked_unclear")) == unclear);
+  CHECK(std::stoi(row.at("matched_unclear")) == unclear);
+  CHECK(std::stod(row.at("precision")) == doctest::Approx(1.0));  // a detection on an unclear mark is a hit
+  CHECK(std::stod(row.at("recall_all")) == doctest::Approx(1.0));
+  CHECK(std::stod(row.at("recall_open")) == doctest::Approx(1.0));
+  CHECK(row.at("recall_capped").empty());  // no capped mark
+  CHECK(r.output.find(fmt::format("comb.png: {} unclear marks", unclear)) != std::string::npos);
 }

@@ -10,7 +10,9 @@
 //   - marked_cells.json in the folder, COCO-like, for users' own images (docs/coco.md): images [{id,
 //     file_name, scale_um_per_px (optional), every_cell_marked (optional, default true)}],
 //     annotations [{image_id, bbox [x, y, w, h] px, category_id}], categories 1 = open_cell,
-//     2 = capped_cell, 3 = cell_under_bee (a lattice site whose cell a bee hides: located, not seen).
+//     2 = capped_cell, 3 = cell_under_bee (a lattice site whose cell a bee hides: located, not seen),
+//     4 = unclear_cell (in view, but open vs capped cannot be told: a cell for detection, left out of
+//     the open and capped figures and the classifier's agreement).
 //     The images may be kept apart from the marks (ReadMarkedFolder's images_dir).
 // The scale of an image is the one its marks file gives, else the marked lattice's median
 // nearest-neighbour spacing taken as 5.3 mm (worker cells): a detector must see real cells at
@@ -35,6 +37,7 @@ struct MarkedCell {
   double radius_px = 0;
   bool capped = false;
   bool hidden = false;  // under a bee: its lattice site is marked, its opening or capping is not in view
+  bool unclear = false;  // in view, but whether open or capped cannot be told (blotches, debris): no content truth
 };
 
 struct MarkedImage {
@@ -87,11 +90,13 @@ struct RealImageScore {
   std::string image;
   double scale_mm_per_px = 0;
   double spacing_px = 0;
-  int marked = 0, marked_open = 0, marked_capped = 0;  // cells in view (open or capped)
+  int marked = 0, marked_open = 0, marked_capped = 0;  // cells in view (open, capped or unclear)
+  int marked_unclear = 0;       // in view, content not told: in marked and recall_all, not in open or capped
   int marked_hidden = 0;        // cells under a bee (their lattice sites)
   int detections = 0;           // at score >= threshold
   int outside_region = 0;       // not scored: no cell marked there
   int matched = 0, matched_open = 0, matched_capped = 0;  // on a cell in view
+  int matched_unclear = 0;
   int matched_hidden = 0;       // on a cell under a bee: the detector reports what it cannot see
   int false_positives = 0;      // in the marked region, on no mark (scored only where every cell is marked)
   int on_bee = 0;               // matched_hidden + false positives whose nearest mark is a cell under a bee
@@ -102,6 +107,7 @@ struct RealImageScore {
   // Classifier on matched cells: capped marks called capped_brood or honey, open marks called neither.
   int classified_capped = 0, capped_called_capped = 0;
   int classified_open = 0, open_called_open = 0;
+  int classified_unclear = 0, unclear_called_capped = 0;  // what it answers where the truth is unclear (not scored)
   // A detection on a cell under a bee counts against precision: the cell is not in view.
   std::optional<double> precision() const {
     if (!every_cell_marked || matched + matched_hidden + false_positives == 0) return std::nullopt;
