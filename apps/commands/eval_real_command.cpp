@@ -2,7 +2,7 @@
 // of real comb images whose cells were marked by hand, at each image's true scale. The detector
 // and the classifier are the pipelines' own stages, loaded from their plugins (docs/coco.md,
 // "Marked real images"). Writes a table (stdout and real_metrics.txt), real_metrics.csv and an overlay
-// per image.
+// per image, with IMAGE_located.csv: every mark and every located cell, which is on which.
 
 #include <fmt/format.h>
 
@@ -101,6 +101,8 @@ int EvalReal(const EvalRealArgs& args) {
     scores.push_back(score);
     const fs::path overlay = fs::path(args.out) / (marks.image_file.stem().string() + "_real_eval.png");
     cv::imwrite(overlay.string(), eval::DrawRealOverlay(tile.image, marks, detections, called_capped, match, score, proposed, &located_match));
+    std::ofstream(fs::path(args.out) / (marks.image_file.stem().string() + "_located.csv"))
+        << eval::LocatedCsv(marks, eval::LocatedCells(detections, proposed), located_match);
     csv << fmt::format("{},{},{:.2f},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", score.image, marks.format,
                        1000 * score.scale_mm_per_px, score.marked, score.marked_open, score.marked_capped, score.detections,
                        score.outside_region, score.matched, score.false_positives, CsvValue(score.precision()),

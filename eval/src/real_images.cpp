@@ -252,6 +252,7 @@ cv::Mat LoadMarkedImageGrey(MarkedImage* marks) {
   cv::Mat grey = cv::imread(marks->image_file.string(), cv::IMREAD_GRAYSCALE);
   if (grey.empty()) throw std::runtime_error(marks->image_file.string() + ": cannot read the image");
   if (marks->open_capped_from_grey) SplitOpenCappedByGrey(grey, marks);
+  marks->image_size = grey.size();
   return grey;
 }
 
@@ -274,7 +275,7 @@ namespace {
 
 // One to one, closest pairs first: each detection at score >= threshold takes the nearest free mark
 // within match_spacing of the spacing; `outside` marks those farther than region_spacing from every
-// mark.
+// mark, or centred beyond the image (no cell is marked there), that match none.
 RealImageMatch MatchToMarks(const MarkedImage& marks, const registration::CellIndex& index, const std::vector<Detection>& detections,
                             const RealScoreOptions& o, double spacing_px) {
   RealImageMatch m;
@@ -293,7 +294,9 @@ RealImageMatch MatchToMarks(const MarkedImage& marks, const registration::CellIn
     m.mark_of_detection[i] = -1;
     const auto& p = detections[i].centre_px;
     const int nearest = index.Nearest(p, o.region_spacing * spacing_px);
-    m.outside[i] = nearest < 0;
+    const bool beyond_image = !marks.image_size.empty() && (p.x() < 0 || p.y() < 0 || p.x() >= marks.image_size.width ||
+                                                            p.y() >= marks.image_size.height);
+    m.outside[i] = nearest < 0 || beyond_image;  // beyond the image: a match below may still put it on a mark
     m.on_bee[i] = nearest >= 0 && marks.cells[nearest].hidden;
     for (int k : index.WithinRadius(p, match_px)) pairs.push_back({(index.points()[k].position_mm - p).norm(), static_cast<int>(i), k});
   }
@@ -308,7 +311,8 @@ RealImageMatch MatchToMarks(const MarkedImage& marks, const registration::CellIn
   return m;
 }
 
-// The detections and the proposals that are not one of them (a proposal on a detection's centre).
+}  // namespace
+
 std::vector<Detection> LocatedCells(const std::vector<Detection>& detections, const std::vector<Detection>& proposed) {
   std::vector<Detection> located = detections;
   for (const auto& p : proposed) {
@@ -319,6 +323,8 @@ std::vector<Detection> LocatedCells(const std::vector<Detection>& detections, co
   }
   return located;
 }
+
+namespace {
 
 void CountLocated(const MarkedImage& marks, const RealImageMatch& m, RealImageScore* s) {
   for (std::size_t i = 0; i < m.mark_of_detection.size(); ++i) {
@@ -335,6 +341,25 @@ void CountLocated(const MarkedImage& marks, const RealImageMatch& m, RealImageSc
 }
 
 }  // namespace
+
+std::string LocatedCsv(const MarkedImage& marks, const std::vector<Detection>& located, const RealImageMatch& m) {
+  std::string csv = "row,index,x_px,y_px,kind,score,match\n";  // match: the cell on a mark / the mark of a cell; -1 none, -2 below the score
+  for (std::size_t k = 0; k < marks.cells.size(); ++k) {
+    const MarkedCell& c = marks.cells[k];
+    csv += fmt::format("mark,{},{:.1f},{:.1f},{},,{}\n", k, c.centre_px.x(), c.centre_px.y(),
+                       c.hidden ? "under_bee" : c.unclear ? "unclear" : c.capped ? "capped" : "open", k < m.detection_of_mark.size() ? m.detection_of_mark[k] : -1);
+  }
+  for (std::size_t i = 0; i < located.size(); ++i) {
+    const Detection& d = located[i];
+    const char* kind = d.source == DetectionSource::kDetector ? "detector"
+                       : d.detection_class == DetectionClass::kFullyVisible ? "lattice_seen"
+                                                                              : "lattice_geometry";
+    const int mark = i < m.mark_of_detection.size() ? m.mark_of_detection[i] : -1;
+    csv += fmt::format("cell,{},{:.1f},{:.1f},{},{:.3f},{}\n", i, d.centre_px.x(), d.centre_px.y(), kind, d.score,
+                       mark == -1 && i < m.outside.size() && m.outside[i] ? -3 : mark);
+  }
+  return csv;
+}
 
 RealImageScore ScoreRealImage(const MarkedImage& marks, const std::vector<Detection>& detections,
                               const std::vector<bool>& called_capped, const RealScoreOptions& o, RealImageMatch* match,

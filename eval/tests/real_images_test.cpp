@@ -93,6 +93,29 @@ TEST_CASE("without hidden marks or proposals the scores are the bee-free ones") 
   CHECK(!s.recall_hidden_located());
 }
 
+// A cell is marked where its centre lies in the image, so a detection centred beyond the image is
+// on no marked cell: not scored (outside the marked region), though a mark is within 0.75
+// spacing; one beyond it that still matches a mark within 0.3 spacing is that mark.
+TEST_CASE("a detection centred beyond the image is outside the marked region, unless it matches a mark") {
+  MarkedImage m = Marks();
+  m.cells.resize(3);
+  m.cells.push_back(MarkedCell{{200, 20}, 40, false, false});  // a cell in the image's top row: spacing 90 px (median)
+  const std::vector<Detection> detections = {At(100, 100), At(200, -25)};  // the second 45 px above the top row's mark
+  const auto unknown_size = combmap::eval::ScoreRealImage(m, detections, {}, {});
+  CHECK(unknown_size.false_positives == 1);  // no image size: as before
+  m.image_size = cv::Size(400, 300);
+  combmap::eval::RealImageMatch match;
+  const auto s = combmap::eval::ScoreRealImage(m, detections, {}, {}, &match);
+  CHECK(s.matched == 1);
+  CHECK(s.false_positives == 0);
+  CHECK(s.outside_region == 1);
+  CHECK(match.outside == std::vector<bool>{false, true});
+  CHECK(*s.precision_located() == doctest::Approx(1.0));
+  const auto just_beyond = combmap::eval::ScoreRealImage(m, {At(200, -5)}, {}, {});  // 25 px from the mark
+  CHECK(just_beyond.matched == 1);
+  CHECK(just_beyond.outside_region == 0);
+}
+
 TEST_CASE("marks kept apart from their images: read from marked_cells.json, images from the folder named") {
   TempDir dir;
   const auto marks = dir.path / "marks", images = dir.path / "images";

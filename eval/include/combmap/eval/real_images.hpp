@@ -47,6 +47,9 @@ struct MarkedImage {
   bool every_cell_marked = true;   // false: only capped cells are marked (precision undefined)
   bool open_capped_from_grey = false;  // open vs capped decided by the interior grey here
   double scale_mm_per_px = 0;      // from the marks file; 0 = measure from the lattice
+  // Set by LoadMarkedImageGrey (empty: unknown). A cell is marked where its centre is in the
+  // image, so a detection centred beyond it is on no marked cell: outside the marked region.
+  cv::Size image_size;
   std::vector<MarkedCell> cells;
 };
 
@@ -157,6 +160,15 @@ RealImageScore ScoreRealImage(const MarkedImage& marks, const std::vector<Detect
                               const std::vector<bool>& called_capped, const RealScoreOptions& options,
                               RealImageMatch* match = nullptr, const std::vector<Detection>& proposed = {},
                               RealImageMatch* located_match = nullptr);
+
+// The cells a tile's cells are located by: the detections, then the proposals that are not one
+// of them (a proposal on a detection's centre); `located_match` of ScoreRealImage is in this order.
+std::vector<Detection> LocatedCells(const std::vector<Detection>& detections, const std::vector<Detection>& proposed);
+
+// One row per mark (its category, the located cell on it) and per located cell (detector, seen
+// by the lattice, or the lattice's on geometry alone; the mark it is on: -1 none, -2 below the
+// score threshold, -3 outside the marked region), for looking at misses (IMAGE_located.csv).
+std::string LocatedCsv(const MarkedImage& marks, const std::vector<Detection>& located, const RealImageMatch& located_match);
 
 // The image with every mark and detection drawn: matched cells green (yellow where the classifier
 // disagrees with the mark), false positives red, detections on a bee orange, missed marks blue,
