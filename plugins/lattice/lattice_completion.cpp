@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include <opencv2/imgproc.hpp>
@@ -16,6 +17,10 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kEvidenceSpacingPx = 16;  // the wall check runs where a cell is this far from the next
 constexpr double kMaxEnclosingGapRad = 170.0 * kPi / 180.0;  // surrounding cells must not all lie in one half-plane
+// Near the tile's border, the gaps that the out-of-view directions leave must each be under a right
+// angle: bees along the border leave two narrow pieces beside the border's sector, a comb edge
+// (frame, wax without cells) that meets the border leaves one piece as wide as its empty side in view.
+constexpr double kMaxGapInViewRad = 90.0 * kPi / 180.0;
 constexpr double kFlatPatch = 1e-3;         // a gradient patch with less spread shows nothing
 constexpr double kMinWallFit = 0.1;         // flat wax and noise fit the outline nowhere, a cell's walls at least this
 constexpr double kWorkerSpacingMm = 5.3;    // centre distance of worker cells: the scale the checks are sized by
@@ -325,15 +330,47 @@ int WallEdges(const std::array<double, 6>& contrast_t, double min_t) {
 
 namespace {
 
+// How far a ray from `site` in direction `theta` runs before it leaves `tile` (px).
+double DistanceToBorder(const Eigen::Vector2d& site, double theta, const cv::Rect2d& tile) {
+  const double dx = std::cos(theta), dy = std::sin(theta);
+  double t = std::numeric_limits<double>::infinity();
+  if (dx > 1e-9) t = std::min(t, (tile.x + tile.width - site.x()) / dx);
+  if (dx < -1e-9) t = std::min(t, (tile.x - site.x()) / dx);
+  if (dy > 1e-9) t = std::min(t, (tile.y + tile.height - site.y()) / dy);
+  if (dy < -1e-9) t = std::min(t, (tile.y - site.y()) / dy);
+  return std::max(0.0, t);
+}
+
+// The widest angular gap between `angles` (rad) that runs through directions in view: a
+// direction whose ray leaves the tile within out_of_view_px looks at what the tile does not show
+// (the comb may go on there), so it splits a gap instead of widening it. On a 1-degree grid.
+double WidestGapInView(const std::vector<double>& angles, const Eigen::Vector2d& site, const cv::Rect2d& tile, double out_of_view_px) {
+  constexpr int kBins = 360;
+  std::array<bool, kBins> open{};
+  for (int b = 0; b < kBins; ++b) open[b] = DistanceToBorder(site, (b + 0.5) * 2 * kPi / kBins, tile) >= out_of_view_px;
+  for (double a : angles) open[static_cast<int>(std::floor((a + 2 * kPi) / (2 * kPi) * kBins)) % kBins] = false;
+  int widest = 0, run = 0;
+  for (int b = 0; b < 2 * kBins; ++b) {  // twice round: a run may wrap past 0
+    run = open[b % kBins] ? std::min(run + 1, kBins) : 0;
+    widest = std::max(widest, run);
+  }
+  return (widest + 1) * 2 * kPi / kBins;  // a run of free bins between two cells' bins spans one bin more
+}
+
 // True when the detected cells within radius_px of the site surround it: no half-plane through
-// it holds them all (a site beyond the comb's last row has them all on one side).
-bool EnclosedByDetections(const Eigen::Vector2d& site, const registration::CellIndex& detected, double radius_px) {
+// it holds them all (a site beyond the comb's last row has them all on one side). With
+// out_of_view_px > 0 a site that near the tile's border is judged on the directions in view only:
+// the tile is a window on a comb that goes on, but a frame or wood in view still leaves a gap.
+bool EnclosedByDetections(const Eigen::Vector2d& site, const registration::CellIndex& detected, double radius_px, const cv::Rect2d& tile,
+                          double out_of_view_px) {
   std::vector<double> angles;
   for (int j : detected.WithinRadius(site, radius_px)) {
     const Eigen::Vector2d d = detected.points()[j].position_mm - site;  // px here
     angles.push_back(std::atan2(d.y(), d.x()));
   }
-  return WidestGapBelow(std::move(angles), kMaxEnclosingGapRad);
+  const double to_border = std::min({site.x() - tile.x, site.y() - tile.y, tile.x + tile.width - site.x(), tile.y + tile.height - site.y()});
+  if (out_of_view_px <= 0 || to_border >= out_of_view_px) return WidestGapBelow(std::move(angles), kMaxEnclosingGapRad);
+  return angles.size() >= 2 && WidestGapInView(angles, site, tile, out_of_view_px) < kMaxGapInViewRad;
 }
 
 // The confident detections (score >= min_score) as lattice cells, each with its local lattice.
@@ -408,7 +445,7 @@ void Propose(const Site& s, bool seen, std::vector<LatticeCell>& cells, std::vec
 // the detected cells within max_patch_radius_mm to surround it (inside the comb: never beyond
 // its last detected row). These cells are not seen: they go to `proposed` only.
 void GrowHidden(std::vector<LatticeCell>& cells, const registration::CellIndex& detected, double enclosure_px, const cv::Rect2d& inside,
-                Completion& out, const LatticeOptions& o) {
+                double out_of_view_px, Completion& out, const LatticeOptions& o) {
   for (int ring = 0; ring < o.max_geometry_rings; ++ring) {
     const auto index = IndexOf(cells);
     std::vector<int> added;
@@ -416,7 +453,7 @@ void GrowHidden(std::vector<LatticeCell>& cells, const registration::CellIndex& 
       const Eigen::Vector2d c = s.centre();
       if (static_cast<int>(s.predictors.size()) < o.geometry_growth_support) continue;
       if (!Vacant(c, s.a_px.norm(), cells, index, added, inside, o.site_tolerance)) continue;
-      if (!EnclosedByDetections(c, detected, enclosure_px)) continue;
+      if (!EnclosedByDetections(c, detected, enclosure_px, inside, out_of_view_px)) continue;
       Propose(s, false, cells, added, out, o);
     }
     if (added.empty()) break;
@@ -439,6 +476,7 @@ Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const s
   double edge_factor = 1;  // the per-edge check's image only where it is on (off by default)
   const cv::Mat grey = o.min_wall_edges > 0 ? EdgeEvidenceImage(image, scale_mm_per_px, &edge_factor) : cv::Mat();
   const double enclosure_px = o.max_patch_radius_mm / scale_mm_per_px;
+  const double out_of_view_px = o.out_of_view_mm / scale_mm_per_px;
   const cv::Rect2d inside(0, 0, image.cols, image.rows);
   for (int ring = 0; ring <= o.max_rings; ++ring) {
     const auto index = IndexOf(cells);
@@ -451,7 +489,7 @@ Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const s
       const bool room = c.x() >= spacing && c.y() >= spacing && c.x() < image.cols - spacing && c.y() < image.rows - spacing;
       const bool by_image = room && static_cast<int>(s.predictors.size()) >= o.min_growth_support &&
                             WallEvidence(gradient, c * factor, s.a_px * factor, s.b_px * factor) >= o.evidence_threshold &&
-                            EnclosedByDetections(c, detected, enclosure_px) &&
+                            EnclosedByDetections(c, detected, enclosure_px, inside, 0) &&
                             (o.min_wall_edges == 0 || spacing < kMinEdgeSpacingPx ||
                              WallEdges(EdgeWallContrast(grey, c * edge_factor, s.a_px * edge_factor, s.b_px * edge_factor), o.wall_edge_t) >=
                                  o.min_wall_edges);
@@ -465,7 +503,7 @@ Completion CompleteLattice(const cv::Mat& image, double scale_mm_per_px, const s
   }
   LiftWeakDetections(out, o.site_tolerance * kWorkerSpacingMm / scale_mm_per_px, o);
   // After the lift: a weak detection under a bee is not made a seen cell by geometry that far from detections.
-  GrowHidden(cells, detected, enclosure_px, inside, out, o);
+  GrowHidden(cells, detected, enclosure_px, inside, out_of_view_px, out, o);
   return out;
 }
 

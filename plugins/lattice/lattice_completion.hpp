@@ -55,6 +55,7 @@ struct LatticeOptions {
   int min_growth_support = 2;      // cells whose lattices must agree on a site grown by image evidence
   double evidence_threshold = 0;   // wall evidence of a seen cell (WallEvidence)
   double max_patch_radius_mm = 30; // detected cells this near must surround a cell grown by image evidence
+  double out_of_view_mm = 0;       // near the tile's border, directions leaving the tile within this do not count against the enclosure (0: off)
   int max_rings = 6;               // growth steps from detected cells into undetected patches
   int min_wall_edges = 0;          // edges of six whose wall must show for a cell grown by image evidence (0: off; 4 measured, docs/lattice.md)
   double wall_edge_t = 2;          // how surely an edge's wall must differ from the cell's inside (EdgeWallContrast)
@@ -74,6 +75,8 @@ struct LatticeOptions {
       Param().Min(-2).Max(2).Doc("wall evidence a seen cell needs: how much better the hexagonal wall outline fits the image gradient at the site than half a cell away"));
     v("max_patch_radius_mm", max_patch_radius_mm,
       Param().Unit("mm").Above(0).Max(500).Doc("detected cells within this distance must surround a cell grown by image evidence"));
+    v("out_of_view_mm", out_of_view_mm,
+      Param().Unit("mm").Min(0).Max(100).Doc("a direction from a site that leaves the tile within this distance is out of view (the comb may go on there) and does not count against the enclosure; 0: the tile's border is the comb's"));
     v("max_rings", max_rings, Param().Min(0).Max(50).Doc("rings of cells grown by image evidence beyond the detected ones"));
     v("min_wall_edges", min_wall_edges,
       Param().Min(0).Max(6).Doc("edges of six whose wall must show (a steady line lighter or darker than the cell's inside) for a cell grown by image evidence; 0: no per-edge check"));

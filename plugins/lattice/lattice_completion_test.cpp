@@ -72,7 +72,8 @@ bool Inside(const Tile& tile, const Eigen::Vector2d& p, double margin_px) {
 }
 
 // With COMBMAP_TEST_OVERLAY_DIR set, the tile with the given cells (green), the true cells (blue
-// dots) and the proposals (red: seen, yellow: geometry only), to look at.
+// dots) and the proposals (red: seen, yellow: geometry only), to look at; the truth and the
+// proposals as CSV beside it.
 void WriteOverlay(const char* name, const Tile& tile, const std::vector<Detection>& given, const std::vector<Detection>& proposed) {
   const char* dir = std::getenv("COMBMAP_TEST_OVERLAY_DIR");
   if (!dir) return;
@@ -81,6 +82,11 @@ void WriteOverlay(const char* name, const Tile& tile, const std::vector<Detectio
   for (const auto& c : tile.ground_truth->cells) truth += fmt::format("{},{},{}\n", c.centre_px.x(), c.centre_px.y(), int(combmap::IsCapped(c)));
   std::FILE* f = std::fopen(fmt::format("{}/{}_truth.csv", dir, name).c_str(), "w");
   std::fputs(truth.c_str(), f);
+  std::fclose(f);
+  std::string cells = "x_px,y_px,seen\n";
+  for (const auto& d : proposed) cells += fmt::format("{},{},{}\n", d.centre_px.x(), d.centre_px.y(), int(d.detection_class == combmap::DetectionClass::kFullyVisible));
+  f = std::fopen(fmt::format("{}/{}_proposed.csv", dir, name).c_str(), "w");
+  std::fputs(cells.c_str(), f);
   std::fclose(f);
   cv::Mat vis;
   cv::cvtColor(tile.image, vis, cv::COLOR_GRAY2BGR);
@@ -101,6 +107,7 @@ LatticeOptions WithWallCheck() {
 
 constexpr double kSpacingPx = 5.3 / 0.067;
 constexpr double kSameCellPx = 1.0 / 0.067;  // a proposal within 1 mm of a true cell is that cell
+constexpr double kOutOfViewMm = 20;           // out_of_view_mm of the gantry tiles with bees (docs/lattice.md)
 
 }  // namespace
 
@@ -215,13 +222,61 @@ TEST_CASE("no cell is proposed on the frame, the wood or the housing beyond the 
     // As if bees sat on the comb's two outermost rows: geometry rings grow towards the frame.
     if (std::min(c.centre_mm.x() - interior.x0, c.centre_mm.y() - interior.y0) > 2.2 * 5.3) edge_rows_withheld.push_back(AsDetection(c));
   }
-  LatticeOptions holes, rings;
+  LatticeOptions holes, rings, rings_out_of_view;
   rings.max_geometry_rings = 6;
+  rings_out_of_view.max_geometry_rings = 6;
+  rings_out_of_view.out_of_view_mm = kOutOfViewMm;
   CHECK(score(every_third_withheld, holes, "frame") > 0);
   CHECK(score(every_third_withheld, rings, "frame_rings") > 0);
   // Beyond the last detected row the detected cells lie on one side of every site: not inside
   // the comb, so nothing grows there (the rows under the bees stay unlocated).
   score(edge_rows_withheld, rings, "frame_edge_rows");
+  // The tile's border is out of view, the frame and the housing are in view: with out_of_view_mm
+  // the frame still stops the growth (the frame strip and housing show ~22 mm beyond the comb).
+  CHECK(score(every_third_withheld, rings_out_of_view, "frame_rings_out_of_view") > 0);
+  score(edge_rows_withheld, rings_out_of_view, "frame_edge_rows_out_of_view");
+}
+
+// A gantry tile is a window on a comb that goes on past its border: bees lying along the border
+// leave the detected cells on the inner side of every site there, as at the comb's last row. The
+// enclosure check alone cannot tell the two apart; out_of_view_mm tells them by what is in view.
+TEST_CASE("with out_of_view_mm, geometry rings fill a band along the tile's border that bees hide, on true cells") {
+  const World w = TileAt({300, 150});  // regular comb along the border (no wax without cells there)
+  const double band_px = 1.6 * kSpacingPx;  // the two outer rows (columns) of cells along every side
+  std::vector<Detection> given;
+  std::vector<Eigen::Vector2d> band;
+  for (const auto& c : w.tile.ground_truth->cells) {
+    if (!Inside(w.tile, c.centre_px, 0)) continue;
+    if (!Inside(w.tile, c.centre_px, band_px)) band.push_back(c.centre_px);
+    else given.push_back(AsDetection(c));
+  }
+  REQUIRE(band.size() > 100);
+  const auto located = [&](const LatticeOptions& o, int* proposed, int* wrong, const char* name) {
+    const auto out = CompleteLattice(w.tile.image, w.tile.scale_mm_per_px, given, o).proposed;
+    WriteOverlay(name, w.tile, given, out);
+    int n = 0;
+    *proposed = static_cast<int>(out.size());
+    *wrong = 0;
+    for (const auto& p : out) {
+      *wrong += TrueCellAt(w.tile, p.centre_px, kSameCellPx) == nullptr;
+      for (const auto& c : band) n += (p.centre_px - c).norm() < kSameCellPx;
+    }
+    return n;
+  };
+  LatticeOptions walled, windowed;
+  walled.max_geometry_rings = windowed.max_geometry_rings = 3;
+  windowed.out_of_view_mm = kOutOfViewMm;
+  int n_walled = 0, wrong_walled = 0, n_windowed = 0, wrong_windowed = 0;
+  const int by_walled = located(walled, &n_walled, &wrong_walled, "border_band");
+  const int by_windowed = located(windowed, &n_windowed, &wrong_windowed, "border_band_out_of_view");
+  MESSAGE(fmt::format("{} cells in the band; 3 geometry rings locate {} ({} proposed, {} on no true cell); with out_of_view_mm {}: {} ({}, {})",
+                      band.size(), by_walled, n_walled, wrong_walled, kOutOfViewMm, by_windowed, n_windowed, wrong_windowed));
+  // Measured (seed 5): 133 cells in the band; without out_of_view_mm 0 located (0 proposed);
+  // with 20 mm 121 (129 proposed, 8 on no true cell; 10 mm: 105, 108, 3). The checks hold what
+  // is reached.
+  CHECK(by_walled <= 0.05 * static_cast<double>(band.size()));
+  CHECK(by_windowed >= 0.85 * static_cast<double>(band.size()));
+  CHECK(wrong_windowed <= 0.07 * n_windowed);
 }
 
 // The per-edge check on drawn cells, 32 px apart: an open cell (dark inside, light walls) and a
@@ -451,6 +506,7 @@ TEST_CASE("lattice.complete conforms") {
   spec.bad_params = {{"{min_support: 1}", "min_support"},
                      {"{min_spacing_mm: 8}", "max_spacing_mm"},
                      {"{min_wall_edges: 7}", "min_wall_edges"},
+                     {"{out_of_view_mm: -1}", "out_of_view_mm"},
                      {"{geometry_growth_support: 1}", "geometry_growth_support"}};
   spec.make_inputs = [](std::uint64_t seed) {
     const World w = TileAt({150.0 + 10 * static_cast<double>(seed % 5), 110});
