@@ -399,11 +399,13 @@ void MarkOccupiedNeighbours(std::vector<LatticeCell>& cells, const std::vector<i
 }
 
 // A proposed cell on a weak detection (score < min_score) is that detection, confirmed: its score
-// is lifted to proposal_score instead of a second cell being added. The other proposed cells the
+// is lifted to proposal_score instead of a second cell being added, and the proposal takes the
+// detection's centre, so that whoever reads both outputs sees one cell (before, `combmap eval
+// real` counted the two, 0.1 spacing apart, as two located cells). The other proposed cells the
 // image shows are appended to `out.cells`.
 void LiftWeakDetections(Completion& out, double site_px, const LatticeOptions& o) {
   const std::size_t detections = out.cells.size();
-  for (const Detection& p : out.proposed) {
+  for (Detection& p : out.proposed) {
     int weak = -1;
     double nearest = site_px;
     for (std::size_t i = 0; i < detections; ++i) {
@@ -413,8 +415,13 @@ void LiftWeakDetections(Completion& out, double site_px, const LatticeOptions& o
         weak = static_cast<int>(i);
       }
     }
-    if (weak >= 0) out.cells[weak].score = std::max(out.cells[weak].score, static_cast<float>(o.proposal_score));
-    else if (p.detection_class == DetectionClass::kFullyVisible) out.cells.push_back(p);
+    if (weak >= 0) {
+      out.cells[weak].score = std::max(out.cells[weak].score, static_cast<float>(o.proposal_score));
+      p.centre_px = out.cells[weak].centre_px;
+      p.box_px = cv::Rect2d(p.centre_px.x() - p.radius_px, p.centre_px.y() - p.radius_px, 2 * p.radius_px, 2 * p.radius_px);
+    } else if (p.detection_class == DetectionClass::kFullyVisible) {
+      out.cells.push_back(p);
+    }
   }
 }
 

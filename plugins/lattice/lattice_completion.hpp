@@ -23,7 +23,10 @@
 // With `max_geometry_rings` > 0, the located cells then grow that many rings more by geometry
 // alone into what is still empty inside the comb (a patch under bees, filled from its rim): a site
 // that `geometry_growth_support` located cells predict. Off by default: on bee-free comb those
-// rings also fill unbuilt wax.
+// rings also fill unbuilt wax. With `out_of_view_mm` > 0 (off by default) a ring's site near the
+// tile's border is judged inside the comb on the directions in view: those that leave the tile
+// within that distance look at comb the tile does not show, so bees along a gantry tile's border
+// no longer stop the rings there, while a frame or wax in view still does (docs/lattice.md).
 // Detections below `min_score` neither anchor the lattice nor occupy a site; a proposed cell on
 // one is that detection, its score lifted to `proposal_score` (the lattice confirms it).
 // Output `detections`: the detector's cells, then the proposed cells the image shows (classified
@@ -36,6 +39,9 @@
 //     stage: lattice.complete
 //     inputs: {tile: gantry/tile, detections: detect/detections}
 //     params: {min_score: 0.4, min_support: 3, evidence_threshold: 0, max_patch_radius_mm: 30, max_rings: 6}
+//
+// Gantry tiles with bees (cells under bees located; docs/lattice.md "Real gantry tiles with bees"):
+//     params: {min_wall_edges: 4, max_geometry_rings: 3, out_of_view_mm: 20}
 
 #include <vector>
 

@@ -460,6 +460,13 @@ TEST_CASE("a weak detection on a site the lattice proposes is lifted to the prop
   }
   MESSAGE(fmt::format("{} weak detections on capped cells, {} lifted; {} cells out", weak, lifted, completion.cells.size()));
   CHECK(lifted >= 0.75 * weak);
+  // Each lifted detection is its proposal: the proposal in `proposed` sits on the detection's centre.
+  int proposal_on_lifted = 0;
+  for (std::size_t i = 0; i < given.size(); ++i) {
+    if (given[i].score >= o.min_score || completion.cells[i].score != doctest::Approx(o.proposal_score)) continue;
+    for (const auto& p : completion.proposed) proposal_on_lifted += p.centre_px == completion.cells[i].centre_px;
+  }
+  CHECK(proposal_on_lifted == lifted);
   for (std::size_t i = 0; i < given.size(); ++i) CHECK(completion.cells[i].source == combmap::DetectionSource::kDetector);  // lifted, still the detector's
   // No cell is added on top of a detection: every pair is at least most of a spacing apart.
   int doubled = 0;
