@@ -343,7 +343,7 @@ void CountLocated(const MarkedImage& marks, const RealImageMatch& m, RealImageSc
 }  // namespace
 
 std::string LocatedCsv(const MarkedImage& marks, const std::vector<Detection>& located, const RealImageMatch& m) {
-  std::string csv = "row,index,x_px,y_px,kind,score,match\n";  // match: the cell on a mark / the mark of a cell; -1 none, -2 below the score
+  std::string csv = "row,index,x_px,y_px,kind,score,match\n";  // match: the cell on a mark / the mark of a cell; -1 none, -2 below the score, -3 outside the marked region
   for (std::size_t k = 0; k < marks.cells.size(); ++k) {
     const MarkedCell& c = marks.cells[k];
     csv += fmt::format("mark,{},{:.1f},{:.1f},{},,{}\n", k, c.centre_px.x(), c.centre_px.y(),
