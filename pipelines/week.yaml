@@ -81,8 +81,9 @@ variants:
     # docs/method.md's ~2.8 M net at a season's pace: each cell classified in the one view nearest
     # its tile's centre (the gantry's 10 x 9 grid, 73 % overlap), crops that look unchanged answered
     # from memory. A 90-tile update scan replayed from recorded tiles: 16.2 s on 2 idle cores
-    # (docs/performance.md, "The quiet window and the season"), at 0.5 points less class accuracy
-    # than the base's w16 on every view on dev world 106 (central_margin_mm: 10 matches it: 27.1 s).
+    # (docs/performance.md, "The quiet window and the season"), classifying as well as the base's
+    # w16 on every view (+0.52 points on four dev worlds, +0.17 on a full side: "Class accuracy
+    # with today's filter"). grid_cols x grid_rows must be the gantry's grid.
     method_net_central: {params: {model: cell_classifier.onnx, views: central, grid_cols: 10, grid_rows: 9,
                                   tile_overlap: 0.73, central_margin_mm: 1, reuse_unchanged: true}}
   map:
