@@ -4,7 +4,8 @@
 # reads that CSV back with the filter (`combmap filter matrix --set confusion_matrix_path=...`);
 # then fine-tunes that net with real crops (--real) cut by `combmap dataset from-real` from a
 # marked comb it draws, and from a second drawn comb marked in marked_cells.json with its image
-# kept apart (`from-real --images`, as the shared gantry tiles are): two --real folders.
+# kept apart (`from-real --images`, as the shared gantry tiles are): two --real folders, the second
+# weighted 0.25 (--real-folder-weight; a count that does not match the folders is refused).
 # Usage: smoke_test.sh PATH/TO/combmap WORK_DIR        (exit 77 = skipped: no torch)
 set -eu
 combmap=$1
@@ -67,13 +68,34 @@ test "$(tail -n +2 "$work/realcrops2/train/labels.csv" | wc -l)" -eq 19
 test "$(tail -n +2 "$work/realcrops2/train/labels.csv" | grep -c ',1$')" -eq 10
 /usr/bin/python3 "$here/train.py" --data "$work/data/classification" --out "$work/out_real" --batch 4 --iters 2 \
   --threads 1 --limit 40 --init "$work/out/cell_classifier.onnx" --lr 1e-4 --real "$work/realcrops" \
-  --real "$work/realcrops2" --real-batch 4 --eval-every 1 --eval-sim-crops 20 > "$work/out_real.log"
+  --real "$work/realcrops2" --real-folder-weight 1 --real-folder-weight 0.25 --real-batch 4 --eval-every 1 \
+  --eval-sim-crops 20 > "$work/out_real.log"
 # the two train splits pooled; only the first folder has val crops
 n_train=$(( $(tail -n +2 "$work/realcrops/train/labels.csv" | wc -l) + 19 ))
 grep -q "realcrops2: train $n_train (" "$work/out_real.log"
 grep -q "checkpoint 2: real val capped->capped .* (realcrops [0-9.-]* / [0-9.-]*);" "$work/out_real.log"
 grep -q "exporting checkpoint" "$work/out_real.log"
-/usr/bin/python3 -c "import json, sys; m = json.load(open(sys.argv[1])); assert m['real']['val']['crops'] > 0 and len(m['checkpoints']) == 3" \
+grep -q "folder weights \[1.0, 0.25\]" "$work/out_real.log"
+# the weight scales each crop's loss term: weights 1 give the plain mean, a folder at 0 adds nothing
+/usr/bin/python3 - "$here" <<'PY'
+import sys, torch
+sys.path.insert(0, sys.argv[1])
+from train import capped_loss
+logits, capped = torch.randn(6, 7, generator=torch.Generator().manual_seed(1)), torch.tensor([1., 1., 1., 0., 0., 0.])
+ones, half_off = torch.ones(6), torch.tensor([1., 0., 1., 1., 0., 1.])
+per_crop = torch.stack([capped_loss(logits[i:i + 1], capped[i:i + 1], ones[i:i + 1]) for i in range(6)])
+assert torch.allclose(capped_loss(logits, capped, ones), per_crop.mean())
+assert torch.allclose(capped_loss(logits, capped, half_off), (per_crop * half_off).mean())
+assert torch.allclose(capped_loss(logits, capped, 0.3 * ones), 0.3 * per_crop.mean())
+PY
+# a weight per folder or none: two folders with one weight is refused, naming the flag
+if /usr/bin/python3 "$here/train.py" --data "$work/data/classification" --out "$work/out_bad" --iters 1 --batch 4 \
+    --threads 1 --limit 40 --init "$work/out/cell_classifier.onnx" --real "$work/realcrops" --real "$work/realcrops2" \
+    --real-folder-weight 0.5 > "$work/out_bad.log" 2>&1; then
+  echo "train.py accepted one --real-folder-weight for two --real folders"; exit 1
+fi
+grep -q "error: --real-folder-weight" "$work/out_bad.log"
+/usr/bin/python3 -c "import json, sys; m = json.load(open(sys.argv[1])); assert m['real']['val']['crops'] > 0 and len(m['checkpoints']) == 3 and m['real']['folder_weights'] == [1.0, 0.25]" \
   "$work/out_real/cell_classifier_metrics.json"
 test -s "$work/out_real/cell_classifier.onnx"
 echo "smoke test passed"

@@ -35,6 +35,10 @@ checkpoint if none is). The real test split, if any, is scored once at the end a
 --real may be given more than once (e.g. two cameras' looks): the train splits are pooled, and each
 folder's val split is scored on its own, the min then running over every folder's capped and open
 agreement (a folder without val crops, e.g. one cut with --split 1,0,0, only trains).
+--real-folder-weight W, given once per --real in the same order (or not at all: every folder 1),
+scales the capped-vs-open loss of that folder's train crops (a look that should teach less, e.g.
+gantry tiles whose open cells under wings and legs pull light textured crops toward open); the
+folders are still sampled pooled, so a folder's share of the real batch is its share of the crops.
 
 Fine-tuning (--init MODEL.onnx, e.g. models/cell_classifier_w16.onnx on `combmap dataset
 from-review` crops): only ONNX files are shipped, and their export folded every BatchNorm into the
@@ -299,13 +303,14 @@ CAPPED_CLASSES = [CLASSES.index("capped_brood"), CLASSES.index("honey")]
 OPEN_CLASSES = [i for i in range(len(CLASSES)) if i not in CAPPED_CLASSES]
 
 
-def capped_loss(logits, capped):
+def capped_loss(logits, capped, weight):
     """Binary cross-entropy of P(capped_brood) + P(honey) against the marks (1 capped, 0 open), from
-    the logits without forming the probabilities (log-sum-exp over each group)."""
+    the logits without forming the probabilities (log-sum-exp over each group); each crop's term
+    times its folder's weight, averaged over the batch (all weights 1: the plain mean)."""
     total = torch.logsumexp(logits, 1)
     log_capped = torch.logsumexp(logits[:, CAPPED_CLASSES], 1) - total
     log_open = torch.logsumexp(logits[:, OPEN_CLASSES], 1) - total
-    return -(capped * log_capped + (1 - capped) * log_open).mean()
+    return -(weight * (capped * log_capped + (1 - capped) * log_open)).mean()
 
 
 def load_real_split(root, split):
@@ -384,10 +389,16 @@ class RealCrops:
     """The real crops of one or more --real folders: train pooled (sampled half capped, half open),
     val per folder (checkpoints), test per folder (reported)."""
 
-    def __init__(self, roots):
+    def __init__(self, roots, folder_weights=None):
         self.roots = roots
+        self.folder_weights = list(folder_weights) if folder_weights else [1.0] * len(roots)
+        if len(self.folder_weights) != len(roots) or min(self.folder_weights) < 0:
+            sys.exit(f"error: --real-folder-weight {self.folder_weights}: give one weight >= 0 per --real "
+                     f"({len(roots)} folders), or none")
         train = [load_real_split(r, "train")[:2] for r in roots]
         self.train = (np.concatenate([t[0] for t in train]), np.concatenate([t[1] for t in train]))
+        # each train crop's loss weight: its folder's
+        self.weight = np.concatenate([np.full(len(t[1]), w, np.float32) for t, w in zip(train, self.folder_weights)])
         # val and test at the true scale only (scale_factor 1): the crops `combmap eval real` classifies
         self.val = {r: self.true_scale(load_real_split(r, "val")) for r in roots}
         self.test = {r: self.true_scale(load_real_split(r, "test")) for r in roots}
@@ -413,11 +424,13 @@ class RealCrops:
     def batch(self, n, rng):
         half = n // 2
         idx = np.concatenate([rng.choice(self.capped_idx, n - half), rng.choice(self.open_idx, half)])
-        return torch.from_numpy(self.train[0][idx]).float().unsqueeze(1) / 255.0, torch.from_numpy(self.train[1][idx])
+        return (torch.from_numpy(self.train[0][idx]).float().unsqueeze(1) / 255.0, torch.from_numpy(self.train[1][idx]),
+                torch.from_numpy(self.weight[idx]))
 
     def report(self, model, mean, std, args):
         """Agreement on train, val and test pooled over the folders, and per folder for val and test."""
-        out = {"folders": self.roots, "real_batch": args.real_batch, "real_weight": args.real_weight}
+        out = {"folders": self.roots, "folder_weights": self.folder_weights, "real_batch": args.real_batch,
+               "real_weight": args.real_weight}
         for name, sets in (("train", {"all": self.train}), ("val", self.val), ("test", self.test)):
             for key, (x, c) in [("", self.pooled(sets))] + ([(r, xc) for r, xc in sets.items()] if name != "train" else []):
                 cc, oo = capped_agreement(model, x, c, mean, std)
@@ -431,10 +444,10 @@ class RealCrops:
 
 
 def load_real(args):
-    real = RealCrops(args.real)
+    real = RealCrops(args.real, args.real_folder_weight)
     print(f"real crops from {', '.join(args.real)}: train {len(real.train[1])} ({len(real.capped_idx)} capped), "
           f"val {real.val_crops()} ({', '.join(str(len(c)) for _, c in real.val.values())}), "
-          f"test {sum(len(c) for _, c in real.test.values())}", flush=True)
+          f"test {sum(len(c) for _, c in real.test.values())}; folder weights {real.folder_weights}", flush=True)
     if not real.val_crops():
         print("warning: --real has no val crops: no checkpoint can be told from another; the last is exported", flush=True)
     return real
@@ -499,6 +512,8 @@ def main():
                          "give it again for more folders (train pooled, val and test per folder)")
     ap.add_argument("--real-batch", type=int, default=16, help="real crops per iteration (half capped, half open)")
     ap.add_argument("--real-weight", type=float, default=1.0, help="weight of the real crops' capped-vs-open loss")
+    ap.add_argument("--real-folder-weight", type=float, action="append", default=[],
+                    help="once per --real, in its order: that folder's train crops' loss weight (times --real-weight; default 1 each)")
     ap.add_argument("--eval-every", type=int, default=100, help="with --real: iterations between checkpoints")
     ap.add_argument("--eval-sim-crops", type=int, default=2000, help="with --real: simulated val crops scored at a checkpoint")
     ap.add_argument("--max-sim-drop", type=float, default=0.5,
@@ -574,9 +589,9 @@ def main():
         x = (augment(x, gen) - mean) / std
         y = torch.from_numpy(tr_y[idx])
         if real:
-            rx, rc = real.batch(args.real_batch, rng)
+            rx, rc, rw = real.batch(args.real_batch, rng)
             logits = model(torch.cat([x, (augment_real(rx, gen) - mean) / std]))
-            loss = F.cross_entropy(logits[:len(y)], y) + args.real_weight * capped_loss(logits[len(y):], rc)
+            loss = F.cross_entropy(logits[:len(y)], y) + args.real_weight * capped_loss(logits[len(y):], rc, rw)
         else:
             loss = F.cross_entropy(model(x), y)
         opt.zero_grad()
