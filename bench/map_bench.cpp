@@ -96,10 +96,6 @@ int IntParam(const combmap::PipelineSpec& spec, const std::string& node, const s
   return value;
 }
 
-}  // namespace
-
-namespace {
-
 // --record: the simulator's tiles of `scans` scans into `folder`; prints what it took.
 int Record(const combmap::PipelineSpec& week, const combmap::PluginRegistry& registry, const fs::path& folder,
            const std::string& format, combmap::Diagnostics* d) {

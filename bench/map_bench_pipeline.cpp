@@ -55,10 +55,11 @@ PipelineSpec ReplayPipeline(PipelineSpec week, const fs::path& recording) {
 }
 
 int RecordedScans(const fs::path& recording) {
+  const fs::path manifest = RecordedManifest(recording);
   std::set<std::int64_t> scans;
-  for (const auto& line : recording::ReadManifest(RecordedManifest(recording))) {
+  for (const auto& line : recording::ReadManifest(manifest)) {
     // A row the replay could not read would fail it (strict) after minutes: refuse it now.
-    if (!line.row) throw std::runtime_error(fmt::format("{}:{}: {}", RecordedManifest(recording).string(), line.line, line.error));
+    if (!line.row) throw std::runtime_error(fmt::format("{}:{}: {}", manifest.string(), line.line, line.error));
     scans.insert(line.row->scan_id);
   }
   return static_cast<int>(scans.size());
